@@ -1,0 +1,85 @@
+"""Figures of the two-body physics: force laws, effective potentials, relative motion."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from wetgas.figures.base import plt, style
+from wetgas.models.bridge import extended, minimal
+from wetgas.models.critical import b_crit, v_crit
+
+
+def force_laws(r_crit: float = 1.5):
+    """Fig. 1: radial bridge force versus centre distance, at equal E_loss and r_crit.
+
+    Forces in units of E_loss / sigma: Minimal (constant), Extended (linear) and a
+    Willett-type law (the paper's Eq. 2) cut at the same rupture distance.  The approach
+    branch (no force before contact) is drawn at zero: the hysteresis loop.
+    """
+    from wetgas.models.forcelaw import willett_force
+    from wetgas.models.bridge import from_force_law
+
+    # Willett law with the natural length sqrt(V/sigma) chosen so that s_crit = V^(1/3)
+    # equals r_crit - 1 (sigma = 1): V = s_crit^3.
+    s_crit = r_crit - 1.0
+    volume = s_crit**3
+    willett = from_force_law(
+        lambda s: willett_force(s, surface_tension=1.0, contact_angle=0.0, volume=volume,
+                                diameter=1.0), r_crit)
+    r = np.linspace(1.0, r_crit, 400)
+    with style():
+        fig, ax = plt.subplots()
+        for model, label, ls in ((extended(r_crit), "Extended", "-"),
+                                 (minimal(r_crit), "Minimal", ":"),
+                                 (willett, "Willett, Eq. (2)", "--")):
+            f = model.force_reduced(r)
+            ax.plot(np.r_[r, r_crit], -np.r_[f, 0.0], ls=ls, label=label)
+        ax.plot([0.85, r_crit + 0.35], [0, 0], color="0.4", lw=0.8)
+        ax.annotate("", xy=(1.02, 0.15), xytext=(1.3, 0.15),
+                    arrowprops={"arrowstyle": "->", "color": "0.4"})
+        ax.text(1.16, 0.3, "approach: no force", ha="center", fontsize=7, color="0.3")
+        ax.axvline(1.0, color="0.6", lw=0.6)
+        ax.set_xlim(0.9, r_crit + 0.3)
+        ax.set_xlabel(r"centre distance $r/\sigma$")
+        ax.set_ylabel(r"radial force $F_r\,\sigma/E_{\rm loss}$")
+        ax.legend(loc="lower right")
+        ax.set_title(rf"bridge forces after contact, $r_{{\rm crit}}={r_crit:g}\sigma$")
+    return fig
+
+
+def effective_potential(r_crit: float = 2.0, w: float = 1.12):
+    """Fig. 2: effective potentials of the Extended model at one speed, three impact
+    parameters (critical, bound above it, scattering below), inset: the v_crit(b) plane."""
+    model = extended(r_crit)
+    bc = float(b_crit(model, w))
+    r = np.linspace(1.0, r_crit + 1.0, 800)
+    g = model.depth(np.minimum(r, r_crit))
+    with style():
+        fig, ax = plt.subplots(figsize=(3.6, 3.0))
+        energy = w * w - 1.0
+        for b, ls, label in ((bc - 0.12, (0, (1, 2)), "scatters"),
+                             (bc, "-", r"critical $b=b_{\rm crit}$"),
+                             (min(bc + 0.12, 1.0), (0, (1, 0.7)), "bound")):
+            phi = w * w * b * b / r**2 - np.where(r < r_crit, g, 0.0)
+            ax.plot(r, phi, ls=ls, label=rf"{label} ($b={b:.2f}\sigma$)")
+        ax.axhline(energy, color="0.3", lw=0.8, ls="--")
+        ax.text(1.53, energy + 0.1, r"$m v_i^2/4-E_{\rm loss}$", ha="left", fontsize=7)
+        ax.axvline(1.0, color="0.6", lw=0.6)
+        ax.set_xlabel(r"$r/\sigma$")
+        ax.set_ylabel(r"$\phi_{\rm eff}(r)/E_{\rm loss}$")
+        ax.set_ylim(-1.05, 1.3)
+        ax.legend(loc="lower right", fontsize=6.5)
+        ax.set_title(rf"Extended model, $r_{{\rm crit}}={r_crit:g}\sigma$, $v_i={w:g}v_{{\rm loss}}$")
+        ins = ax.inset_axes([0.14, 0.62, 0.30, 0.30])
+        bb = np.linspace(0.0, 0.999, 300)
+        for mod, label in ((extended(r_crit), "Ext."), (minimal(r_crit), "Min.")):
+            ins.plot(bb, v_crit(mod, bb), label=label, lw=1.0)
+        ins.fill_between(bb, 0, v_crit(extended(r_crit), bb), color="0.85")
+        ins.text(0.3, 0.45, "bound", fontsize=6, ha="center")
+        ins.text(0.5, 1.28, "scattered", fontsize=6, ha="center")
+        ins.set_ylim(0, 1.5)
+        ins.set_xlabel(r"$b/\sigma$", fontsize=6, labelpad=0)
+        ins.set_ylabel(r"$v_{\rm crit}/v_{\rm loss}$", fontsize=6, labelpad=0)
+        ins.tick_params(labelsize=5.5)
+        ins.legend(fontsize=5.5, loc="lower right", handlelength=1.2)
+    return fig
