@@ -1,0 +1,562 @@
+"""Run configuration of the event-driven simulation: validated models, TOML in and out.
+
+Units: sigma = 1 (diameter), m = 1, k_B = 1; ``temperature`` T is defined by
+<m v^2 / 2> = D T / 2, ``eloss`` (the bridge rupture energy E_loss) is in the same energy
+units as ``temperature``, ``rcrit`` in units of sigma, times in sigma sqrt(m / (k_B T_unit))
+(the engine's time unit).
+
+A configuration on disk is a TOML file::
+
+    dim = 3
+    n = 4000
+    phi = 0.039            # or: density = 0.074  (n sigma^D); exactly one of the two
+    model = "minimal"      # "dry" | "minimal" | "extended"
+    eloss = 0.1
+    rcrit = 1.07
+    temperature = 1.0
+    collisions = 1_000_000 # or: time = 50.0; exactly one of the two
+    seed = 42
+
+    [output]
+    dir = "run1"
+    trajectory_every = 10000   # collisions between trajectory frames; 0 = none
+    checkpoint_every = 100000  # collisions between checkpoints; 0 = none
+    formats = ["h5md"]         # any of "h5md", "xyz", "gsd"
+
+Every mistake raises :class:`ConfigError` (a :class:`~wetgas.errors.ParameterError`) that
+names the key (dotted for the output table, e.g. ``output.trajectory_every``), the value
+and the allowed range; unknown keys, NaN and inf are rejected.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import os
+import tomllib
+from typing import Any
+
+from pydantic import BaseModel, ConfigDict, ValidationError, field_validator, model_validator
+
+from wetgas.errors import ParameterError
+
+__all__ = [
+    "ConfigError",
+    "OutputConfig",
+    "RunConfig",
+    "MODELS",
+    "FORMATS",
+    "MAX_PHI",
+    "DEFAULT_STEPS",
+    "load_config",
+    "parse_config",
+    "unit_volume",
+]
+
+MODELS = ("dry", "minimal", "extended")
+FORMATS = ("h5md", "xyz", "gsd")
+#: Largest packing fraction the initialiser is asked to reach, per dimension.
+MAX_PHI = {2: 0.6, 3: 0.5}
+#: Staircase steps used for ``model = "extended"`` when ``steps`` is not given.
+DEFAULT_STEPS = 16
+
+
+class ConfigError(ParameterError):
+    """A run configuration is invalid: names the key, the value and the allowed range.
+
+    Attributes
+    ----------
+    name, value, allowed
+        As for :class:`~wetgas.errors.ParameterError`; ``name`` is the dotted key.
+    others : list of ConfigError
+        Further problems found in the same configuration (may be empty).
+    """
+
+    def __init__(self, name: str, value, allowed: str, others: list | None = None):
+        super().__init__(name, value, allowed)
+        self.others = list(others or [])
+        if self.others:
+            more = "; ".join(str(e) for e in self.others)
+            self.args = (f"{self.args[0]} (and {len(self.others)} more: {more})",)
+
+
+class _Missing:
+    def __repr__(self) -> str:
+        return "<missing>"
+
+
+_MISSING = _Missing()
+
+_TYPE_WORDS = {
+    "int_type": "an integer",
+    "int_parsing": "an integer",
+    "int_from_float": "an integer",
+    "float_type": "a real number",
+    "float_parsing": "a real number",
+    "bool_type": "true or false",
+    "string_type": "a string",
+    "list_type": "a list (TOML array)",
+    "model_type": "a table",
+    "dict_type": "a table",
+}
+
+
+def unit_volume(dim: int) -> float:
+    """Volume of one particle of diameter sigma = 1 in ``dim`` dimensions (pi/4 or pi/6)."""
+    return math.pi / 4.0 if dim == 2 else math.pi / 6.0
+
+
+_BASE = ConfigDict(extra="forbid", strict=True, frozen=True, validate_default=False)
+
+
+class _Model(BaseModel):
+    """Base: pydantic validation errors are re-raised as :class:`ConfigError`."""
+
+    model_config = _BASE
+
+    def __init__(self, **data: Any):
+        try:
+            super().__init__(**data)
+        except ValidationError as exc:
+            raise _convert(exc, type(self)) from None
+
+    @classmethod
+    def model_validate(cls, obj, **kwargs):  # noqa: D102 - pydantic API
+        try:
+            return super().model_validate(obj, **kwargs)
+        except ValidationError as exc:
+            raise _convert(exc, cls) from None
+
+
+def _convert(exc: ValidationError, cls) -> ConfigError:
+    errors = []
+    for err in exc.errors(include_url=False):
+        loc = ".".join(str(p) for p in err["loc"])
+        ctx = err.get("ctx") or {}
+        inner = ctx.get("error")
+        if isinstance(inner, ConfigError) and loc:  # from a nested table: prefix its key
+            for e in [inner, *inner.others]:
+                name = e.name if e.name.startswith(loc + ".") else f"{loc}.{e.name}"
+                errors.append(ConfigError(name, e.value, e.allowed))
+            continue
+        if isinstance(inner, ParameterError):  # raised by our validators: already named
+            errors.append(ConfigError(inner.name, inner.value, inner.allowed))
+            continue
+        kind = err["type"]
+        if kind == "missing":
+            errors.append(ConfigError(loc, _MISSING, "a required key"))
+        elif kind == "extra_forbidden":
+            known = _known_keys(cls, err["loc"][:-1])
+            errors.append(ConfigError(loc, err.get("input"),
+                                      f"no such key (known keys: {', '.join(known)})"))
+        elif kind in _TYPE_WORDS:
+            errors.append(ConfigError(loc, err.get("input"), _TYPE_WORDS[kind]))
+        else:
+            errors.append(ConfigError(loc or cls.__name__, err.get("input"), err["msg"]))
+    first, rest = errors[0], errors[1:]
+    return ConfigError(first.name, first.value, first.allowed, rest)
+
+
+def _known_keys(cls, loc) -> list[str]:
+    model = cls
+    for part in loc:
+        field = model.model_fields.get(part)
+        if field is None or not isinstance(field.annotation, type) or not issubclass(
+                field.annotation, BaseModel):
+            break
+        model = field.annotation
+    return sorted(model.model_fields)
+
+
+class OutputConfig(_Model):
+    """The ``[output]`` table: where and how often the run writes files.
+
+    Parameters
+    ----------
+    dir : str or None
+        Output directory (created by the run); ``None`` writes no files.
+    trajectory_every : int
+        Collisions between trajectory frames, ``>= 0``; 0 writes no trajectory.
+    checkpoint_every : int
+        Collisions between checkpoints, ``>= 0``; 0 writes only the final checkpoint
+        (and the one written on Ctrl-C).
+    formats : list of {'h5md', 'xyz', 'gsd'}
+        Trajectory formats, no duplicates, at least one.
+    """
+
+    dir: str | None = None
+    trajectory_every: int = 0
+    checkpoint_every: int = 0
+    formats: list[str] = ["h5md"]
+
+    @field_validator("dir")
+    @classmethod
+    def _dir(cls, v):
+        if v is not None and (v.strip() == "" or "\x00" in v):
+            raise ParameterError("output.dir", v, "a non-empty path without NUL characters")
+        return v
+
+    @field_validator("trajectory_every", "checkpoint_every")
+    @classmethod
+    def _every(cls, v, info):
+        if v < 0:
+            raise ParameterError(f"output.{info.field_name}", v,
+                                 "an integer >= 0 (collisions; 0 = never)")
+        return v
+
+    @field_validator("formats")
+    @classmethod
+    def _formats(cls, v):
+        if not v:
+            raise ParameterError("output.formats", v, f"a non-empty list drawn from {FORMATS}")
+        for f in v:
+            if f not in FORMATS:
+                raise ParameterError("output.formats", f, f"one of {FORMATS}")
+        if len(set(v)) != len(v):
+            raise ParameterError("output.formats", v, "a list without duplicates")
+        return v
+
+
+class RunConfig(_Model):
+    """A complete, validated run of the event-driven simulation.
+
+    Parameters
+    ----------
+    dim : {2, 3}
+        Spatial dimension D.
+    n : int
+        Number of particles N, ``>= 2``.
+    phi : float, optional
+        Packing fraction N v_D / L^D with v_D = pi/4 (D = 2) or pi/6 (D = 3);
+        ``0 < phi <= 0.6`` (D = 2) or ``<= 0.5`` (D = 3).  Exactly one of ``phi`` and
+        ``density``.
+    density : float, optional
+        Reduced number density n sigma^D, with the same limits expressed through phi.
+    model : {'dry', 'minimal', 'extended'}
+        ``dry``: hard spheres, no bridges; ``minimal``: hysteretic square well (Minimal
+        Capillary Model); ``extended``: the Extended model's force law as a staircase.
+    steps : int, optional
+        Staircase steps K >= 1; only for ``model = 'extended'`` (default
+        :data:`DEFAULT_STEPS`).
+    eloss : float
+        Bridge rupture energy E_loss >= 0 in the energy units of ``temperature``.  Required
+        for wet models; ignored (and stored as ``None``) for ``dry``.
+    rcrit : float
+        Rupture distance r_crit >= 1 in units of sigma.  Required for wet models; ignored
+        (stored as ``None``) for ``dry``.
+    temperature : float
+        Initial granular temperature T0 > 0 (and the thermostat's target).
+    restitution : float
+        Core coefficient of normal restitution e, ``0 < e <= 1`` (default 1).
+    thermostat : bool
+        Hold T fixed (default ``False``: free cooling).
+    warmup_collisions : int
+        Collisions run before measuring, ``>= 0`` (default 0).
+    collisions : int, optional
+        Collisions in the measured part, ``> 0``.  Exactly one of ``collisions`` and
+        ``time``.
+    time : float, optional
+        Duration of the measured part, ``> 0``, in the engine's time unit.
+    seed : int
+        Root seed, ``>= 0``.
+    output : OutputConfig
+        The ``[output]`` table.
+
+    Raises
+    ------
+    ConfigError
+        Naming the key, the value and the allowed range.
+    """
+
+    dim: int
+    n: int
+    phi: float | None = None
+    density: float | None = None
+    model: str
+    steps: int | None = None
+    eloss: float | None = None
+    rcrit: float | None = None
+    temperature: float
+    restitution: float = 1.0
+    thermostat: bool = False
+    warmup_collisions: int = 0
+    collisions: int | None = None
+    time: float | None = None
+    seed: int
+    output: OutputConfig = OutputConfig()
+
+    # ----------------------------------------------------------------- single fields
+    @field_validator("dim")
+    @classmethod
+    def _dim(cls, v):
+        if v not in (2, 3):
+            raise ParameterError("dim", v, "2 or 3")
+        return v
+
+    @field_validator("n")
+    @classmethod
+    def _n(cls, v):
+        if v < 2:
+            raise ParameterError("n", v, "an integer N >= 2")
+        return v
+
+    @field_validator("model")
+    @classmethod
+    def _model(cls, v):
+        if v not in MODELS:
+            raise ParameterError("model", v, f"one of {MODELS}")
+        return v
+
+    @field_validator("steps")
+    @classmethod
+    def _steps(cls, v):
+        if v is not None and v < 1:
+            raise ParameterError("steps", v, "an integer K >= 1")
+        return v
+
+    @field_validator("phi", "density", "temperature", "time")
+    @classmethod
+    def _positive(cls, v, info):
+        if v is None:
+            return v
+        if not (math.isfinite(v) and v > 0):
+            raise ParameterError(info.field_name, v, "a finite number > 0")
+        return float(v)
+
+    @field_validator("eloss")
+    @classmethod
+    def _eloss(cls, v):
+        if v is None:
+            return v
+        if not (math.isfinite(v) and v >= 0):
+            raise ParameterError("eloss", v, "a finite number >= 0 (energy units of "
+                                 "temperature)")
+        return float(v)
+
+    @field_validator("rcrit")
+    @classmethod
+    def _rcrit(cls, v):
+        if v is None:
+            return v
+        if not (math.isfinite(v) and v >= 1.0):
+            raise ParameterError("rcrit", v, "a finite r_crit >= 1 (units of sigma)")
+        return float(v)
+
+    @field_validator("restitution")
+    @classmethod
+    def _restitution(cls, v):
+        if not 0.0 < v <= 1.0:  # False for NaN
+            raise ParameterError("restitution", v, "0 < e <= 1: (0, 1]")
+        return float(v)
+
+    @field_validator("warmup_collisions")
+    @classmethod
+    def _warmup(cls, v):
+        if v < 0:
+            raise ParameterError("warmup_collisions", v, "an integer >= 0")
+        return v
+
+    @field_validator("collisions")
+    @classmethod
+    def _collisions(cls, v):
+        if v is not None and v <= 0:
+            raise ParameterError("collisions", v, "an integer > 0")
+        return v
+
+    @field_validator("seed")
+    @classmethod
+    def _seed(cls, v):
+        if v < 0:
+            raise ParameterError("seed", v, "an integer >= 0")
+        return v
+
+    # ----------------------------------------------------------------- cross-field
+    @model_validator(mode="after")
+    def _cross(self):
+        d = self.dim
+        if (self.phi is None) == (self.density is None):
+            raise ParameterError("phi/density", (self.phi, self.density),
+                                 "exactly one of phi (packing fraction) and density "
+                                 "(n sigma^D)")
+        vd = unit_volume(d)
+        if self.phi is not None and self.phi > MAX_PHI[d]:
+            raise ParameterError("phi", self.phi, f"(0, {MAX_PHI[d]:g}] for dim = {d}")
+        if self.density is not None and self.density * vd > MAX_PHI[d]:
+            raise ParameterError("density", self.density,
+                                 f"(0, {MAX_PHI[d] / vd:.6g}] for dim = {d} "
+                                 f"(packing fraction <= {MAX_PHI[d]:g})")
+        if (self.collisions is None) == (self.time is None):
+            raise ParameterError("collisions/time", (self.collisions, self.time),
+                                 "exactly one of collisions and time")
+        if self.model == "extended":
+            if self.steps is None:
+                object.__setattr__(self, "steps", DEFAULT_STEPS)
+        elif self.steps is not None:
+            raise ParameterError("steps", self.steps, "only for model = 'extended' "
+                                 "(leave it out for 'dry' and 'minimal')")
+        if self.model == "dry":
+            object.__setattr__(self, "eloss", None)
+            object.__setattr__(self, "rcrit", None)
+        else:
+            for key in ("eloss", "rcrit"):
+                if getattr(self, key) is None:
+                    raise ParameterError(key, _MISSING, f"required for model = '{self.model}'")
+        reach = max(1.0, self.rcrit or 1.0)
+        L = self.box_length
+        if not L > 2.0 * reach:
+            raise ParameterError("n", self.n,
+                                 f"large enough that the box edge L = {L:.6g} (from n and "
+                                 f"{'phi' if self.phi is not None else 'density'}) exceeds "
+                                 f"2 max(sigma, r_crit) = {2 * reach:g}")
+        return self
+
+    # ----------------------------------------------------------------- derived
+    @property
+    def packing_fraction(self) -> float:
+        """Packing fraction phi (from ``phi`` or ``density``)."""
+        return self.phi if self.phi is not None else self.density * unit_volume(self.dim)
+
+    @property
+    def number_density(self) -> float:
+        """Reduced number density n sigma^D (from ``phi`` or ``density``)."""
+        return self.density if self.density is not None else self.phi / unit_volume(self.dim)
+
+    @property
+    def box_length(self) -> float:
+        """Edge L of the cubic periodic box, in sigma: L^D = N / (n sigma^D)."""
+        return (self.n / self.number_density) ** (1.0 / self.dim)
+
+    # ----------------------------------------------------------------- serialisation
+    def normalized(self, include_output: bool = True) -> dict:
+        """The configuration as a plain dict: defaults filled in, ``None`` entries dropped.
+
+        Parameters
+        ----------
+        include_output : bool
+            Keep the ``output`` table (default ``True``).
+        """
+        d = self.model_dump(mode="python", exclude_none=True)
+        if not include_output:
+            d.pop("output", None)
+        return d
+
+    def config_hash(self, include_output: bool = False) -> str:
+        """Stable SHA-256 (hex) of the normalised configuration, for sweeps and checkpoints.
+
+        The hash covers the physics, the run length and the seed.  By default it leaves out
+        the ``[output]`` table, so the same run written to another directory (or with another
+        output cadence) keeps its hash.  Keys are sorted and floats written by ``repr``
+        (shortest round-trip form), so the hash does not depend on key order in the file or
+        on how a number was spelled (``1.0`` vs ``1``).
+
+        Parameters
+        ----------
+        include_output : bool
+            Include the ``[output]`` table.
+
+        Returns
+        -------
+        str
+            64 hexadecimal digits.
+        """
+        blob = json.dumps(self.normalized(include_output), sort_keys=True,
+                          separators=(",", ":"), allow_nan=False)
+        return hashlib.sha256(blob.encode("utf-8")).hexdigest()
+
+    def to_toml(self) -> str:
+        """The normalised configuration as TOML text that :func:`parse_config` reads back.
+
+        Returns
+        -------
+        str
+        """
+        d = self.normalized(include_output=True)
+        out = d.pop("output")
+        lines = [f"{k} = {_toml_value(v)}" for k, v in d.items()]
+        lines.append("")
+        lines.append("[output]")
+        lines += [f"{k} = {_toml_value(v)}" for k, v in out.items()]
+        return "\n".join(lines) + "\n"
+
+    @classmethod
+    def from_dict(cls, data: dict) -> RunConfig:
+        """Validate a mapping (as parsed from TOML).
+
+        Raises
+        ------
+        ConfigError
+        """
+        if not isinstance(data, dict):
+            raise ConfigError("config", data, "a table (mapping) of keys")
+        return cls.model_validate(data)
+
+
+def _toml_value(v) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, int):
+        return str(v)
+    if isinstance(v, float):
+        return repr(v)  # finite by validation; repr round-trips and is valid TOML
+    if isinstance(v, str):
+        return json.dumps(v)  # a TOML basic string: JSON escapes are a subset of TOML's
+    if isinstance(v, list | tuple):
+        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+    raise TypeError(f"cannot write {type(v).__name__} to TOML")
+
+
+def parse_config(text: str) -> RunConfig:
+    """Validate a configuration given as TOML text.
+
+    Parameters
+    ----------
+    text : str
+        TOML document.
+
+    Returns
+    -------
+    RunConfig
+
+    Raises
+    ------
+    ConfigError
+        Invalid TOML (named ``toml``) or any invalid key or value.
+    """
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError("toml", str(exc), "a valid TOML document") from None
+    return RunConfig.from_dict(data)
+
+
+def load_config(path: str | os.PathLike) -> RunConfig:
+    """Read and validate a TOML run configuration file.
+
+    Parameters
+    ----------
+    path : path-like
+        The ``.toml`` file.
+
+    Returns
+    -------
+    RunConfig
+
+    Raises
+    ------
+    ConfigError
+        As :func:`parse_config`; the message also names the file.
+    FileNotFoundError
+        If the file does not exist.
+    """
+    with open(path, "rb") as fh:
+        raw = fh.read()
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError:
+        raise ConfigError("toml", os.fspath(path), "a UTF-8 encoded TOML file") from None
+    try:
+        return parse_config(text)
+    except ConfigError as exc:
+        exc.args = (f"{exc.args[0]} [in {os.fspath(path)}]",)
+        raise
