@@ -1,0 +1,83 @@
+"""The main job, ``wetgas reproduce``: every figure, the paper check and the theory tables.
+
+``quick`` keeps everything a laptop does in about a minute; the full run uses finer
+tables.  All files are written atomically into one output directory with a manifest.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+import wetgas
+from wetgas.cli.output import dumps, table
+
+
+def write_text(path: Path, text: str) -> Path:
+    """Write ``text`` to ``path`` through a temporary file and an atomic rename."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
+    try:
+        with os.fdopen(fd, "w") as fh:
+            fh.write(text)
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+    return path
+
+
+def kse_table(dim: int, model: str, measure: str, eps, r_crits) -> str:
+    """CSV of A_D, B_D and P_bound on an (eps, r_crit) grid."""
+    from wetgas.theory.kse import kse_coefficients
+
+    lines = ["# wetgas " + wetgas.__version__ + f": KSE coefficients, D={dim}, model={model}, "
+             f"measure={measure}; h_KS/(N nu) = -A ln(n sigma^D) + B",
+             "eps,r_crit,A,B,P_bound"]
+    for rc in r_crits:
+        for e in eps:
+            res = kse_coefficients(dim, float(e), float(rc), model=model, measure=measure)
+            b = "" if res["B"] is None else f"{res['B']:.10g}"
+            lines.append(f"{e:.6g},{rc:.6g},{res['A']:.12g},{b},{res['P_bound']:.12g}")
+    return "\n".join(lines) + "\n"
+
+
+def reproduce(out, *, quick: bool = True, progress=None) -> list[Path]:
+    """Run the main job into ``out``; return the files written."""
+    from wetgas.figures import render
+    from wetgas.theory.paper_check import paper_check
+
+    say = progress or (lambda msg: None)
+    out = Path(out)
+    t0 = time.perf_counter()
+    written = render(out / "figures", progress=say)
+
+    say("paper check")
+    rows = paper_check()
+    written.append(write_text(out / "paper_check.json", dumps(rows) + "\n"))
+    written.append(write_text(out / "paper_check.txt",
+                              table(rows, ["quantity", "paper", "computed", "agrees", "note"])
+                              + "\n"))
+
+    n_eps = 9 if quick else 41
+    eps = np.concatenate([[0.0], np.logspace(-3, 1, n_eps - 1)])
+    r_crits = [1.0, 1.07, 1.5] if quick else [1.0, 1.05, 1.07, 1.1, 1.2, 1.5, 2.0]
+    for dim in (2, 3):
+        for model in ("minimal", "extended"):
+            for measure in ("paper", "flux"):
+                say(f"table D={dim} {model} {measure}")
+                name = f"kse_D{dim}_{model}_{measure}.csv"
+                written.append(write_text(out / "tables" / name,
+                                          kse_table(dim, model, measure, eps, r_crits)))
+
+    manifest = {"wetgas": wetgas.__version__, "quick": quick,
+                "wall_s": round(time.perf_counter() - t0, 2),
+                "files": [str(p.relative_to(out)) for p in written]}
+    written.append(write_text(out / "manifest.json", json.dumps(manifest, indent=2) + "\n"))
+    return written
