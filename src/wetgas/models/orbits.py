@@ -59,11 +59,14 @@ from wetgas.errors import ParameterError, check_range
 from wetgas.models.bridge import BridgeModel
 
 __all__ = [
+    "bound_orbit",
     "bridge_angle",
+    "critical_divergence",
     "dtheta_db",
     "dtheta_dw",
     "is_bound",
     "scattering_angle",
+    "theta_bound",
 ]
 
 _GOLDEN = 0.5 * (np.sqrt(5.0) - 1.0)
@@ -162,8 +165,9 @@ def _half(model, b2, iw2, r0, q0, sign, length, integrand, n=_NGL):
     b2e, iw2e = b2[..., None], iw2[..., None]
     q = q0[..., None] + x * sign * _qdiv(model, r, r0e, b2e, iw2e)
     q = np.maximum(q, 0.0)
-    vals = integrand(r, q, b2e, iw2e) * jac
-    out = np.sum(vals * t_wts, axis=-1) * tmax
+    with np.errstate(divide="ignore", invalid="ignore"):  # empty halves (length 0) only
+        vals = integrand(r, q, b2e, iw2e) * jac
+        out = np.sum(vals * t_wts, axis=-1) * tmax
     return np.where(length > 0.0, out, 0.0)
 
 
@@ -401,3 +405,236 @@ def dtheta_dw(model: BridgeModel, b, w):
         out = b * iw2 * np.sqrt(iw2) * (outer + inner)
     out = np.where(np.isinf(w), 0.0, out)
     return np.where(scat, out, np.nan).reshape(shape)
+
+
+# -- bound orbits --------------------------------------------------------------------------
+def _turning_point(model, b2, iw2, rm, ngrid=65, iters=62):
+    """Smallest root r_max > 1 of q on a bound orbit (q(r_m) < 0), by bracketed bisection."""
+    rc = model.r_crit
+    grid = np.linspace(1.0, rc, ngrid)
+    step = (rc - 1.0) / (ngrid - 1)
+    vals = _q(model, grid, b2[..., None], iw2[..., None])
+    vals[..., 0] = 1.0  # q(1) = 1 - b^2 >= 0: the orbit starts at the contact
+    neg = vals < 0.0
+    has = neg.any(axis=-1)
+    k = np.argmax(neg, axis=-1)
+    hi = np.where(has, np.minimum(grid[k], rm), rm)
+    j = np.clip(np.ceil((hi - 1.0) / step).astype(int) - 1, 0, ngrid - 1)
+    lo = np.minimum(grid[j], hi)
+    for _ in range(iters):
+        mid = 0.5 * (lo + hi)
+        pos = _q(model, mid, b2, iw2) >= 0.0
+        lo = np.where(pos, mid, lo)
+        hi = np.where(pos, hi, mid)
+    return 0.5 * (lo + hi)
+
+
+def _time_integrand(r, q, b2, iw2):
+    return 1.0 / np.sqrt(q)
+
+
+def _bound_flat(model, b, w, b2, iw2, n=_NGL):
+    rc = model.r_crit
+    scat, rm, qm = _scatters(model, b, b2, iw2)
+    bound = ~scat
+    rmax = np.full_like(b, np.nan)
+    phi = np.full_like(b, np.nan)
+    tarc = np.full_like(b, np.nan)
+    if model.zero_range:
+        rmax[bound], phi[bound], tarc[bound] = 1.0, 0.0, 0.0
+        return rmax, phi, tarc
+    if model.kind == "squarewell":  # free flight out to r_c and back (reflection at r_c)
+        bb, ww = b[bound], w[bound]
+        rmax[bound] = rc
+        phi[bound] = 2.0 * (np.arcsin(bb) - np.arcsin(bb / rc))
+        tarc[bound] = 2.0 * (np.sqrt(rc * rc - bb * bb) - np.sqrt(1.0 - bb * bb)) / ww
+        return rmax, phi, tarc
+    # grazing with the attraction stronger than the centrifugal force: stuck at contact
+    stuck = bound & (b2 >= 1.0) & (_dq(model, np.ones_like(b), b2, iw2) <= 0.0)
+    rmax[stuck], phi[stuck], tarc[stuck] = 1.0, 0.0, 0.0
+    s = bound & ~stuck
+    if np.any(s):
+        bs2, iws2 = b2[s], iw2[s]
+        rmx = _turning_point(model, bs2, iws2, rm[s])
+        q1 = 1.0 - bs2
+        half = 0.5 * (rmx - 1.0)
+        one = np.ones_like(rmx)
+        zero = np.zeros_like(rmx)
+        ang = (_half(model, bs2, iws2, one, q1, 1.0, half, _ang_integrand, n)
+               + _half(model, bs2, iws2, rmx, zero, -1.0, half, _ang_integrand, n))
+        tim = (_half(model, bs2, iws2, one, q1, 1.0, half, _time_integrand, n)
+               + _half(model, bs2, iws2, rmx, zero, -1.0, half, _time_integrand, n))
+        rmax[s], phi[s], tarc[s] = rmx, 2.0 * ang, 2.0 * tim * np.sqrt(iws2)
+    return rmax, phi, tarc
+
+
+def bound_orbit(model: BridgeModel, b, w):
+    """Turning point, arc angle and arc time of a bound orbit.
+
+    Parameters
+    ----------
+    model : BridgeModel
+    b : array_like
+        Impact parameter in sigma, 0 <= b <= 1.
+    w : array_like
+        Relative speed v / v_loss, w > 0; broadcast against ``b``.
+
+    Returns
+    -------
+    r_max : ndarray
+        Turning point in sigma: the smallest root > 1 of w^2 - 1 + g(r) - b^2 w^2 / r^2
+        (r_max < r_crit); r_crit for the square well, whose bound orbits reflect there.
+    phi_arc : ndarray
+        Polar angle swept between two contacts, 2 int_1^{r_max} dphi, radians.
+    t_arc : ndarray
+        Time between two contacts, 2 int_1^{r_max} dr / r_dot, in sigma / v_loss.
+
+    All three are NaN where (b, w) scatters.  Zero range (r_c = 1), and a grazing pair
+    (b = 1) whose attraction at contact exceeds the centrifugal force, stay in contact:
+    r_max = 1, phi_arc = t_arc = 0 (the pair rolls with angular velocity b w).
+    """
+    if not isinstance(model, BridgeModel):
+        raise ParameterError("model", model, "a wetgas.models.bridge.BridgeModel")
+    check_range("w", w, 0.0, lo_open=True, allow_inf=True)
+    shape, b, w, b2, iw2 = _inputs(model, b, w)
+    out = _bound_flat(model, b, w, b2, iw2)
+    return tuple(x.reshape(shape) for x in out)
+
+
+def critical_divergence(model: BridgeModel, b):
+    """Asymptotic law of phi_arc and t_arc at the critical line, approached from the bound side.
+
+    Where the critical orbit is tangent to the asymptotic energy at an interior point r*
+    (an unstable circular orbit: Q(r*) = Q'(r*) = 0, Q''(r*) > 0; Extended model), the
+    radial motion near r* is delta r'' = lambda^2 delta r with lambda = sqrt(Q''(r*) / 2)
+    (times in sigma / v_loss), so that
+
+        t_arc   = kappa_t   ln(1 / Delta) + O(1),   kappa_t = 1 / lambda,
+        phi_arc = kappa_phi ln(1 / Delta) + O(1),   kappa_phi = b w_c / (r*^2 lambda),
+
+    for any measure Delta of the distance to the critical line that is linear in it (e.g.
+    w_crit(b) - w or b - b_crit(w)): the orbit spirals along the circular orbit r*.  Where
+    the tangency is the rupture point itself (Minimal model; dQ/dr < 0 there) both stay
+    finite: kappa_t = kappa_phi = 0.
+
+    Parameters
+    ----------
+    model : BridgeModel
+        A continuous model ('minimal', 'extended', 'custom' with r_crit > 1).
+    b : array_like
+        Impact parameter in sigma, 0 < b <= 1.
+
+    Returns
+    -------
+    r_star, w_c, kappa_t, kappa_phi : ndarray
+        Tangency radius (sigma), critical speed (v_loss), and the two coefficients
+        (sigma / v_loss and radians per e-fold of Delta).
+    """
+    from wetgas.models.critical import v_crit
+
+    if not isinstance(model, BridgeModel):
+        raise ParameterError("model", model, "a wetgas.models.bridge.BridgeModel")
+    if model.zero_range or model.kind == "squarewell":
+        raise ParameterError("model", model.kind, "a continuous model with r_crit > 1")
+    check_range("b", b, 0.0, 1.0, lo_open=True)
+    b = np.atleast_1d(np.asarray(b, dtype=float))
+    wc = np.atleast_1d(v_crit(model, b, method="numeric"))
+    b2, iw2 = b * b, 1.0 / (wc * wc)
+    rm, _ = _q_min(model, b2, iw2)
+    interior = rm < model.r_crit * (1.0 - 1e-9)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        lam = np.sqrt(0.5 * wc * wc * _d2q(model, rm, b2, iw2))
+        kt = np.where(interior, 1.0 / lam, 0.0)
+    kphi = b * wc / rm**2 * kt
+    return rm, wc, kt, kphi
+
+
+def _partial_out(model, b2, iw2, rmx, r, n=_NGL):
+    """(time, angle) swept from the contact out to r <= r_max on a bound orbit (reduced q)."""
+    q1 = 1.0 - b2
+    one = np.ones_like(r)
+    zero = np.zeros_like(r)
+    mid = 0.5 * (1.0 + rmx)
+    first = r <= mid
+
+    def pair(anchor, q0, sign, length):
+        return (_half(model, b2, iw2, anchor, q0, sign, length, _time_integrand, n),
+                _half(model, b2, iw2, anchor, q0, sign, length, _ang_integrand, n))
+
+    t_a, p_a = pair(one, q1, 1.0, np.where(first, r - 1.0, mid - 1.0))
+    t_b, p_b = pair(rmx, zero, -1.0, np.where(first, 0.0, rmx - mid))
+    t_c, p_c = pair(rmx, zero, -1.0, np.where(first, 0.0, rmx - r))
+    return (t_a + t_b - t_c) * np.sqrt(iw2), p_a + p_b - p_c
+
+
+def _swept(model, b, w, b2, iw2, t3, iters=55):
+    """Polar angle swept after the first contact, time t3 (bound orbit), and r, r_dot then."""
+    rmx, phi_arc, t_arc = _bound_flat(model, b, w, b2, iw2)
+    rolling = t_arc == 0.0
+    with np.errstate(invalid="ignore", divide="ignore"):
+        k = np.where(rolling, 0.0, np.floor(t3 / t_arc))
+        tau = np.where(rolling, 0.0, t3 - k * t_arc)
+    back = tau > 0.5 * t_arc
+    tau_out = np.where(back, t_arc - tau, tau)
+    if model.kind == "squarewell":  # straight line at distance b from the contact outward
+        s = np.sqrt(1.0 - b2) + w * tau_out
+        r = np.hypot(s, b)
+        part = np.arctan2(s, b) - np.arctan2(np.sqrt(1.0 - b2), b)
+    else:
+        lo, hi = np.ones_like(b), np.where(rolling, 1.0, rmx)
+        for _ in range(iters):
+            mid = 0.5 * (lo + hi)
+            tm, _ = _partial_out(model, b2, iw2, rmx, mid)
+            early = tm < tau_out
+            lo = np.where(early, mid, lo)
+            hi = np.where(early, hi, mid)
+        r = 0.5 * (lo + hi)
+        _, part = _partial_out(model, b2, iw2, rmx, r)
+    part = np.where(back, phi_arc - part, part)
+    swept = np.where(rolling, b * w * t3, k * phi_arc + part)
+    rdot = w * np.sqrt(np.maximum(_q(model, r, b2, iw2), 0.0)) * np.where(back, -1.0, 1.0)
+    rdot = np.where(rolling, 0.0, rdot)
+    return swept, np.where(rolling, 1.0, r), rdot, phi_arc, t_arc
+
+
+def theta_bound(model: BridgeModel, b, w, t3, *, direction: str = "tangent"):
+    """The paper's bound-state angle theta_bound(t3) for a pair bound at its first contact.
+
+    theta_bound = pi/2 - arcsin b - Delta phi(t3), with Delta phi(t3) the polar angle swept
+    since the first contact:  Delta phi = t3 phi_arc / t_arc + phi_osc(t3), phi_osc periodic
+    with period t_arc (zero at each contact).  This is the direction of the azimuthal unit
+    vector (the paper's formula, which at t3 = 0 gives pi/2 - arcsin b); ``direction=
+    'velocity'`` returns the direction of the relative velocity instead, which differs by
+    the bounded angle atan2(r_dot, b w / r) (pi/2 - arcsin b at the contact, where the
+    velocity leaves at the dry angle pi - 2 arcsin b).
+
+    Parameters
+    ----------
+    model : BridgeModel
+    b : array_like
+        Impact parameter in sigma, 0 <= b <= 1.
+    w : array_like
+        Relative speed v / v_loss, w > 0, with (b, w) bound.
+    t3 : array_like
+        Time since the first contact, t3 >= 0, in sigma / v_loss.
+    direction : {'tangent', 'velocity'}
+
+    Returns
+    -------
+    ndarray
+        The angle in radians (not reduced mod 2 pi; it decreases without bound); NaN where
+        (b, w) scatters.
+    """
+    if direction not in ("tangent", "velocity"):
+        raise ParameterError("direction", direction, "'tangent' or 'velocity'")
+    check_range("w", w, 0.0, lo_open=True, allow_inf=True)
+    check_range("t3", t3, 0.0)
+    shape = np.broadcast_shapes(np.shape(b), np.shape(w), np.shape(t3))
+    b, w, t3 = (np.broadcast_to(np.asarray(x, dtype=float), shape) for x in (b, w, t3))
+    _, bf, wf, b2, iw2 = _inputs(model, b, w)
+    t3f = t3.ravel()
+    swept, r, rdot, _, _ = _swept(model, bf, wf, b2, iw2, t3f)
+    theta = 0.5 * np.pi - np.arcsin(bf) - swept
+    if direction == "velocity":
+        theta = theta + np.arctan2(rdot, bf * wf / r)
+    return theta.reshape(shape)
