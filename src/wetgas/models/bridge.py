@@ -153,7 +153,9 @@ def _tabulate(force, r_crit, n=4097):
     f = np.asarray(force(r - 1.0), dtype=float) * np.ones_like(r)
     if not np.all(np.isfinite(f)) or np.any(f < 0):
         raise ParameterError("force", force, "finite and attractive (f(s) >= 0) on [0, s_crit]")
-    work_from_r = -integrate.cumulative_simpson(f[::-1], x=r[::-1], initial=0.0)[::-1]
+    # work from r out to r_crit: integrate in x = r_crit - r, which increases (scipy needs it)
+    x = (r_crit - r)[::-1]
+    work_from_r = integrate.cumulative_simpson(f[::-1], x=x, initial=0.0)[::-1]
     total = work_from_r[0]
     if total <= 0:
         raise ParameterError("force", force, "a law that does positive work over the bridge")
