@@ -22,9 +22,9 @@ damage to the archive structure as well), or was written for another configurati
 from __future__ import annotations
 
 import hashlib
+import io
 import json
 import os
-import zipfile
 
 import numpy as np
 
@@ -115,6 +115,10 @@ def _encode(kind: str, entries: dict) -> tuple[dict, dict]:
         elif isinstance(v, np.generic):
             members[f"a.{key}"] = np.asarray(v)
             types[key] = "npscalar"
+        elif isinstance(v, int) and not isinstance(v, bool) and not (
+                -(2**63) <= v < 2**63):
+            members[f"s.{key}"] = np.frombuffer(str(v).encode("ascii"), dtype=np.uint8)
+            types[key] = "bigint"
         elif isinstance(v, bool | int | float):
             members[f"a.{key}"] = np.asarray(v)
             types[key] = type(v).__name__
@@ -191,13 +195,13 @@ def write_checkpoint(path, state, *, config_hash: str | None = None, config=None
 def _load_verified(path) -> tuple[dict, dict, str]:
     """(meta, members, checksum) of a verified checkpoint; else CheckpointCorruptError."""
     path = os.fspath(path)
-    if not os.path.exists(path):
-        raise FileNotFoundError(path)
+    with open(path, "rb") as fh:  # FileNotFoundError propagates as such
+        raw = fh.read()
     try:
-        with np.load(path, allow_pickle=False) as z:
+        with np.load(io.BytesIO(raw), allow_pickle=False) as z:
             members = {name: z[name] for name in z.files}
-    except (zipfile.BadZipFile, OSError, ValueError, EOFError, KeyError,
-            UnicodeDecodeError) as exc:
+    except Exception as exc:  # any failure to parse the archive means a damaged file
+        # (zipfile raises BadZipFile, NotImplementedError, RuntimeError, EOFError, ...)
         raise CheckpointCorruptError(path, f"unreadable ({type(exc).__name__}: {exc})") \
             from None
     if "meta" not in members or "sha256" not in members:
@@ -224,7 +228,7 @@ def _load_verified(path) -> tuple[dict, dict, str]:
 def _decode(path, meta: dict, members: dict) -> dict:
     out = {}
     for key, t in meta["types"].items():
-        if t in ("str", "json"):
+        if t in ("str", "json", "bigint"):
             m = members.get(f"s.{key}")
         else:
             m = members.get(f"a.{key}")
@@ -234,6 +238,8 @@ def _decode(path, meta: dict, members: dict) -> dict:
             out[key] = m.tobytes().decode("utf-8")
         elif t == "json":
             out[key] = json.loads(m.tobytes().decode("utf-8"))
+        elif t == "bigint":
+            out[key] = int(m.tobytes().decode("ascii"))
         elif t == "ndarray":
             out[key] = m
         elif t == "npscalar":
