@@ -33,7 +33,6 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy import integrate
 
 from wetgas.errors import ParameterError, check_range
 
@@ -92,8 +91,7 @@ class BridgeModel:
             return x * x
         if self.kind == "squarewell":
             return np.where(r < rc, 1.0, 0.0)
-        grid, gvals, _ = self._table
-        return np.interp(r, grid, gvals)
+        return _tail_work(np.clip(r, 1.0, rc), *self._table)
 
     def force_reduced(self, r):
         """Attractive radial force f(r) in units of E_loss / sigma (so int_1^r_c f dr = 1).
@@ -148,15 +146,28 @@ def model_from_name(name: str, r_crit: float) -> BridgeModel:
 
 
 def _tabulate(force, r_crit, n=4097):
-    """Tabulate f and g on a fine grid (cumulative Simpson-accurate work integral)."""
+    """Tabulate f on a fine grid; g is the exact tail work of its piecewise-linear interpolant.
+
+    force_reduced interpolates f linearly between the nodes, so g must be the integral of
+    that interpolant (trapezoidal at the nodes, quadratic in between, see _tail_work):
+    then -dg/dr = f exactly and the bridged motion conserves energy to rounding.
+    """
     r = np.linspace(1.0, r_crit, n)
     f = np.asarray(force(r - 1.0), dtype=float) * np.ones_like(r)
     if not np.all(np.isfinite(f)) or np.any(f < 0):
         raise ParameterError("force", force, "finite and attractive (f(s) >= 0) on [0, s_crit]")
-    # work from r out to r_crit: integrate in x = r_crit - r, which increases (scipy needs it)
-    x = (r_crit - r)[::-1]
-    work_from_r = integrate.cumulative_simpson(f[::-1], x=x, initial=0.0)[::-1]
+    cell = 0.5 * (f[1:] + f[:-1]) * np.diff(r)
+    work_from_r = np.concatenate([np.cumsum(cell[::-1])[::-1], [0.0]])
     total = work_from_r[0]
     if total <= 0:
         raise ParameterError("force", force, "a law that does positive work over the bridge")
     return r, work_from_r / total, f / total
+
+
+def _tail_work(r, grid, gvals, fvals):
+    """g(r) = int_r^{r_crit} f for f linear between the nodes (exact for the interpolant)."""
+    h = (grid[-1] - grid[0]) / (grid.size - 1)
+    k = np.clip(((r - grid[0]) / h).astype(int), 0, grid.size - 2)
+    x = r - grid[k]
+    slope = (fvals[k + 1] - fvals[k]) / (grid[k + 1] - grid[k])
+    return gvals[k] - (fvals[k] * x + 0.5 * slope * x * x)
