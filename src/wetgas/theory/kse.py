@@ -1,0 +1,530 @@
+"""The Kolmogorov-Sinai entropy of the dilute wet gas: coefficients A_D and B_D.
+
+h_KS / (N nu) = -A_D ln(n sigma^D) + B_D + O(n sigma^D)     (the paper's Eq. Expansion)
+
+Notation: eps = E_loss / T, gamma = r_crit / sigma, reduced relative speed
+u = v sqrt(m / 4T) (u^2 = E_rel / T) and w = v / v_loss, so w^2 = u^2 / eps.
+
+Leading coefficient (Eq. GeneralResult)
+---------------------------------------
+A_D = (D-1)/2 + P_bound / 2, with
+
+    P_bound = <1>_{v < v_crit(b)} = int_0^1 db (D-1) b^(D-2) P(U < sqrt(eps) w_crit(b)).
+
+For Maxwell velocities the inner probability is a regularised lower incomplete gamma
+function, P(D/2, eps w_crit^2) ('paper' measure) or P((D+1)/2, eps w_crit^2) ('flux').
+w_crit(b) comes from :func:`wetgas.models.critical.v_crit` (closed form for the Minimal
+model and the square well, numerical maximisation for the others).  In D = 2 ('paper')
+this is the paper's A_2 = 1 - (1/2) int_0^1 exp(-eps f(x)) dx, f = w_crit^2.
+
+The b integral uses composite Gauss-Legendre on geometrically graded panels towards
+b = 1 (panel k covers [1 - 2^-k, 1 - 2^-(k+1)]): for gamma -> 1, w_crit diverges at b = 1
+and the integrand has a boundary layer of width ~eps there; the grading resolves it on
+every scale, giving A_D to ~1e-12 (tested against ``scipy.integrate.quad``).
+
+Constant part (Eq. BCoeffForm, with the lead's c_eps)
+----------------------------------------------------
+B_D = (1/2) [ -C_D + (D-1) <ln x_i/l> - C~_D P_bound + <ln(v_i/V_i)>_bound
+              + <ln(sigma |dtheta/db|)>_scatt
+              + (D-2) ( c_eps <ln eps_v>_scatt + <ln |sin theta|> ) ],
+
+C_D  = (D-1)/2 ln 2 + (D-1)^2/2 ln pi - (D-2)/(D-1) - (D-1) ln Gamma((D+1)/2),
+C~_D = (D-1) ln(5/4) + ln(3)/2 + (D-1)/2 ln pi - ln Gamma((D+1)/2).
+
+C_D collects (D-1) ln(l/sigma) - (D-2) <ln b/sigma> = -(D-1) ln(n sigma^D) - C_D; the
+paper's Eq. (LT1) writes "-ln n sigma^D - C_D", which misses the factor (D-1) on the log
+for D != 2 (its A_D, Eq. GeneralResult, has it right).  C~_D is ln(l'/sigma) + ln(n sigma^D)
+with the paper's l' = (4/5)^(D-1) sqrt(2/3) l.
+
+eps_v = sqrt(1 - v_loss^2 / v^2) is the *velocity* ratio of Eq. (ResKoeff).  The exact
+transverse factor of det M' is eps_v^(D-2), i.e. (D-2) * 1 * <ln eps_v>: ``c_eps = 1``
+(default).  The paper's c_eps = 1/2 is right if its eps is read as the energy ratio
+E_f/E_i = eps_v^2 (its verbal definition); with the formula of Eq. (ResKoeff) it counts
+the factor half.  ``c_eps`` is selectable.
+
+For bound pairs the accumulated angle is uniform, <ln|sin theta|> = -ln 2 there; for
+scattering pairs theta = theta_scatt(b, w) from :mod:`wetgas.models.orbits`.  Dry limit
+(eps = 0): <ln sigma |theta_b|>_scatt = 1 exactly, and B_2 = -0.5279 (paper: -0.52(8)).
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.polynomial.legendre import leggauss
+from scipy.special import gammaln
+
+from wetgas.errors import ParameterError, check_dimension, check_range
+from wetgas.models.bridge import BridgeModel, model_from_name
+from wetgas.models.critical import v_crit
+from wetgas.theory.pair import check_measure, free_distance_stats
+from wetgas.theory.velocity import VelocityLaw, VelocitySamples, resolve_velocity
+
+C_EPS_DERIVED = 1.0
+C_EPS_PAPER = 0.5
+
+
+# -- constants ---------------------------------------------------------------------------
+def c_constant(dim: int) -> float:
+    """C_D = (D-1)/2 ln 2 + (D-1)^2/2 ln pi - (D-2)/(D-1) - (D-1) ln Gamma((D+1)/2).
+
+    -(D-1) ln(n sigma^D) - C_D = (D-1) ln(l / sigma) - (D-2) <ln b / sigma>.
+    C_2 = (3/2) ln 2.
+    """
+    D = check_dimension(dim)
+    return ((D - 1) / 2 * math.log(2) + (D - 1) ** 2 / 2 * math.log(math.pi)
+            - (D - 2) / (D - 1) - (D - 1) * gammaln((D + 1) / 2))
+
+
+def c_tilde_constant(dim: int) -> float:
+    """C~_D = (D-1) ln(5/4) + ln(3)/2 + (D-1)/2 ln pi - ln Gamma((D+1)/2) = -ln(n l').
+
+    l' = (4/5)^(D-1) sqrt(2/3) l is the paper's bound-pair mean free path.
+    """
+    D = check_dimension(dim)
+    return ((D - 1) * math.log(1.25) + math.log(3) / 2 + (D - 1) / 2 * math.log(math.pi)
+            - gammaln((D + 1) / 2))
+
+
+# -- quadrature rules in b ----------------------------------------------------------------
+@functools.lru_cache(maxsize=32)
+def _b_rule_graded(D: int, n_first: int = 24, n_panel: int = 10, n_panels: int = 48):
+    """Nodes b and weights (D-1) b^(D-2) db, panels graded geometrically towards b = 1."""
+    edges = np.concatenate([[0.0], 1.0 - 0.5 ** np.arange(1, n_panels + 2)])
+    xs, ws = [], []
+    for k, (lo, hi) in enumerate(zip(edges[:-1], edges[1:], strict=True)):
+        x, w = leggauss(n_first if k == 0 else n_panel)
+        xs.append((x + 1) * (hi - lo) / 2 + lo)
+        ws.append(w * (hi - lo) / 2)
+    b, w = np.concatenate(xs), np.concatenate(ws)
+    w = w * (D - 1) * b ** (D - 2)
+    b.setflags(write=False)
+    w.setflags(write=False)
+    return b, w
+
+
+@functools.lru_cache(maxsize=32)
+def _b_rule_coarse(D: int, n_per_panel: int = 4, n_panels: int = 6, n_zero: int = 2):
+    """Coarser rule for B_D: panels graded by 4 towards b = 0 (ln|sin theta| ~ ln b there)
+    and towards b = 1 (ln|theta_b| ~ -ln(1 - b^2)/2): [.., 1/16, 1/4, 3/4, 15/16, .., 1]."""
+    left = 0.25 ** np.arange(n_zero, 0, -1)
+    right = 1.0 - 0.25 ** np.arange(1, n_panels)
+    edges = np.concatenate([[0.0], left, right, [1.0]])
+    x, w0 = leggauss(n_per_panel)
+    lo, hi = edges[:-1, None], edges[1:, None]
+    b = ((x + 1) * (hi - lo) / 2 + lo).ravel()
+    w = (w0 * (hi - lo) / 2).ravel() * (D - 1) * b ** (D - 2)
+    b.setflags(write=False)
+    w.setflags(write=False)
+    return b, w
+
+
+@dataclass(frozen=True)
+class BQuadrature:
+    """Quadrature of the B_D averages (the cost is the number of orbit evaluations).
+
+    Attributes
+    ----------
+    b_nodes, b_panels : int
+        Gauss-Legendre nodes per panel and panels of the b rule ([0, 3/4], then graded by
+        factors of 4 towards b = 1).
+    tau_nodes : int
+        Nodes per panel of the tau = (w_crit / w)^2 rule.
+    tau_log_width : float
+        Width in ln(tau) of the panels on [tau_min, 1/2].
+    tau_graded : int
+        Panels graded by halves towards tau = 1 (the critical line).
+    b_zero : int
+        Panels graded by 4 towards b = 0.
+    tau_floor : float
+        Smallest tau tabulated.  The dry values F(b, 0) are subtracted before the tau
+        quadrature (F - F_dry = O(tau)), so the rest below the floor is O(tau_floor).
+    """
+
+    b_nodes: int = 4
+    b_panels: int = 5
+    b_zero: int = 2
+    tau_nodes: int = 3
+    tau_log_width: float = 3.0
+    tau_graded: int = 5
+    tau_floor: float = 1e-5
+
+
+FAST = BQuadrature()
+ACCURATE = BQuadrature(b_nodes=8, b_panels=12, b_zero=6, tau_nodes=8, tau_log_width=1.0,
+                       tau_graded=14, tau_floor=1e-12)
+
+
+# -- input handling -----------------------------------------------------------------------
+def _model_builder(model, r_crit):
+    """Return a function r_crit -> BridgeModel, validating the model argument."""
+    if isinstance(model, BridgeModel):
+        rc = np.asarray(r_crit, dtype=float)
+        if not np.all(rc == model.r_crit):
+            raise ParameterError("r_crit", r_crit, f"equal to model.r_crit = {model.r_crit}")
+        return lambda _rc: model
+    if not isinstance(model, str):
+        raise ParameterError("model", model, "a model name or a BridgeModel")
+    model_from_name(model, 1.5)  # validates the name
+    return lambda rc: model_from_name(model, float(rc))
+
+
+def _w_crit(model: BridgeModel, b):
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.asarray(v_crit(model, b), dtype=float)
+
+
+def _u_crit(eps, wc):
+    """u_c = sqrt(eps) w_crit, shape eps.shape + wc.shape; 0 in the dry limit eps = 0."""
+    se = np.sqrt(eps)[..., None]
+    with np.errstate(invalid="ignore"):
+        uc = se * wc
+    return np.where(se == 0.0, 0.0, uc)
+
+
+def _validate(dim, eps, r_crit, measure):
+    D = check_dimension(dim)
+    check_measure(measure)
+    check_range("eps", eps, 0.0)
+    check_range("r_crit", r_crit, 1.0)
+    return D
+
+
+# -- leading coefficient --------------------------------------------------------------------
+def bound_probability(dim: int, eps, r_crit, model="minimal", measure: str = "paper",
+                      velocity=None):
+    """P_bound = <1>_{v < v_crit(b)}, vectorised over (broadcast) eps and r_crit.
+
+    Parameters
+    ----------
+    dim : int
+        Dimension D >= 2.
+    eps : array_like
+        E_loss / T >= 0.
+    r_crit : array_like
+        Rupture distance in sigma, >= 1.
+    model : str or BridgeModel
+        'minimal', 'extended', 'squarewell', or a BridgeModel (then r_crit must match).
+    measure : {'paper', 'flux'}
+        Pair measure (see :mod:`wetgas.theory.pair`).
+    velocity : None, VelocityLaw or (N, D) array
+        Velocity distribution (default Maxwell), see :mod:`wetgas.theory.velocity`.
+
+    Returns
+    -------
+    P_bound : ndarray or float
+        Probability that a colliding pair binds (dimensionless).
+    """
+    D = _validate(dim, eps, r_crit, measure)
+    law = resolve_velocity(velocity, D, measure)
+    build = _model_builder(model, r_crit)
+    e, rc = np.broadcast_arrays(np.asarray(eps, dtype=float), np.asarray(r_crit, dtype=float))
+    out = np.empty(e.shape)
+    b, wb = _b_rule_graded(D)
+    for r in np.unique(rc):
+        sel = rc == r
+        wc = _w_crit(build(r), b)
+        out[sel] = _p_bound_kernel(law, e[sel], wc, wb)
+    return out if out.ndim else float(out)
+
+
+def _p_bound_kernel(law: VelocityLaw, eps, wc, wb):
+    return np.sum(law.cdf(_u_crit(eps, wc)) * wb, axis=-1)
+
+
+def leading_coefficient(dim: int, eps, r_crit, model="minimal", measure: str = "paper",
+                        velocity=None):
+    """A_D = (D-1)/2 + P_bound/2 (Eq. GeneralResult), vectorised over eps and r_crit.
+
+    Same parameters as :func:`bound_probability`; accuracy ~1e-12 absolute for the
+    Minimal model and the square well with Maxwell velocities.
+
+    Returns
+    -------
+    A : ndarray or float
+        Coefficient of -ln(n sigma^D) in h_KS / (N nu).
+    """
+    D = check_dimension(dim)
+    return (D - 1) / 2 + 0.5 * bound_probability(D, eps, r_crit, model, measure, velocity)
+
+
+def a2_closed_form(eps, r_crit, model="minimal"):
+    """The paper's D = 2 form A_2 = 1 - (1/2) int_0^1 exp(-eps w_crit(x)^2) dx ('paper').
+
+    Evaluated here with the same graded Gauss-Legendre rule as the general-D code; the
+    tests check it against ``scipy.integrate.quad``.
+    """
+    check_range("eps", eps, 0.0)
+    check_range("r_crit", r_crit, 1.0)
+    build = _model_builder(model, r_crit)
+    e, rc = np.broadcast_arrays(np.asarray(eps, dtype=float), np.asarray(r_crit, dtype=float))
+    b, wb = _b_rule_graded(2)
+    out = np.empty(e.shape)
+    for r in np.unique(rc):
+        sel = rc == r
+        f = _w_crit(build(r), b) ** 2
+        with np.errstate(invalid="ignore"):
+            out[sel] = 1.0 - 0.5 * np.sum(np.exp(-e[sel][..., None] * f) * wb, axis=-1)
+    return out if out.ndim else float(out)
+
+
+# -- constant part --------------------------------------------------------------------------
+@dataclass(frozen=True)
+class KSECoefficients:
+    """Result of :func:`kse_coefficients` (arrays broadcast over eps and r_crit).
+
+    Attributes
+    ----------
+    dim, measure, model, c_eps
+        The inputs that name the theory.
+    A : ndarray
+        Leading coefficient A_D.
+    B : ndarray or None
+        Constant part B_D (None if ``include_b`` was False).
+    P_bound : ndarray
+        <1>_{v < v_crit}.
+    C_D, C_tilde_D : float
+    terms : dict of ndarray
+        The pieces of B_D: ``log_x`` = <ln x_i/l>, ``log_v_over_V_bound``,
+        ``log_dtheta_db_scatt``, ``log_eps_scatt`` (<ln eps_v>, eps_v the velocity ratio),
+        ``log_sin_scatt`` and ``log_sin`` (all pairs, bound ones contributing -ln 2).
+    """
+
+    dim: int
+    measure: str
+    model: str
+    c_eps: float
+    A: np.ndarray
+    B: np.ndarray | None
+    P_bound: np.ndarray
+    C_D: float
+    C_tilde_D: float
+    terms: dict
+
+
+def _orbits():
+    try:
+        from wetgas.models import orbits
+    except ImportError as exc:  # pragma: no cover - only while the module is missing
+        raise ParameterError("include_b", True,
+                             "False until wetgas.models.orbits is available") from exc
+    return orbits
+
+
+def _observables(orbits, model, b, w):
+    """[ln|sigma theta_b|, ln|sin theta|, ln eps_v] at scattering (b, w), stacked first.
+
+    A node exactly on a zero of sin(theta) (log singularity) carries zero weight.
+    """
+    th = orbits.scattering_angle(model, b, w)
+    db = orbits.dtheta_db(model, b, w)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        vals = np.stack([np.log(np.abs(db)), np.log(np.abs(np.sin(th))),
+                         np.where(np.isinf(w), 0.0, 0.5 * np.log1p(-1.0 / (w * w)))])
+    return np.where(np.isfinite(vals), vals, 0.0)
+
+
+def _scatt_direct(orbits, model, b, eps):
+    """func(u) for VelocityLaw.expect_above: the observables at w = u / sqrt(eps)."""
+    se = np.sqrt(eps)
+
+    def func(u):
+        with np.errstate(divide="ignore", invalid="ignore"):
+            w = np.where(se[:, None, None] > 0, u / se[:, None, None], np.inf)
+        bb = np.broadcast_to(b[None, :, None], w.shape).ravel()
+        ww = w.ravel()
+        ok = ww > _w_crit_cache(model, bb)
+        vals = np.zeros((3, ww.size))
+        if np.any(ok):
+            vals[:, ok] = _observables(orbits, model, bb[ok], ww[ok])
+        return vals.reshape((3,) + w.shape)
+
+    return func
+
+
+def _w_crit_cache(model, b):
+    return _w_crit(model, b)
+
+
+@functools.lru_cache(maxsize=8)
+def _tau_rule(log_tau_min: float, n_node: int, log_width: float, n_graded: int):
+    """Nodes/weights in tau = (w_crit / w)^2 on [exp(log_tau_min), 1].
+
+    Log-spaced Gauss-Legendre panels on [tau_min, 1/2] (the weight is a smooth bump in
+    ln tau), then panels graded geometrically towards tau = 1, where ln|theta_b| has its
+    integrable -ln(1 - tau)/2 singularity on the critical line.
+    """
+    x, w = leggauss(n_node)
+    hi = math.log(0.5)
+    npan = max(1, math.ceil((hi - log_tau_min) / log_width))
+    edges = np.linspace(log_tau_min, hi, npan + 1)
+    lo_, hi_ = edges[:-1, None], edges[1:, None]
+    s = ((x + 1) * (hi_ - lo_) / 2 + lo_).ravel()
+    ws = (w * (hi_ - lo_) / 2).ravel()
+    taus, wts = [np.exp(s)], [ws * np.exp(s)]
+    g = 1.0 - 0.5 ** np.arange(1, n_graded + 2)
+    g[-1] = 1.0
+    lo_, hi_ = g[:-1, None], g[1:, None]
+    taus.append(((x + 1) * (hi_ - lo_) / 2 + lo_).ravel())
+    wts.append((w * (hi_ - lo_) / 2).ravel())
+    tau, wt = np.concatenate(taus), np.concatenate(wts)
+    tau.setflags(write=False)
+    wt.setflags(write=False)
+    return tau, wt
+
+
+def _scatt_tabulated(orbits, model, law, b, wc, uc, eps, q: BQuadrature):
+    """E[obs; scattering] for each (eps, b): one orbit table per model, reused for all eps.
+
+    With tau = (w_crit(b) / w)^2 = (u_c / u)^2 the scattering region is tau in (0, 1) and
+    the observables F(b, tau) do not depend on eps; the eps dependence sits in the weight
+    pdf(u_c / sqrt(tau)) u_c / (2 tau^(3/2)).  Below tau_min = (u_c / u_max)^2 the weight
+    vanishes; eps = 0 (all pairs scatter, w = inf) uses the dry observables.
+    """
+    ne, nb = uc.shape
+    out = np.zeros((3, ne, nb))
+    dry = eps == 0.0
+    f_dry = _observables(orbits, model, b, np.full_like(b, np.inf))
+    out[:, dry, :] = f_dry[:, None, :]
+    wet = ~dry
+    if not np.any(wet):
+        return out
+    ucw = uc[wet]
+    active = np.any(ucw < law.u_max, axis=0) & np.isfinite(wc)
+    if not np.any(active):
+        return out
+    umin = np.min(ucw[:, active])
+    log_tau_min = 2.0 * math.log(max(umin, 1e-300) / law.u_max)
+    log_tau_min = math.floor(min(max(log_tau_min, math.log(q.tau_floor)), math.log(0.25)))
+    tau, wt = _tau_rule(float(log_tau_min), q.tau_nodes, q.tau_log_width, q.tau_graded)
+    ba = b[active]
+    bb = np.repeat(ba, tau.size)
+    ww = (wc[active][:, None] / np.sqrt(tau)[None, :]).ravel()
+    F = _observables(orbits, model, bb, ww).reshape(3, ba.size, tau.size)
+    F = F - f_dry[:, active, None]
+    u = ucw[:, active][..., None] / np.sqrt(tau)  # (ne_wet, nb_act, ntau)
+    K = wt * law.pdf(u) * ucw[:, active][..., None] / (2.0 * tau ** 1.5)
+    p_scatt = 1.0 - law.cdf(ucw[:, active])
+    sub = np.einsum("ebt,kbt->keb", K, F) + f_dry[:, None, active] * p_scatt[None]
+    tmp = out[:, wet, :]
+    tmp[:, :, active] = sub
+    out[:, wet, :] = tmp
+    return out
+
+
+def kse_coefficients(dim: int, eps, r_crit, model="minimal", measure: str = "paper",
+                     velocity=None, *, c_eps: float = C_EPS_DERIVED, include_b: bool = True,
+                     quadrature: BQuadrature = FAST) -> KSECoefficients:
+    """A_D, B_D, P_bound, C_D, C~_D of h_KS/(N nu) = -A_D ln(n sigma^D) + B_D.
+
+    Parameters
+    ----------
+    dim : int
+        Dimension D >= 2 (B_D uses the planar scattering orbit, valid in every D).
+    eps : array_like
+        E_loss / T >= 0 (0: dry hard spheres).
+    r_crit : array_like
+        Rupture distance in sigma, >= 1 (broadcast with eps).
+    model : str or BridgeModel
+        'minimal', 'extended', 'squarewell' or a BridgeModel with matching r_crit.
+    measure : {'paper', 'flux'}
+        Pair measure: the paper's Maxwell pair ensemble or the collision-flux weighting.
+    velocity : None, VelocityLaw or (N, D) array
+        Velocity distribution (default Maxwell).
+    c_eps : float
+        Coefficient of (D-2) <ln eps_v>_scatt, eps_v the velocity ratio of Eq. (ResKoeff):
+        1 (derived, default) or 0.5 (the paper's formula read literally).
+    include_b : bool
+        Compute B_D (needs :mod:`wetgas.models.orbits`); A_D alone is much faster.
+    quadrature : BQuadrature
+        Resolution of the B_D averages: ``FAST`` (default) or ``ACCURATE``.
+
+    Returns
+    -------
+    KSECoefficients
+        A to ~1e-12.  B: ``FAST`` agrees with ``ACCURATE`` to ~1e-4 (worst seen 7e-4,
+        D = 3, r_crit = 1.1, where ln|sin theta| has interior zeros); ``ACCURATE`` gives the
+        exact dry values to 1e-10.
+    """
+    D = _validate(dim, eps, r_crit, measure)
+    check_range("c_eps", c_eps, 0.0)
+    law = resolve_velocity(velocity, D, measure)
+    build = _model_builder(model, r_crit)
+    e, rc = np.broadcast_arrays(np.asarray(eps, dtype=float), np.asarray(r_crit, dtype=float))
+    shape = e.shape
+    e, rc = e.ravel(), rc.ravel()
+    pb = np.empty(e.shape)
+    bg, wg = _b_rule_graded(D)
+    names = ("log_v_over_V_bound", "log_dtheta_db_scatt", "log_sin_scatt", "log_eps_scatt")
+    terms = {k: np.empty(e.shape) for k in names}
+    orbits = _orbits() if include_b else None
+    if not isinstance(quadrature, BQuadrature):
+        raise ParameterError("quadrature", quadrature, "a BQuadrature (e.g. kse.FAST)")
+    bc, wbc = _b_rule_coarse(D, quadrature.b_nodes, quadrature.b_panels, quadrature.b_zero)
+    for r in np.unique(rc):
+        sel = rc == r
+        m = build(r)
+        pb[sel] = _p_bound_kernel(law, e[sel], _w_crit(m, bg), wg)
+        if not include_b:
+            continue
+        wc = _w_crit(m, bc)
+        uc = _u_crit(e[sel], wc)
+        terms["log_v_over_V_bound"][sel] = np.sum(law.expect_below_log_ratio(uc) * wbc, axis=-1)
+        if isinstance(law, VelocitySamples):
+            sc = law.expect_above(uc, _scatt_direct(orbits, m, bc, e[sel]))
+        else:
+            sc = _scatt_tabulated(orbits, m, law, bc, wc, uc, e[sel], quadrature)
+        sc = np.sum(sc * wbc, axis=-1)
+        terms["log_dtheta_db_scatt"][sel] = sc[0]
+        terms["log_sin_scatt"][sel] = sc[1]
+        terms["log_eps_scatt"][sel] = sc[2]
+    cD, ctD = c_constant(D), c_tilde_constant(D)
+    A = (D - 1) / 2 + pb / 2
+    log_x = (-np.euler_gamma + law.mean_log_free_ratio) * np.ones_like(e)
+    if include_b:
+        terms["log_sin"] = terms["log_sin_scatt"] - math.log(2.0) * pb
+        B = 0.5 * (-cD + (D - 1) * log_x - ctD * pb + terms["log_v_over_V_bound"]
+                   + terms["log_dtheta_db_scatt"]
+                   + (D - 2) * (c_eps * terms["log_eps_scatt"] + terms["log_sin"]))
+        B = B.reshape(shape)
+        terms = {k: v.reshape(shape) for k, v in terms.items()}
+    else:
+        B, terms = None, {}
+    terms["log_x"] = log_x.reshape(shape)
+    mname = model.kind if isinstance(model, BridgeModel) else model
+    return KSECoefficients(D, measure, mname, float(c_eps), A.reshape(shape), B,
+                           pb.reshape(shape), cD, ctD, terms)
+
+
+def h_per_collision(dim: int, eps, r_crit, density, model="minimal", measure: str = "paper",
+                    velocity=None, *, c_eps: float = C_EPS_DERIVED):
+    """h_KS / (N nu) = -A_D ln(n sigma^D) + B_D, to O(n sigma^D).
+
+    Parameters
+    ----------
+    density : array_like
+        Reduced number density n sigma^D > 0 (broadcast with eps, r_crit).
+    Other parameters as in :func:`kse_coefficients`.
+
+    Returns
+    -------
+    h : ndarray or float
+        KS entropy per particle in units of the collision frequency per particle nu.
+    """
+    check_range("density", density, 0.0, lo_open=True)
+    res = kse_coefficients(dim, eps, r_crit, model, measure, velocity, c_eps=c_eps)
+    out = -res.A * np.log(np.asarray(density, dtype=float)) + res.B
+    return out if np.ndim(out) else float(out)
+
+
+def dry_b_coefficient_2d(measure: str = "paper") -> float:
+    """B_2 of dry hard disks in this theory: (1/2)(-C_2 + <ln x_i/l> + 1), no orbits needed.
+
+    The 1 is the exact dry <ln sigma|theta_b|> = int_0^1 ln(2/sqrt(1-b^2)) db.
+    Paper measure: -0.52788 (the paper quotes -0.52(8)).
+    """
+    check_measure(measure)
+    return 0.5 * (-c_constant(2) + free_distance_stats(2, measure).mean_log + 1.0)
