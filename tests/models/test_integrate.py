@@ -257,3 +257,20 @@ def test_validation():
         integrate_impact(m, 0.5, 2.0, 1.0, D=1)
     with pytest.raises(ParameterError, match="model"):
         integrate_collision("minimal", [-2.0, 0.0], [1.0, 0.0])
+
+
+def test_custom_force_law():
+    """A Willett-type law (paper Eq. (ForceLaw)), tabulated by BridgeModel: the integrator
+    uses the linear interpolation of the force table, so energies agree with the Simpson
+    depth table only to the table's resolution (~1e-8)."""
+    model = bridge.from_force_law(lambda s: 1.0 / (1.0 + 0.74 * s + 1.25 * s * s), 1.4)
+    rng = np.random.default_rng(8)
+    for _ in range(10):
+        b, w = rng.uniform(0.0, 0.95), rng.uniform(0.5, 2.5)
+        wc = float(v_crit(model, b))
+        if abs(w - wc) < 1e-4:
+            continue
+        res = integrate_impact(model, b, w, 1.0)
+        assert res.outcome == ("scattered" if w > wc else "bound")
+        if res.scattered:
+            assert abs(np.linalg.norm(res.v_final) - math.sqrt(w * w - 1)) < 1e-7

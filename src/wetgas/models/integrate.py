@@ -48,6 +48,9 @@ from scipy.optimize import brentq
 from wetgas.errors import ParameterError, check_finite, check_range
 from wetgas.models.bridge import BridgeModel
 
+__all__ = ["CollisionResult", "Trajectory", "impact_state", "integrate_collision",
+           "integrate_impact"]
+
 OUTCOMES = ("scattered", "bound", "missed")
 
 
