@@ -15,7 +15,7 @@ from wetgas.io.h5md import (
     read_h5md,
     read_h5md_frame,
 )
-from wetgas.sim.config import RunConfig
+from wetgas.sim.config import DEFAULT_STEPS, RunConfig
 from wetgas.sim.state import SimState
 
 CFG = RunConfig(dim=3, n=30, phi=0.05, model="extended", eloss=0.1, rcrit=1.07,
@@ -91,7 +91,7 @@ def test_layout_and_exact_values_with_h5py(tmp_path):
             assert np.array_equal(bonds["bond_step"][i, :K], x["bond_step"])
         par = f["parameters"]
         assert par.attrs["model"] == "extended" and par.attrs["seed"] == 11
-        assert par.attrs["eloss"] == 0.1 and par.attrs["steps"] == 16
+        assert par.attrs["eloss"] == 0.1 and par.attrs["steps"] == DEFAULT_STEPS
         assert par.attrs["config_hash"] == CFG.config_hash()
         assert par.attrs["wetgas_version"] == wetgas.__version__
         assert par["output"].attrs["trajectory_every"] == 10

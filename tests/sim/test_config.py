@@ -276,3 +276,12 @@ def test_to_toml_round_trip(kw):
 def test_model_validate_raises_config_error():
     with pytest.raises(ConfigError):
         RunConfig.model_validate(dict(BASE, n=0))
+
+
+def test_run_kwargs():
+    c = make(phi=DROP, density=0.074)
+    kw = c.run_kwargs()
+    assert kw["phi"] == c.packing_fraction and "density" not in kw and "output" not in kw
+    assert "steps" not in kw and "time" not in kw and kw["collisions"] == 10_000
+    assert "eloss" not in make(model="dry").run_kwargs()
+    assert make(model="extended").run_kwargs()["steps"] == DEFAULT_STEPS

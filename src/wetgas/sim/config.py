@@ -58,8 +58,9 @@ MODELS = ("dry", "minimal", "extended")
 FORMATS = ("h5md", "xyz", "gsd")
 #: Largest packing fraction the initialiser is asked to reach, per dimension.
 MAX_PHI = {2: 0.6, 3: 0.5}
-#: Staircase steps used for ``model = "extended"`` when ``steps`` is not given.
-DEFAULT_STEPS = 16
+#: Staircase steps used for ``model = "extended"`` when ``steps`` is not given (the same
+#: default as the engine's ``run_simulation``).
+DEFAULT_STEPS = 8
 
 
 class ConfigError(ParameterError):
@@ -426,6 +427,22 @@ class RunConfig(_Model):
     def box_length(self) -> float:
         """Edge L of the cubic periodic box, in sigma: L^D = N / (n sigma^D)."""
         return (self.n / self.number_density) ** (1.0 / self.dim)
+
+    def run_kwargs(self) -> dict:
+        """Keyword arguments for the engine's ``run_simulation`` (plain values, no output).
+
+        ``phi`` is always the packing fraction (converted from ``density`` if that was
+        given); entries that do not apply (``steps`` unless extended, ``eloss`` and
+        ``rcrit`` for dry, the unused one of ``collisions`` / ``time``) are left out.
+
+        Returns
+        -------
+        dict
+        """
+        d = self.normalized(include_output=False)
+        d.pop("density", None)
+        d["phi"] = self.packing_fraction
+        return d
 
     # ----------------------------------------------------------------- serialisation
     def normalized(self, include_output: bool = True) -> dict:
