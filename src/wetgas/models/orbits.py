@@ -418,9 +418,11 @@ def _turning_point(model, b2, iw2, rm, ngrid=65, iters=62):
     neg = vals < 0.0
     has = neg.any(axis=-1)
     k = np.argmax(neg, axis=-1)
-    hi = np.where(has, np.minimum(grid[k], rm), rm)
-    j = np.clip(np.ceil((hi - 1.0) / step).astype(int) - 1, 0, ngrid - 1)
-    lo = np.minimum(grid[j], hi)
+    use_grid = has & (grid[k] <= rm)
+    hi = np.where(use_grid, grid[k], rm)
+    # all grid points before the first negative one have q >= 0: the root is above them
+    j = np.where(use_grid, k - 1, np.floor((rm - 1.0) / step).astype(int))
+    lo = np.minimum(grid[np.clip(j, 0, ngrid - 1)], hi)
     for _ in range(iters):
         mid = 0.5 * (lo + hi)
         pos = _q(model, mid, b2, iw2) >= 0.0
