@@ -1,0 +1,694 @@
+"""Numba kernels of the event-driven engine (arrays and scalars only; they trust input).
+
+Algorithm (see :mod:`wetgas.sim.engine` for the public side and the docs):
+
+* Lazy streaming: particle i is stored at its local time ``tloc[i]``; anyone needing it
+  later extrapolates ``pos + vel (t - tloc)``.  Internally every array has 3 columns;
+  2-D runs carry z = 0, vz = 0 and one cell layer in z, so one compiled code path serves
+  both dimensions.
+* Neighbour spheres (Smallenburg-style, symmetric): every particle owns a sphere of
+  radius ``delta`` around the point ``x0`` where its list was last built; i and j are
+  neighbours iff |x0_i - x0_j| < 1 + 2 delta.  Two particles can only touch while both
+  are inside their spheres if they are neighbours, so collisions are searched among
+  neighbours only, and a particle leaving its sphere is a bookkeeping event (REBUILD)
+  that moves its sphere and updates both ends of the changed neighbour pairs.  The
+  sphere centres live in a cell list of width >= 1 + 2 delta (changed only on REBUILD,
+  so there are no cell-crossing events at all).
+* One scheduled event per particle (the earliest of its core collisions, its bridge
+  step events and its REBUILD), in an indexed binary min-heap; an event involving a
+  partner is invalid if the partner's collision counter changed since scheduling.
+* Stable roots: "overlapping and approaching means now"; no jitter.  Bridged pairs
+  carry their staircase region, and a boundary event is scheduled only in the
+  direction the region allows, so no event can re-trigger itself.
+* Bridged pairs (the hysteretic square well / staircase): per-particle bond slots
+  (partner, region, first-arrival flag), both ends kept identical.  A bridged pair in
+  region s (between radii R[s] and R[s+1], R[0] = 1 the core, R[K] = r_crit) has a
+  STEP_OUT event at R[s+1] (crossing costs dE[s] of radial kinetic energy; at R[K] this
+  is the rupture) and for s >= 1 a STEP_IN event at R[s] (gains dE[s-1]).
+
+Status codes returned by :func:`run_events` are the module constants ``ST_*``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from wetgas._jit import jit
+
+# event kinds (scheduled)
+EV_NONE, EV_CORE, EV_STEP_IN, EV_STEP_OUT, EV_REBUILD = 0, 1, 2, 3, 4
+# logged physical event kinds
+LOG_CORE, LOG_CAPTURE, LOG_STEP_IN, LOG_STEP_OUT, LOG_RUPTURE, LOG_REFLECT = 1, 2, 3, 4, 5, 6
+# status codes
+ST_COLLISIONS, ST_TIME, ST_EVENTS, ST_LOG_FULL, ST_NL_FULL, ST_BONDS_FULL = 0, 1, 2, 3, 4, 5
+ST_NO_EVENT = 6
+
+# counter slots (cnt array)
+C_EVENTS, C_COLL, C_CAPT, C_RUPT, C_REFL, C_STEPX, C_SCAT, C_BOUND = 0, 1, 2, 3, 4, 5, 6, 7
+C_REBUILD, C_INVALID, C_NLOG, C_FREE, C_PAIRFREE = 8, 9, 10, 11, 12
+N_CNT = 16
+COUNTER_SLOTS = {"events": C_EVENTS, "collisions": C_COLL, "captures": C_CAPT,
+                 "ruptures": C_RUPT, "reflections": C_REFL, "step_crossings": C_STEPX,
+                 "new_bridges_scattered": C_SCAT, "new_bridges_bound": C_BOUND,
+                 "rebuilds": C_REBUILD, "invalidated": C_INVALID}
+# accumulator slots (acc array): dissipated energy and streamed free-flight moments
+A_DISS, A_FT, A_FT2, A_FP, A_FP2, A_PT, A_PT2, A_XI, A_XI2 = 0, 1, 2, 3, 4, 5, 6, 7, 8
+N_ACC = 16
+# float parameters (fp array)
+P_LX, P_LY, P_LZ, P_DELTA, P_REST = 0, 1, 2, 3, 4
+N_FP = 8
+# per-particle observable columns (obs array)
+O_TLAST, O_TVC, O_PATH = 0, 1, 2
+
+
+@jit
+def _mi(d, L):
+    """Minimum image of one coordinate difference."""
+    return d - L * np.floor(d / L + 0.5)
+
+
+@jit
+def _wrap(x, L):
+    y = x - L * np.floor(x / L)
+    if y >= L:  # floor can leave y == L by round-off
+        y -= L
+    return y
+
+
+@jit
+def _advance(i, t, pos, vel, tloc, fp):
+    """Bring particle i to time t (lazy streaming)."""
+    dt = t - tloc[i]
+    if dt != 0.0:
+        pos[i, 0] = _wrap(pos[i, 0] + vel[i, 0] * dt, fp[P_LX])
+        pos[i, 1] = _wrap(pos[i, 1] + vel[i, 1] * dt, fp[P_LY])
+        pos[i, 2] = _wrap(pos[i, 2] + vel[i, 2] * dt, fp[P_LZ])
+        tloc[i] = t
+
+
+# -- indexed binary min-heap over particles, keyed by evt --------------------------------
+@jit
+def _sift_up(k, heap, hidx, evt):
+    p = heap[k]
+    tp = evt[p]
+    while k > 0:
+        parent = (k - 1) >> 1
+        q = heap[parent]
+        if evt[q] <= tp:
+            break
+        heap[k] = q
+        hidx[q] = k
+        k = parent
+    heap[k] = p
+    hidx[p] = k
+
+
+@jit
+def _sift_down(k, heap, hidx, evt, n):
+    p = heap[k]
+    tp = evt[p]
+    while True:
+        c = 2 * k + 1
+        if c >= n:
+            break
+        if c + 1 < n and evt[heap[c + 1]] < evt[heap[c]]:
+            c += 1
+        q = heap[c]
+        if evt[q] >= tp:
+            break
+        heap[k] = q
+        hidx[q] = k
+        k = c
+    heap[k] = p
+    hidx[p] = k
+
+
+@jit
+def _heap_fix(i, heap, hidx, evt):
+    k = hidx[i]
+    if k > 0 and evt[heap[(k - 1) >> 1]] > evt[i]:
+        _sift_up(k, heap, hidx, evt)
+    else:
+        _sift_down(k, heap, hidx, evt, heap.shape[0])
+
+
+@jit
+def _heapify(heap, hidx, evt):
+    n = heap.shape[0]
+    for k in range(n):
+        heap[k] = k
+        hidx[k] = k
+    for k in range(n // 2 - 1, -1, -1):
+        _sift_down(k, heap, hidx, evt, n)
+
+
+# -- event prediction --------------------------------------------------------------------
+@jit
+def _predict(i, t, pos, vel, tloc, x0, count, evt, ev, nl, nn, nb, bp, bs, fp, R):
+    """Earliest event of particle i (up to date at t); writes evt[i], ev[i]."""
+    Lx, Ly, Lz = fp[P_LX], fp[P_LY], fp[P_LZ]
+    xi, yi, zi = pos[i, 0], pos[i, 1], pos[i, 2]
+    ux, uy, uz = vel[i, 0], vel[i, 1], vel[i, 2]
+    best = np.inf
+    kind = EV_NONE
+    partner = -1
+    slot = -1
+    # leaving the neighbour sphere: larger root of |p + u s| = delta
+    u2 = ux * ux + uy * uy + uz * uz
+    if u2 > 0.0:
+        px = _mi(xi - x0[i, 0], Lx)
+        py = _mi(yi - x0[i, 1], Ly)
+        pz = _mi(zi - x0[i, 2], Lz)
+        delta = fp[P_DELTA]
+        c = px * px + py * py + pz * pz - delta * delta
+        pu = px * ux + py * uy + pz * uz
+        if c >= 0.0:
+            s = 0.0
+        else:
+            disc = pu * pu - u2 * c
+            if pu > 0.0:
+                s = -c / (pu + np.sqrt(disc))
+            else:
+                s = (-pu + np.sqrt(disc)) / u2
+        best = t + s
+        kind = EV_REBUILD
+    # core collisions with neighbours (bridged or not: the core is the same)
+    for k in range(nn[i]):
+        j = nl[i, k]
+        dtj = t - tloc[j]
+        dvx = vel[j, 0] - ux
+        dvy = vel[j, 1] - uy
+        dvz = vel[j, 2] - uz
+        dx = _mi(pos[j, 0] + vel[j, 0] * dtj - xi, Lx)
+        dy = _mi(pos[j, 1] + vel[j, 1] * dtj - yi, Ly)
+        dz = _mi(pos[j, 2] + vel[j, 2] * dtj - zi, Lz)
+        b = dx * dvx + dy * dvy + dz * dvz
+        if b >= 0.0:
+            continue
+        c = dx * dx + dy * dy + dz * dz - 1.0
+        if c <= 0.0:
+            s = 0.0  # overlapping and approaching means now
+        else:
+            if c > -2.0 * b * (best - t):  # s >= c / (-2 b): cannot beat the best
+                continue
+            dv2 = dvx * dvx + dvy * dvy + dvz * dvz
+            disc = b * b - dv2 * c
+            if disc < 0.0:
+                continue
+            s = c / (-b + np.sqrt(disc))
+        if t + s < best:
+            best = t + s
+            kind = EV_CORE
+            partner = j
+            slot = -1
+    # bridge boundaries
+    for k in range(nb[i]):
+        j = bp[i, k]
+        st = bs[i, k]
+        dtj = t - tloc[j]
+        dvx = vel[j, 0] - ux
+        dvy = vel[j, 1] - uy
+        dvz = vel[j, 2] - uz
+        dx = _mi(pos[j, 0] + vel[j, 0] * dtj - xi, Lx)
+        dy = _mi(pos[j, 1] + vel[j, 1] * dtj - yi, Ly)
+        dz = _mi(pos[j, 2] + vel[j, 2] * dtj - zi, Lz)
+        b = dx * dvx + dy * dvy + dz * dvz
+        r2 = dx * dx + dy * dy + dz * dz
+        dv2 = dvx * dvx + dvy * dvy + dvz * dvz
+        if dv2 == 0.0:
+            continue
+        # outward boundary R[st + 1]
+        ro = R[st + 1]
+        c = r2 - ro * ro
+        if b > 0.0:
+            if c >= 0.0:
+                s = 0.0
+            else:
+                s = -c / (b + np.sqrt(b * b - dv2 * c))
+        else:
+            disc = b * b - dv2 * c
+            if disc < 0.0:
+                disc = 0.0  # grazing outside (round-off only): act at closest approach
+            s = (-b + np.sqrt(disc)) / dv2
+        if t + s < best:
+            best = t + s
+            kind = EV_STEP_OUT
+            partner = j
+            slot = k
+        # inward boundary R[st] (a step, not the core)
+        if st >= 1 and b < 0.0:
+            ri = R[st]
+            c = r2 - ri * ri
+            if c <= 0.0:
+                s = 0.0
+            else:
+                disc = b * b - dv2 * c
+                if disc < 0.0:
+                    continue
+                s = c / (-b + np.sqrt(disc))
+            if t + s < best:
+                best = t + s
+                kind = EV_STEP_IN
+                partner = j
+                slot = k
+    evt[i] = best
+    ev[i, 0] = kind
+    ev[i, 1] = partner
+    ev[i, 2] = count[partner] if partner >= 0 else 0
+    ev[i, 3] = slot
+
+
+# -- cells and neighbour spheres ---------------------------------------------------------
+@jit
+def _cell_of(x, y, z, ncell, fp):
+    cx = int(x / fp[P_LX] * ncell[0])
+    cy = int(y / fp[P_LY] * ncell[1])
+    cz = int(z / fp[P_LZ] * ncell[2])
+    if cx >= ncell[0]:
+        cx = ncell[0] - 1
+    if cy >= ncell[1]:
+        cy = ncell[1] - 1
+    if cz >= ncell[2]:
+        cz = ncell[2] - 1
+    return (cz * ncell[1] + cy) * ncell[0] + cx
+
+
+@jit
+def _cell_insert(i, c, head, cl):
+    """Insert i at the head of cell c (cl columns: next, prev, cell)."""
+    h = head[c]
+    cl[i, 0] = h
+    cl[i, 1] = -1
+    cl[i, 2] = c
+    if h >= 0:
+        cl[h, 1] = i
+    head[c] = i
+
+
+@jit
+def _cell_remove(i, head, cl):
+    nx, pv, c = cl[i, 0], cl[i, 1], cl[i, 2]
+    if pv >= 0:
+        cl[pv, 0] = nx
+    else:
+        head[c] = nx
+    if nx >= 0:
+        cl[nx, 1] = pv
+
+
+@jit
+def _offsets(n):
+    """Distinct cell offsets along one axis with n cells."""
+    if n >= 3:
+        return -1, 3
+    if n == 2:
+        return 0, 2
+    return 0, 1
+
+
+@jit
+def _gather(i, x0, head, cl, ncell, fp, buf):
+    """Particles j != i with |x0_j - x0_i| < 1 + 2 delta, in cell order, into buf.
+
+    Returns the count (may exceed buf's length: then only the count is meaningful).
+    """
+    Lx, Ly, Lz = fp[P_LX], fp[P_LY], fp[P_LZ]
+    rn = 1.0 + 2.0 * fp[P_DELTA]
+    rn2 = rn * rn
+    c = cl[i, 2]
+    nx, ny, nz = ncell[0], ncell[1], ncell[2]
+    cx = c % nx
+    cy = (c // nx) % ny
+    cz = c // (nx * ny)
+    ox, mx = _offsets(nx)
+    oy, my = _offsets(ny)
+    oz, mz = _offsets(nz)
+    cap = buf.shape[0]
+    m = 0
+    for a in range(mz):
+        kz = (cz + oz + a) % nz
+        for bb in range(my):
+            ky = (cy + oy + bb) % ny
+            for cc in range(mx):
+                kx = (cx + ox + cc) % nx
+                j = head[(kz * ny + ky) * nx + kx]
+                while j >= 0:
+                    if j != i:
+                        dx = _mi(x0[j, 0] - x0[i, 0], Lx)
+                        dy = _mi(x0[j, 1] - x0[i, 1], Ly)
+                        dz = _mi(x0[j, 2] - x0[i, 2], Lz)
+                        if dx * dx + dy * dy + dz * dz < rn2:
+                            if m < cap:
+                                buf[m] = j
+                            m += 1
+                    j = cl[j, 0]
+    return m
+
+
+@jit
+def _nl_remove(j, i, nl, nn):
+    """Remove i from j's list (swap with the last entry)."""
+    m = nn[j]
+    for k in range(m):
+        if nl[j, k] == i:
+            nl[j, k] = nl[j, m - 1]
+            nn[j] = m - 1
+            return
+
+
+@jit
+def _nl_has(j, i, nl, nn):
+    for k in range(nn[j]):
+        if nl[j, k] == i:
+            return True
+    return False
+
+
+@jit
+def _rebuild_one(i, pos, x0, head, cl, ncell, nl, nn, fp, buf):
+    """Move i's sphere to its current position and update both ends of its pairs.
+
+    Returns False (state untouched) if a neighbour list would overflow.
+    """
+    ox, oy, oz = x0[i, 0], x0[i, 1], x0[i, 2]
+    oc = cl[i, 2]
+    x0[i, 0], x0[i, 1], x0[i, 2] = pos[i, 0], pos[i, 1], pos[i, 2]
+    nc = _cell_of(pos[i, 0], pos[i, 1], pos[i, 2], ncell, fp)
+    if nc != oc:
+        _cell_remove(i, head, cl)
+        _cell_insert(i, nc, head, cl)
+    cap = nl.shape[1]
+    m = _gather(i, x0, head, cl, ncell, fp, buf)
+    ok = m <= cap
+    if ok:
+        for k in range(m):
+            j = buf[k]
+            if nn[j] >= cap and not _nl_has(j, i, nl, nn):
+                ok = False
+                break
+    if not ok:  # undo the move
+        if nc != oc:
+            _cell_remove(i, head, cl)
+            _cell_insert(i, oc, head, cl)
+        x0[i, 0], x0[i, 1], x0[i, 2] = ox, oy, oz
+        return False
+    for k in range(nn[i]):
+        _nl_remove(nl[i, k], i, nl, nn)
+    for k in range(m):
+        j = buf[k]
+        nl[i, k] = j
+        nl[j, nn[j]] = i
+        nn[j] += 1
+    nn[i] = m
+    return True
+
+
+@jit
+def build_all(pos, vel, tloc, x0, count, evt, ev, heap, hidx, nl, nn, head, cl, ncell,
+              nb, bp, bs, fp, R, buf):
+    """Rebuild cells, neighbour lists, every event and the heap from synced positions.
+
+    All particles must be at the same local time.  Returns ST_NL_FULL if a list
+    overflows (the caller enlarges ``nl`` and calls again), else 0.
+    """
+    N = pos.shape[0]
+    for c in range(head.shape[0]):
+        head[c] = -1
+    for i in range(N - 1, -1, -1):  # reversed so each cell lists particles in index order
+        x0[i, 0], x0[i, 1], x0[i, 2] = pos[i, 0], pos[i, 1], pos[i, 2]
+        _cell_insert(i, _cell_of(pos[i, 0], pos[i, 1], pos[i, 2], ncell, fp), head, cl)
+    cap = nl.shape[1]
+    for i in range(N):
+        nn[i] = 0
+    for i in range(N):
+        m = _gather(i, x0, head, cl, ncell, fp, buf)
+        if m > cap:
+            return ST_NL_FULL
+        for k in range(m):
+            j = buf[k]
+            if j > i:
+                if nn[i] >= cap or nn[j] >= cap:
+                    return ST_NL_FULL
+                nl[i, nn[i]] = j
+                nn[i] += 1
+                nl[j, nn[j]] = i
+                nn[j] += 1
+    for i in range(N):
+        _predict(i, tloc[i], pos, vel, tloc, x0, count, evt, ev, nl, nn, nb, bp, bs, fp, R)
+    _heapify(heap, hidx, evt)
+    return 0
+
+
+# -- bonds -------------------------------------------------------------------------------
+@jit
+def _bond_slot(i, j, nb, bp):
+    for k in range(nb[i]):
+        if bp[i, k] == j:
+            return k
+    return -1
+
+
+@jit
+def _bond_add(i, j, nb, bp, bs, bf):
+    k = nb[i]
+    bp[i, k] = j
+    bs[i, k] = 0
+    bf[i, k] = 1
+    nb[i] = k + 1
+
+
+@jit
+def _bond_del(i, k, nb, bp, bs, bf):
+    m = nb[i] - 1
+    bp[i, k] = bp[i, m]
+    bs[i, k] = bs[i, m]
+    bf[i, k] = bf[i, m]
+    nb[i] = m
+
+
+# -- the event loop ----------------------------------------------------------------------
+@jit
+def _impulse(i, j, nx, ny, nz, dvr, vel):
+    """Change the radial relative velocity (v_j - v_i) . n by dvr, equal masses."""
+    h = 0.5 * dvr
+    vel[i, 0] -= h * nx
+    vel[i, 1] -= h * ny
+    vel[i, 2] -= h * nz
+    vel[j, 0] += h * nx
+    vel[j, 1] += h * ny
+    vel[j, 2] += h * nz
+
+
+@jit
+def _speed(i, vel):
+    return np.sqrt(vel[i, 0] ** 2 + vel[i, 1] ** 2 + vel[i, 2] ** 2)
+
+
+@jit
+def _path(i, t, vel, obs):
+    """Add the flight since the last velocity change to i's path (before a kick)."""
+    obs[i, O_PATH] += _speed(i, vel) * (t - obs[i, O_TVC])
+    obs[i, O_TVC] = t
+
+
+@jit
+def run_events(pos, vel, tloc, x0, count, evt, ev, heap, hidx, nl, nn, head, cl, ncell,
+               nb, bp, bs, bf, fp, R, dE, wet, obs, cnt, acc, clock,
+               max_coll, t_stop, max_events, logi, logf, log_on, buf):
+    """Process events in time order until a limit or a capacity is reached.
+
+    Stops *before* the next event if the collision counter has reached ``max_coll``,
+    the next event is later than ``t_stop``, or ``max_events`` events were processed in
+    this call; also before an event that would overflow the log, a neighbour list or a
+    bond table (state untouched; the caller grows the array and calls again).
+    ``clock[0]`` holds the time of the last processed event.
+
+    Returns
+    -------
+    int
+        One of the ``ST_*`` codes.
+    """
+    K = dE.shape[0]
+    rest = fp[P_REST]
+    maxb = bp.shape[1]
+    nproc = 0
+    while True:
+        i = heap[0]
+        t = evt[i]
+        if cnt[C_COLL] >= max_coll:
+            return ST_COLLISIONS
+        if t > t_stop:
+            return ST_TIME
+        if nproc >= max_events:
+            return ST_EVENTS
+        if t == np.inf:
+            return ST_NO_EVENT
+        kind = ev[i, 0]
+        j = ev[i, 1]
+        if kind != EV_REBUILD and count[j] != ev[i, 2]:
+            # partner changed since scheduling: recompute i's event
+            _advance(i, t, pos, vel, tloc, fp)
+            _predict(i, t, pos, vel, tloc, x0, count, evt, ev, nl, nn, nb, bp, bs, fp, R)
+            _heap_fix(i, heap, hidx, evt)
+            cnt[C_INVALID] += 1
+            continue
+        if kind == EV_REBUILD:
+            _advance(i, t, pos, vel, tloc, fp)
+            if not _rebuild_one(i, pos, x0, head, cl, ncell, nl, nn, fp, buf):
+                return ST_NL_FULL
+            clock[0] = t
+            _predict(i, t, pos, vel, tloc, x0, count, evt, ev, nl, nn, nb, bp, bs, fp, R)
+            _heap_fix(i, heap, hidx, evt)
+            cnt[C_REBUILD] += 1
+            cnt[C_EVENTS] += 1
+            nproc += 1
+            continue
+        # a pair event: check capacities before touching anything
+        capture = False
+        sj = -1
+        si = -1
+        if kind == EV_CORE:
+            if wet:
+                si = _bond_slot(i, j, nb, bp)
+                if si < 0:
+                    capture = True
+                    if nb[i] >= maxb or nb[j] >= maxb:
+                        return ST_BONDS_FULL
+        if log_on and cnt[C_NLOG] >= logi.shape[0]:
+            return ST_LOG_FULL
+        _advance(i, t, pos, vel, tloc, fp)
+        _advance(j, t, pos, vel, tloc, fp)
+        clock[0] = t
+        dx = _mi(pos[j, 0] - pos[i, 0], fp[P_LX])
+        dy = _mi(pos[j, 1] - pos[i, 1], fp[P_LY])
+        dz = _mi(pos[j, 2] - pos[i, 2], fp[P_LZ])
+        r = np.sqrt(dx * dx + dy * dy + dz * dz)
+        nx, ny, nz = dx / r, dy / r, dz / r
+        vr = ((vel[j, 0] - vel[i, 0]) * nx + (vel[j, 1] - vel[i, 1]) * ny
+              + (vel[j, 2] - vel[i, 2]) * nz)
+        if log_on:
+            q = cnt[C_NLOG]
+            logf[q, 0] = t
+            logf[q, 1], logf[q, 2], logf[q, 3] = nx, ny, nz
+            for d in range(3):
+                logf[q, 4 + d] = vel[i, d]
+                logf[q, 7 + d] = vel[j, d]
+        _path(i, t, vel, obs)
+        _path(j, t, vel, obs)
+        lk = 0
+        if kind == EV_CORE:
+            if vr < 0.0:
+                vnew = -rest * vr
+                acc[A_DISS] += 0.25 * (vr * vr - vnew * vnew)
+                _impulse(i, j, nx, ny, nz, vnew - vr, vel)
+            # free times and paths of the colliding pair (the paper's x_i)
+            ti, tj = obs[i, O_TLAST], obs[j, O_TLAST]
+            if ti > -np.inf:
+                fti = t - ti
+                acc[A_FT] += fti
+                acc[A_FT2] += fti * fti
+                acc[A_FP] += obs[i, O_PATH]
+                acc[A_FP2] += obs[i, O_PATH] ** 2
+                cnt[C_FREE] += 1
+            if tj > -np.inf:
+                ftj = t - tj
+                acc[A_FT] += ftj
+                acc[A_FT2] += ftj * ftj
+                acc[A_FP] += obs[j, O_PATH]
+                acc[A_FP2] += obs[j, O_PATH] ** 2
+                cnt[C_FREE] += 1
+            if ti > -np.inf and tj > -np.inf:
+                tf = t - max(ti, tj)
+                xi_ = abs(vr) * tf
+                acc[A_PT] += tf
+                acc[A_PT2] += tf * tf
+                acc[A_XI] += xi_
+                acc[A_XI2] += xi_ * xi_
+                cnt[C_PAIRFREE] += 1
+            obs[i, O_TLAST] = t
+            obs[j, O_TLAST] = t
+            obs[i, O_PATH] = 0.0
+            obs[j, O_PATH] = 0.0
+            cnt[C_COLL] += 1
+            lk = LOG_CORE
+            if capture:
+                _bond_add(i, j, nb, bp, bs, bf)
+                _bond_add(j, i, nb, bp, bs, bf)
+                cnt[C_CAPT] += 1
+                lk = LOG_CAPTURE
+        else:
+            si = ev[i, 3]
+            sj = _bond_slot(j, i, nb, bp)
+            st = bs[i, si]
+            if kind == EV_STEP_IN:
+                # inward across R[st]: gain dE[st - 1]
+                vnew = -np.sqrt(vr * vr + 4.0 * dE[st - 1])
+                _impulse(i, j, nx, ny, nz, vnew - vr, vel)
+                bs[i, si] = st - 1
+                bs[j, sj] = st - 1
+                cnt[C_STEPX] += 1
+                lk = LOG_STEP_IN
+            else:
+                cost = dE[st]
+                if vr > 0.0 and vr * vr > 4.0 * cost:
+                    vnew = np.sqrt(vr * vr - 4.0 * cost)
+                    _impulse(i, j, nx, ny, nz, vnew - vr, vel)
+                    if st + 1 == K:  # rupture: the bridge's whole energy is dissipated
+                        acc[A_DISS] += cost
+                        for s2 in range(st):
+                            acc[A_DISS] += dE[s2]
+                        if bf[i, si]:
+                            cnt[C_SCAT] += 1
+                        _bond_del(i, si, nb, bp, bs, bf)
+                        _bond_del(j, sj, nb, bp, bs, bf)
+                        cnt[C_RUPT] += 1
+                        lk = LOG_RUPTURE
+                    else:
+                        bs[i, si] = st + 1
+                        bs[j, sj] = st + 1
+                        cnt[C_STEPX] += 1
+                        lk = LOG_STEP_OUT
+                else:
+                    vnew = -abs(vr)
+                    c = r * r - R[st + 1] * R[st + 1]
+                    if c > 0.0:  # numerically outside: make sure the pair heads back in
+                        dv2 = ((vel[j, 0] - vel[i, 0]) ** 2 + (vel[j, 1] - vel[i, 1]) ** 2
+                               + (vel[j, 2] - vel[i, 2]) ** 2)
+                        vmin = np.sqrt(2.0 * c * dv2) / r
+                        if -vnew < vmin:
+                            vnew = -vmin
+                    acc[A_DISS] -= 0.25 * (vnew * vnew - vr * vr)
+                    _impulse(i, j, nx, ny, nz, vnew - vr, vel)
+                    if bf[i, si]:
+                        cnt[C_BOUND] += 1
+                        bf[i, si] = 0
+                        bf[j, sj] = 0
+                    cnt[C_REFL] += 1
+                    lk = LOG_REFLECT
+        count[i] += 1
+        count[j] += 1
+        cnt[C_EVENTS] += 1
+        nproc += 1
+        if log_on:
+            q = cnt[C_NLOG]
+            logi[q, 0] = lk
+            logi[q, 1] = i
+            logi[q, 2] = j
+            sl = _bond_slot(i, j, nb, bp)
+            logi[q, 3] = bs[i, sl] if sl >= 0 else -1
+            for d in range(3):
+                logf[q, 10 + d] = vel[i, d]
+                logf[q, 13 + d] = vel[j, d]
+            cnt[C_NLOG] = q + 1
+        _predict(i, t, pos, vel, tloc, x0, count, evt, ev, nl, nn, nb, bp, bs, fp, R)
+        _heap_fix(i, heap, hidx, evt)
+        _predict(j, t, pos, vel, tloc, x0, count, evt, ev, nl, nn, nb, bp, bs, fp, R)
+        _heap_fix(j, heap, hidx, evt)
+
+
+@jit
+def sync_all(t, pos, vel, tloc, fp, obs):
+    """Bring every particle to time t (positions and streamed path lengths)."""
+    for i in range(pos.shape[0]):
+        _advance(i, t, pos, vel, tloc, fp)
+        _path(i, t, vel, obs)

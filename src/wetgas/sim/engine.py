@@ -1,0 +1,700 @@
+"""Event-driven molecular dynamics of the wet granular gas: the public engine.
+
+:class:`Simulation` wraps the numba kernels of :mod:`wetgas.sim._kernels`: it validates
+the input, owns the arrays, drives the event loop in chunks (progress, thermostat,
+time re-basing, capacity growth and Ctrl-C between chunks) and exports a
+:class:`~wetgas.sim.state.SimState` at any synchronisation point.
+
+Physics (units sigma = m = k_B = 1)
+-----------------------------------
+``model='dry'``
+    Hard disks / spheres, restitution ``restitution`` (default 1, elastic).
+``model='minimal'`` (or ``'squarewell'``)
+    The Minimal Capillary Model as a hysteretic square well: an unbound pair interacts
+    only at contact, where it collides (restitution e) and a bridge forms; a bridged pair
+    has core events at sigma and a rupture attempt at r_crit, where it loses exactly
+    E_loss of radial kinetic energy (reduced mass m/2: the radial kinetic energy is
+    m v_r^2 / 4) and unbinds, or, if that is less than E_loss, reflects elastically and
+    stays bridged.
+``model='extended'`` or a :class:`~wetgas.models.bridge.BridgeModel`
+    The bridge potential -E_loss g(r) as a hysteretic staircase of K = ``steps`` steps of
+    equal height E_loss / K at the radii r_k = g^{-1}(1 - k/K), k = 1..K (so r_K = r_crit
+    and the staircase potential equals the continuous one just outside every step).
+    Crossing a step outward costs E_loss / K of radial kinetic energy (or reflects if
+    there is less), inward it gains E_loss / K; the last step is the rupture.  A
+    BridgeModel of kind 'squarewell' is the square well; of kind 'minimal' it is the
+    *continuous* Minimal model (constant force) as a staircase, which converges to the
+    constant-force orbits as K grows.
+
+Energy ledger: kinetic + bridge potential + dissipated is conserved to round-off, with
+the bridge potential of a pair in staircase region s equal to the sum of the steps
+crossed outward (0 for the square well) and ``dissipated`` the energy lost in ruptures
+(E_loss each) and inelastic cores, minus what the thermostat put in.
+
+Thermostat (``thermostat=True``): at every synchronisation point (every ``chunk``
+collisions) all velocities are multiplied by one common factor so that T equals the
+target ``temperature`` exactly.  Momentum stays zero, the event sequence between
+thermostat kicks is the true NVE dynamics, the velocity distribution's *shape* is not
+touched (a wet gas's departure from Maxwell survives) and the energy put in is
+subtracted from ``dissipated`` so the ledger still closes.
+
+Determinism and restarts: the run synchronises (all particles brought to the current
+time, times re-based to zero, neighbour lists and event queue rebuilt from the
+positions) at every absolute multiple of ``chunk`` collisions and at the end of each
+``run`` call.  The rebuild is a deterministic function of the exported
+:class:`SimState`, so a simulation restarted from ``state()`` continues bitwise
+identically to the one that exported it.
+
+Tangent space: with ``log_events=True`` every physical event is logged with its kind,
+time, pair, contact normal and both velocities before and after (see
+:meth:`Simulation.event_log`), which is what a linearised event map needs.
+"""
+
+from __future__ import annotations
+
+import math
+import time as _time
+
+import numpy as np
+
+from wetgas.errors import ParameterError, check_range
+from wetgas.models.bridge import BridgeModel
+from wetgas.sim import _kernels as K
+from wetgas.sim.state import SimState, unit_ball_volume, validate_state
+
+MODEL_NAMES = ("dry", "minimal", "squarewell", "extended")
+
+#: Kinds of logged events, by code.
+EVENT_KINDS = {K.LOG_CORE: "core", K.LOG_CAPTURE: "capture", K.LOG_STEP_IN: "step_in",
+               K.LOG_STEP_OUT: "step_out", K.LOG_RUPTURE: "rupture",
+               K.LOG_REFLECT: "reflection"}
+
+#: Keys of :meth:`Simulation.summary`, as the CLI prints them with ``--json``.
+SUMMARY_KEYS = ("collisions", "events", "wall_s", "collisions_per_s", "events_per_s",
+                "temperature", "energy_ledger_error", "captures", "ruptures", "reflections",
+                "bound_pairs", "new_bridges_scattered", "new_bridges_bound",
+                "bond_histogram", "collision_frequency", "enskog_collision_frequency",
+                "max_overlap")
+
+
+def kissing_bound(dim: int, rcrit: float) -> int:
+    """Most bridges one particle can carry: unit spheres touching within r_crit.
+
+    3-D: 13 for r_crit < 1.0709 (Tammes / kissing configurations), 2-D: 6 for
+    r_crit < 1.152; beyond that a volume bound, non-overlapping unit balls with centres
+    in the shell 1 <= r <= r_crit: ((2 r_crit + 1)^D - 1).
+    """
+    if dim == 3 and rcrit < 1.0709:
+        return 13
+    if dim == 2 and rcrit < 1.152:
+        return 6
+    return int(math.floor((2.0 * rcrit + 1.0) ** dim - 1.0))
+
+
+def staircase(model: BridgeModel, steps: int, eloss: float):
+    """Radii and step heights of the K-step staircase of a bridge model.
+
+    Parameters
+    ----------
+    model : BridgeModel
+    steps : int
+        Number of steps K >= 1 (a square-well model always gets K = 1).
+    eloss : float
+        E_loss, energy units.
+
+    Returns
+    -------
+    R : ndarray, shape (K + 1,)
+        R[0] = 1 (the core), R[k] = g^{-1}(1 - k/K) for k = 1..K, R[K] = r_crit.
+    dE : ndarray, shape (K,)
+        Cost of crossing R[k + 1] outward from region k: E_loss / K each.
+    """
+    rc = model.r_crit
+    if model.kind == "squarewell" or model.zero_range:
+        steps = 1
+    if isinstance(steps, bool) or int(steps) != steps or steps < 1:
+        raise ParameterError("steps", steps, "an integer K >= 1")
+    steps = int(steps)
+    R = np.empty(steps + 1)
+    R[0] = 1.0
+    R[steps] = rc
+    levels = 1.0 - np.arange(1, steps) / steps
+    lo = np.full(levels.shape, 1.0)
+    hi = np.full(levels.shape, rc)
+    for _ in range(200):  # g decreases from 1 at r = 1 to 0 at r_crit: bisection
+        mid = 0.5 * (lo + hi)
+        above = np.asarray(model.depth(mid)) > levels
+        lo = np.where(above, mid, lo)
+        hi = np.where(above, hi, mid)
+        if np.all(hi - lo <= 4e-16 * rc):
+            break
+    R[1:steps] = 0.5 * (lo + hi)
+    if np.any(np.diff(R) <= 0):
+        raise ParameterError("steps", steps, "few enough steps that the radii are distinct")
+    return R, np.full(steps, eloss / steps)
+
+
+class Simulation:
+    """An event-driven simulation of N hard disks/spheres with hysteretic bridges.
+
+    Parameters
+    ----------
+    state : SimState
+        Initial (or checkpointed) state; positions outside the box are wrapped.
+    model : {'dry', 'minimal', 'squarewell', 'extended'} or BridgeModel
+        Interaction (see the module docstring).
+    eloss : float
+        Bridge energy E_loss >= 0, same units as the temperature (wet models only).
+    rcrit : float
+        Rupture distance in sigma, > 1 (wet models; ignored for a BridgeModel, which
+        carries its own).
+    steps : int
+        Staircase steps K for continuous force laws (ignored by dry / square well).
+    restitution : float
+        Normal restitution of the hard core, 0 < e <= 1.
+    thermostat : bool
+        Rescale velocities to ``temperature`` at every synchronisation point.
+    temperature : float, optional
+        Thermostat target T0 (default: the initial temperature).
+    seed : int, optional
+        Recorded in the parameters; seeds ``rng`` (used by nothing in the dynamics).
+    delta : float, optional
+        Neighbour-sphere radius (shell) in sigma; default chosen from the density.
+    chunk : int, optional
+        Collisions between synchronisation points (default ``max(10 N, 10000)``, or
+        ``N`` with a thermostat).  Part of the run's definition for bitwise restarts.
+    log_events : bool
+        Keep a log of every physical event (for tests and tangent-space work).
+    """
+
+    def __init__(self, state: SimState, model="dry", eloss: float = 0.0, rcrit: float = 1.0,
+                 steps: int = 1, restitution: float = 1.0, thermostat: bool = False,
+                 temperature: float | None = None, seed: int | None = None,
+                 delta: float | None = None, chunk: int | None = None,
+                 log_events: bool = False):
+        if not isinstance(state, SimState):
+            raise ParameterError("state", type(state).__name__, "a SimState")
+        D, N = state.dim, state.n
+        if N < 2:
+            raise ParameterError("n", N, "N >= 2 particles")
+        check_range("restitution", restitution, 0.0, 1.0, lo_open=True)
+        check_range("eloss", eloss, 0.0)
+        # -- the interaction ----------------------------------------------------------
+        if isinstance(model, BridgeModel):
+            bridge, name = model, model.kind
+            rcrit = model.r_crit
+        elif model in MODEL_NAMES:
+            name = model
+            bridge = None
+            if model != "dry":
+                check_range("rcrit", rcrit, 1.0)
+                kind = "squarewell" if model in ("minimal", "squarewell") else "extended"
+                bridge = BridgeModel(kind, float(rcrit))
+        else:
+            raise ParameterError("model", model, "'dry', 'minimal', 'squarewell', "
+                                 "'extended' or a BridgeModel")
+        self.wet = bridge is not None
+        if self.wet:
+            if bridge.r_crit <= 1.0:
+                raise ParameterError("rcrit", bridge.r_crit, "> 1 (sigma) for an "
+                                     "event-driven bridge (r_crit = sigma is a sticky contact)")
+            R, dE = staircase(bridge, steps, float(eloss))
+            steps = len(dE)
+            rcrit = float(bridge.r_crit)
+        else:
+            R, dE = np.array([1.0, 1.0]), np.array([0.0])
+            rcrit, steps = 1.0, 1
+        self.bridge = bridge
+        self.R, self.dE = R, dE
+        validate_state(state, rcrit if self.wet else None, tol=1e-9)  # names the pair
+        Lmin = float(state.box.min())
+        if Lmin <= 2.0 * max(1.0, rcrit):
+            raise ParameterError("box", state.box.tolist(),
+                                 f"every length > 2 max(sigma, r_crit) = {2 * max(1, rcrit):g}")
+        # -- sizes and parameters -----------------------------------------------------
+        n_density = N / state.volume
+        # a pair about to touch is < 1 + 4 delta apart when either is scheduled, and that
+        # image must be the minimum image: 1 + 4 delta < L / 2
+        dmax = 0.99 * (0.5 * Lmin - 1.0) / 4.0
+        if delta is None:
+            delta = default_delta(D, n_density)
+        check_range("delta", delta, 0.0, lo_open=True)
+        delta = float(min(delta, dmax))
+        if chunk is None:
+            chunk = N if thermostat else max(10 * N, 10000)
+        if isinstance(chunk, bool) or int(chunk) != chunk or chunk < 1:
+            raise ParameterError("chunk", chunk, "an integer >= 1 (collisions)")
+        self.chunk = int(chunk)
+        self.dim, self.n = D, N
+        self.thermostat = bool(thermostat)
+        T_init = state.temperature()
+        if temperature is None:
+            temperature = state.params.get("temperature", T_init) if thermostat else T_init
+        check_range("temperature", temperature, 0.0, lo_open=True)
+        self.T0 = float(temperature)
+        self.params = dict(state.params)
+        self.params.update({
+            "model": name if not isinstance(model, BridgeModel) else f"bridge:{model.kind}",
+            "eloss": float(eloss) if self.wet else 0.0, "rcrit": float(rcrit),
+            "steps": int(steps), "restitution": float(restitution),
+            "temperature": self.T0, "thermostat": self.thermostat,
+            "seed": seed if seed is not None else self.params.get("seed"),
+            "delta": delta, "chunk": self.chunk, "dim": D, "n": N,
+        })
+        self.rng = np.random.default_rng(self.params["seed"])
+        if state.rng_state:
+            self.rng.bit_generator.state = state.rng_state
+        # -- arrays -------------------------------------------------------------------
+        box3 = np.ones(3)
+        box3[:D] = state.box
+        self.box = state.box.copy()
+        self.fp = np.zeros(K.N_FP)
+        self.fp[K.P_LX:K.P_LZ + 1] = box3
+        self.fp[K.P_DELTA] = delta
+        self.fp[K.P_REST] = restitution
+        pos = np.zeros((N, 3))
+        pos[:, :D] = np.mod(state.pos, state.box)
+        pos[:, :D] = np.where(pos[:, :D] >= state.box, 0.0, pos[:, :D])
+        vel = np.zeros((N, 3))
+        vel[:, :D] = state.vel
+        self.pos, self.vel = pos, vel
+        self.tloc = np.zeros(N)
+        self.x0 = np.zeros((N, 3))
+        self.count = np.zeros(N, dtype=np.int64)
+        self.evt = np.zeros(N)
+        self.ev = np.zeros((N, 4), dtype=np.int64)
+        self.heap = np.zeros(N, dtype=np.int64)
+        self.hidx = np.zeros(N, dtype=np.int64)
+        width = 1.0 + 2.0 * delta
+        ncell = np.ones(3, dtype=np.int64)
+        ncell[:D] = np.maximum(1, np.floor(state.box / width)).astype(np.int64)
+        self.ncell = ncell
+        self.head = np.full(int(np.prod(ncell)), -1, dtype=np.int64)
+        self.cl = np.zeros((N, 3), dtype=np.int64)
+        expect = n_density * unit_ball_volume(D) * width**D
+        cap = int(min(N - 1, max(8, math.ceil(1.5 * expect + 6.0 * math.sqrt(expect) + 4))))
+        self.nl = np.zeros((N, cap), dtype=np.int32)
+        self.nn = np.zeros(N, dtype=np.int32)
+        self.buf = np.zeros(cap, dtype=np.int64)
+        maxb = min(N - 1, kissing_bound(D, rcrit)) if self.wet else 1
+        self.nb = np.zeros(N, dtype=np.int32)
+        self.bp = np.zeros((N, maxb), dtype=np.int32)
+        self.bs = np.zeros((N, maxb), dtype=np.int32)
+        self.bf = np.zeros((N, maxb), dtype=np.int8)
+        self._load_bonds(state)
+        self.obs = np.zeros((N, 3))
+        self.obs[:, K.O_TLAST] = -np.inf
+        self.cnt = np.zeros(K.N_CNT, dtype=np.int64)
+        for key, slot in K.COUNTER_SLOTS.items():
+            self.cnt[slot] = state.counter(key)
+        self.acc = np.zeros(K.N_ACC)
+        self.acc[K.A_DISS] = state.dissipated
+        self.clock = np.zeros(2)
+        self.tbase = float(state.time)
+        self.log_events = bool(log_events)
+        self._log_cap = 4096 if log_events else 1
+        self.logi = np.zeros((self._log_cap, 4), dtype=np.int64)
+        self.logf = np.zeros((self._log_cap, 16))
+        self._log_chunks: list[tuple[np.ndarray, np.ndarray]] = []
+        self.interrupted = False
+        self.wall = 0.0
+        self.history: list[dict] = []
+        self._build()
+        self.mark()
+
+    # -- setup helpers -------------------------------------------------------------------
+    def _load_bonds(self, state: SimState):
+        if len(state.bonds) and not self.wet:
+            raise ParameterError("bonds", len(state.bonds), "no bridges for model 'dry'")
+        ksteps = len(self.dE)
+        if len(state.bond_step) and state.bond_step.max() >= ksteps:
+            raise ParameterError("bond_step", int(state.bond_step.max()),
+                                 f"0 <= step < steps = {ksteps}")
+        deg = np.bincount(state.bonds.reshape(-1), minlength=self.n) if len(state.bonds) else 0
+        need = int(np.max(deg)) if len(state.bonds) else 0
+        if need > self.bp.shape[1]:
+            self._grow_bonds(need)
+        for (i, j), s, p in zip(state.bonds, state.bond_step, state.bond_pending, strict=True):
+            for a, b in ((i, j), (j, i)):
+                k = self.nb[a]
+                self.bp[a, k], self.bs[a, k], self.bf[a, k] = b, s, int(p)
+                self.nb[a] = k + 1
+
+    def _grow_bonds(self, need=None):
+        old = self.bp.shape[1]
+        new = max(need or 0, 2 * old)
+        for name in ("bp", "bs", "bf"):
+            a = getattr(self, name)
+            b = np.zeros((self.n, new), dtype=a.dtype)
+            b[:, :old] = a
+            setattr(self, name, b)
+
+    def _grow_nl(self):
+        old = self.nl.shape[1]
+        new = min(self.n - 1, 2 * old) if old < self.n - 1 else old + 1
+        b = np.zeros((self.n, new), dtype=self.nl.dtype)
+        b[:, :old] = self.nl
+        self.nl = b
+        self.buf = np.zeros(new, dtype=np.int64)
+
+    def _build(self):
+        while True:
+            st = K.build_all(self.pos, self.vel, self.tloc, self.x0, self.count, self.evt,
+                             self.ev, self.heap, self.hidx, self.nl, self.nn, self.head,
+                             self.cl, self.ncell, self.nb, self.bp, self.bs, self.fp, self.R,
+                             self.buf)
+            if st == 0:
+                return
+            self._grow_nl()
+
+    # -- time ----------------------------------------------------------------------------
+    @property
+    def time(self) -> float:
+        """Absolute simulation time of the last synchronisation / processed event."""
+        return self.tbase + float(self.clock[0])
+
+    def _sync(self, t_rel: float):
+        """Bring all particles to t_rel and re-base times to 0 (the caller rebuilds)."""
+        if self.log_events:
+            self._drain_log()
+        K.sync_all(t_rel, self.pos, self.vel, self.tloc, self.fp, self.obs)
+        self.tbase = self.tbase + t_rel
+        self.tloc[:] = 0.0
+        self.obs[:, K.O_TLAST] -= t_rel
+        self.obs[:, K.O_TVC] -= t_rel
+        self.clock[0] = 0.0
+
+    def _thermostat_kick(self):
+        D = self.dim
+        T = self._temperature_now()
+        if T > 0:
+            f = math.sqrt(self.T0 / T)
+            e0 = self.kinetic_energy()
+            self.vel[:, :D] *= f
+            self.acc[K.A_DISS] -= self.kinetic_energy() - e0
+
+    # -- running -------------------------------------------------------------------------
+    def run(self, collisions: int | None = None, time: float | None = None, progress=None,
+            chunk: int | None = None, max_wall: float | None = None,
+            on_interrupt: str = "stop") -> str:
+        """Advance by a number of collisions and/or a time span.
+
+        Parameters
+        ----------
+        collisions : int, optional
+            Stop after this many further collisions.
+        time : float, optional
+            Stop at ``self.time + time`` (all particles brought to that instant).
+        progress : callable, optional
+            Called as ``progress(info)`` at every synchronisation point, ``info`` a dict
+            with ``collisions``, ``target_collisions``, ``time``, ``target_time``,
+            ``wall_s``, ``temperature``.  Return True to stop the run there.
+        chunk : int, optional
+            Change the collisions between synchronisation points from now on.
+        max_wall : float, optional
+            Stop at the first synchronisation point after this many wall seconds.
+        on_interrupt : {'stop', 'raise'}
+            On KeyboardInterrupt: stop cleanly (state synchronised, returns
+            'interrupted') or re-raise after synchronising.
+
+        Returns
+        -------
+        str
+            'collisions', 'time', 'callback', 'wall', 'no_events' or 'interrupted'.
+        """
+        if collisions is None and time is None:
+            raise ParameterError("collisions/time", None, "at least one of them")
+        if collisions is not None:
+            if isinstance(collisions, bool) or int(collisions) != collisions or collisions < 0:
+                raise ParameterError("collisions", collisions, "an integer >= 0")
+        if time is not None:
+            check_range("time", time, 0.0)
+        if chunk is not None:
+            if isinstance(chunk, bool) or int(chunk) != chunk or chunk < 1:
+                raise ParameterError("chunk", chunk, "an integer >= 1 (collisions)")
+            self.chunk = int(chunk)
+            self.params["chunk"] = self.chunk
+        target = (self.cnt[K.C_COLL] + int(collisions)) if collisions is not None else 2**62
+        t_end = (self.time + float(time)) if time is not None else math.inf
+        w0 = _time.perf_counter()
+        reason = None
+        try:
+            while reason is None:
+                boundary = (self.cnt[K.C_COLL] // self.chunk + 1) * self.chunk
+                limit = min(target, boundary)
+                t_stop = t_end - self.tbase
+                st = K.run_events(self.pos, self.vel, self.tloc, self.x0, self.count,
+                                  self.evt, self.ev, self.heap, self.hidx, self.nl, self.nn,
+                                  self.head, self.cl, self.ncell, self.nb, self.bp, self.bs,
+                                  self.bf, self.fp, self.R, self.dE, self.wet, self.obs,
+                                  self.cnt, self.acc, self.clock, limit, t_stop, 2_000_000,
+                                  self.logi, self.logf, self.log_events, self.buf)
+                if st == K.ST_EVENTS:
+                    continue
+                if st == K.ST_LOG_FULL:
+                    self._drain_log()
+                    continue
+                if st == K.ST_NL_FULL:
+                    self._grow_nl()
+                    continue
+                if st == K.ST_BONDS_FULL:
+                    self._grow_bonds()
+                    continue
+                if st == K.ST_TIME or (st == K.ST_NO_EVENT and t_end < math.inf):
+                    self._sync(t_stop)
+                    reason = "time"
+                elif st == K.ST_NO_EVENT:
+                    self._sync(float(self.clock[0]))
+                    reason = "no_events"
+                else:  # ST_COLLISIONS: a boundary, the target, or both
+                    self._sync(float(self.clock[0]))
+                    at_boundary = self.cnt[K.C_COLL] == boundary
+                    if at_boundary and self.thermostat:
+                        self._thermostat_kick()
+                    if self.cnt[K.C_COLL] >= target:
+                        reason = "collisions"
+                self._build()
+                self.history.append(self._snapshot())
+                if reason is None:
+                    if progress is not None and progress(self._info(target, t_end, w0)):
+                        reason = "callback"
+                    elif max_wall is not None and _time.perf_counter() - w0 > max_wall:
+                        reason = "wall"
+        except KeyboardInterrupt:
+            # the kernel only returns between events: the arrays are consistent
+            self._sync(float(self.clock[0]))
+            self._build()
+            self.interrupted = True
+            reason = "interrupted"
+            if on_interrupt == "raise":
+                self.wall += _time.perf_counter() - w0
+                raise
+        finally:
+            self.wall += _time.perf_counter() - w0
+        if progress is not None and reason != "callback":
+            progress(self._info(target, t_end, w0))
+        return reason
+
+    def _info(self, target, t_end, w0):
+        return {"collisions": int(self.cnt[K.C_COLL]),
+                "target_collisions": None if target >= 2**62 else int(target),
+                "time": self.time, "target_time": None if t_end == math.inf else t_end,
+                "wall_s": _time.perf_counter() - w0, "temperature": self._temperature_now()}
+
+    def _snapshot(self) -> dict:
+        return {"time": self.time, "collisions": int(self.cnt[K.C_COLL]),
+                "temperature": self._temperature_now(),
+                "bound_pairs": int(self.nb.sum() // 2)}
+
+    # -- event log -----------------------------------------------------------------------
+    def _drain_log(self):
+        m = int(self.cnt[K.C_NLOG])
+        if m:
+            lf = self.logf[:m].copy()
+            lf[:, 0] += self.tbase  # kernel times are relative to the current base
+            self._log_chunks.append((self.logi[:m].copy(), lf))
+        self.cnt[K.C_NLOG] = 0
+
+    def event_log(self, clear: bool = True) -> dict:
+        """The logged physical events since the last call (``log_events=True`` only).
+
+        Returns
+        -------
+        dict of ndarray
+            ``kind`` (str codes of :data:`EVENT_KINDS`), ``time`` (absolute), ``i``,
+            ``j``, ``step`` (bridge region after the event, -1 if unbridged),
+            ``normal`` (M, D) unit vector from i to j at the event, ``vi_before``,
+            ``vj_before``, ``vi_after``, ``vj_after`` (M, D).
+        """
+        if not self.log_events:
+            raise ParameterError("log_events", False, "True to keep an event log")
+        self._drain_log()
+        li = (np.concatenate([c[0] for c in self._log_chunks]) if self._log_chunks
+              else np.zeros((0, 4), dtype=np.int64))
+        lf = (np.concatenate([c[1] for c in self._log_chunks]) if self._log_chunks
+              else np.zeros((0, 16)))
+        if clear:
+            self._log_chunks = []
+        D = self.dim
+        return {"kind": np.array([EVENT_KINDS[k] for k in li[:, 0]], dtype=object),
+                "time": lf[:, 0],
+                "i": li[:, 1], "j": li[:, 2], "step": li[:, 3],
+                "normal": lf[:, 1:1 + D], "vi_before": lf[:, 4:4 + D],
+                "vj_before": lf[:, 7:7 + D], "vi_after": lf[:, 10:10 + D],
+                "vj_after": lf[:, 13:13 + D]}
+
+    # -- observables ---------------------------------------------------------------------
+    def kinetic_energy(self) -> float:
+        """Total kinetic energy (particles must be synchronised: true between runs)."""
+        v = self.vel[:, :self.dim]
+        return 0.5 * float(np.einsum("ij,ij->", v, v))
+
+    def _temperature_now(self) -> float:
+        v = self.vel[:, :self.dim]
+        p = v.sum(axis=0)
+        kcm = 0.5 * float(np.einsum("ij,ij->", v, v)) - 0.5 * float(p @ p) / self.n
+        return 2.0 * kcm / (self.dim * (self.n - 1))
+
+    def temperature(self) -> float:
+        """Granular temperature T = 2 K_cm / (D (N - 1))."""
+        return self._temperature_now()
+
+    def bridge_energy(self) -> float:
+        """Potential energy stored in the bridges (staircase steps crossed outward)."""
+        if not self.wet:
+            return 0.0
+        ucum = np.concatenate([[0.0], np.cumsum(self.dE)])
+        mask = np.arange(self.bp.shape[1])[None, :] < self.nb[:, None]
+        return 0.5 * float(ucum[self.bs[mask]].sum())
+
+    @property
+    def dissipated(self) -> float:
+        """Energy dissipated so far (ruptures, inelastic cores, minus thermostat input)."""
+        return float(self.acc[K.A_DISS])
+
+    def ledger(self) -> float:
+        """Kinetic + bridge potential + dissipated: conserved to round-off."""
+        return self.kinetic_energy() + self.bridge_energy() + self.dissipated
+
+    def counters(self) -> dict:
+        """All event counters since the start of the run (cumulative over restarts)."""
+        return {key: int(self.cnt[slot]) for key, slot in K.COUNTER_SLOTS.items()}
+
+    def bonds(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Bridged pairs (i < j, sorted), their staircase regions and pending flags."""
+        N, maxb = self.bp.shape
+        ii = np.repeat(np.arange(N), self.nb)
+        mask = np.arange(maxb)[None, :] < self.nb[:, None]
+        jj, ss, ff = self.bp[mask], self.bs[mask], self.bf[mask]
+        keep = ii < jj
+        pairs = np.stack([ii[keep], jj[keep]], axis=1).astype(np.int64)
+        ss, ff = ss[keep].astype(np.int64), ff[keep].astype(bool)
+        order = np.lexsort((pairs[:, 1], pairs[:, 0]))
+        return pairs[order], ss[order], ff[order]
+
+    def bond_numbers(self) -> np.ndarray:
+        """Number of bridges on each particle, shape (N,)."""
+        return self.nb.astype(np.int64).copy()
+
+    def state(self) -> SimState:
+        """The current state (synchronised: valid between runs and in progress callbacks)."""
+        pairs, steps, pend = self.bonds()
+        return SimState(dim=self.dim, box=self.box.copy(), pos=self.pos[:, :self.dim].copy(),
+                        vel=self.vel[:, :self.dim].copy(), time=self.time, bonds=pairs,
+                        bond_step=steps, bond_pending=pend, dissipated=self.dissipated,
+                        counters=self.counters(), params=dict(self.params),
+                        rng_state=self.rng.bit_generator.state)
+
+    def free_flight(self) -> dict:
+        """Streamed free-flight statistics since the last :meth:`mark`.
+
+        Returns
+        -------
+        dict
+            ``mean_free_time`` and ``mean_free_path`` per particle between its core
+            collisions, their second moments, ``mean_pair_free_time`` (time both
+            colliding particles flew freely, the paper's t_free), ``mean_xi`` (the
+            paper's x_i = |v_1 - v_2| t_free) with second moments, and sample sizes.
+        """
+        a = self.acc - self._mark_acc
+        c = self.cnt - self._mark_cnt
+        nf, npf = max(int(c[K.C_FREE]), 1), max(int(c[K.C_PAIRFREE]), 1)
+        return {"mean_free_time": a[K.A_FT] / nf, "mean_free_time_sq": a[K.A_FT2] / nf,
+                "mean_free_path": a[K.A_FP] / nf, "mean_free_path_sq": a[K.A_FP2] / nf,
+                "n_free": int(c[K.C_FREE]),
+                "mean_pair_free_time": a[K.A_PT] / npf, "mean_pair_free_time_sq":
+                a[K.A_PT2] / npf, "mean_xi": a[K.A_XI] / npf, "mean_xi_sq": a[K.A_XI2] / npf,
+                "n_pair": int(c[K.C_PAIRFREE])}
+
+    def mark(self):
+        """Start a measurement: :meth:`summary` and :meth:`free_flight` count from here."""
+        self._mark_cnt = self.cnt.copy()
+        self._mark_acc = self.acc.copy()
+        self._mark_time = self.time
+        self._mark_wall = self.wall
+        self._mark_ledger = self.ledger()
+        self._mark_scale = max(self.kinetic_energy(), 1e-300)
+
+    def summary(self) -> dict:
+        """The measured part since :meth:`mark`, with exactly :data:`SUMMARY_KEYS`."""
+        from wetgas.sim.observables import bond_histogram, enskog_collision_frequency
+
+        c = self.cnt - self._mark_cnt
+        wall = self.wall - self._mark_wall
+        dt = self.time - self._mark_time
+        coll, ev = int(c[K.C_COLL]), int(c[K.C_EVENTS])
+        T = self.temperature()
+        scale = max(self._mark_scale, abs(self._mark_ledger))
+        st = self.state()
+        rep = validate_state(st, self.params["rcrit"] if self.wet else None,
+                             raise_on_error=False)
+        out = {
+            "collisions": coll, "events": ev, "wall_s": wall,
+            "collisions_per_s": coll / wall if wall > 0 else 0.0,
+            "events_per_s": ev / wall if wall > 0 else 0.0,
+            "temperature": T,
+            "energy_ledger_error": abs(self.ledger() - self._mark_ledger) / scale,
+            "captures": int(c[K.C_CAPT]), "ruptures": int(c[K.C_RUPT]),
+            "reflections": int(c[K.C_REFL]), "bound_pairs": int(self.nb.sum() // 2),
+            "new_bridges_scattered": int(c[K.C_SCAT]), "new_bridges_bound": int(c[K.C_BOUND]),
+            "bond_histogram": bond_histogram(self.bond_numbers()).tolist(),
+            "collision_frequency": 2.0 * coll / (self.n * dt) if dt > 0 else 0.0,
+            "enskog_collision_frequency": enskog_collision_frequency(
+                self.dim, self.n / float(np.prod(self.box)), T),
+            "max_overlap": rep["max_overlap"],
+        }
+        assert tuple(out) == SUMMARY_KEYS
+        return out
+
+
+def default_delta(dim: int, n_density: float) -> float:
+    """Neighbour-sphere radius that balances list size against rebuild events.
+
+    Tuned on the benchmarks (docs/performance.md): the shell grows as the gas thins,
+    delta ~ c (n sigma^D)^(-1/D), clipped to [0.1, 2].
+    """
+    if n_density <= 0:
+        return 0.5
+    c = 0.22 if dim == 3 else 0.25
+    return float(np.clip(c * n_density ** (-1.0 / dim), 0.1, 2.0))
+
+
+def run_simulation(dim: int = 3, n: int = 1000, phi: float = 0.05, model: str = "dry",
+                   steps: int = 8, eloss: float = 0.0, rcrit: float = 1.0,
+                   temperature: float = 1.0, restitution: float = 1.0,
+                   thermostat: bool = False, warmup_collisions: int = 0,
+                   collisions: int = 10000, seed: int = 0, out=None, progress=None,
+                   state: SimState | None = None, **extra) -> dict:
+    """Build a random initial state, run warm-up and measurement, return the summary.
+
+    This is what ``wetgas simulate --dim D --n N --phi PHI ... --json`` calls; the
+    summary (keys :data:`SUMMARY_KEYS`) covers only the measured part after the
+    ``warmup_collisions``.  ``out`` (a directory) receives ``summary.json`` and
+    ``final_state.npz`` (the :meth:`SimState.as_arrays` dict) if given; richer output
+    (H5MD, checkpoints) belongs to :mod:`wetgas.io`.  Extra keyword arguments go to
+    :class:`Simulation` (``delta``, ``chunk``).
+    """
+    import json
+    from pathlib import Path
+
+    from wetgas.sim.initial import random_state
+
+    if state is None:
+        state = random_state(dim, n, phi, temperature=temperature, seed=seed,
+                             rcrit=rcrit if model != "dry" else 1.0)
+    if warmup_collisions < 0:
+        raise ParameterError("warmup_collisions", warmup_collisions, ">= 0")
+    sim = Simulation(state, model=model, eloss=eloss, rcrit=rcrit, steps=steps,
+                     restitution=restitution, thermostat=thermostat,
+                     temperature=temperature, seed=seed, **extra)
+    if warmup_collisions:
+        sim.run(collisions=warmup_collisions, progress=progress)
+    sim.mark()
+    sim.run(collisions=collisions, progress=progress)
+    summary = sim.summary()
+    if out is not None:
+        outdir = Path(out)
+        outdir.mkdir(parents=True, exist_ok=True)
+        (outdir / "summary.json").write_text(json.dumps(summary, indent=2))
+        np.savez(outdir / "final_state.npz", **sim.state().as_arrays())
+    return summary
