@@ -38,6 +38,7 @@ def force_laws(r_crit: float = 1.5):
         ax.annotate("", xy=(1.02, 0.15), xytext=(1.3, 0.15),
                     arrowprops={"arrowstyle": "->", "color": "0.4"})
         ax.text(1.16, 0.3, "approach: no force", ha="center", fontsize=7, color="0.3")
+        ax.set_ylim(top=0.8)
         ax.axvline(1.0, color="0.6", lw=0.6)
         ax.set_xlim(0.9, r_crit + 0.3)
         ax.set_xlabel(r"centre distance $r/\sigma$")
@@ -82,4 +83,35 @@ def effective_potential(r_crit: float = 2.0, w: float = 1.12):
         ins.set_ylabel(r"$v_{\rm crit}/v_{\rm loss}$", fontsize=6, labelpad=0)
         ins.tick_params(labelsize=5.5)
         ins.legend(fontsize=5.5, loc="lower right", handlelength=1.2)
+    return fig
+
+
+def relative_motion(r_crit: float = 1.5):
+    """Fig. RelMot: relative motion r(t) = r_1 - r_2 for (a) sticking and (b) scattering,
+    integrated directly (Extended model); circles: contact (r = sigma) and rupture."""
+    from wetgas.models.integrate import integrate_impact
+
+    model = extended(r_crit)
+    cases = (("(a) sticking", 0.8, 0.7), ("(b) scattering", 1.6, 0.55))
+    phi = np.linspace(0, 2 * np.pi, 300)
+    with style():
+        fig, axes = plt.subplots(1, 2, figsize=(6.4, 3.0))
+        for ax, (title, w, b) in zip(axes, cases, strict=True):
+            res = integrate_impact(model, b, w, 2.0, record=True, max_contacts=14,
+                                   t_max=60.0)
+            r = res.trajectory.r
+            if res.scattered:  # after the rupture: straight line with the final velocity
+                ray = res.r_final + np.outer(np.linspace(0.0, 4.0, 50), res.v_final)
+                r = np.vstack([r, ray])
+            ax.plot(np.cos(phi), np.sin(phi), color="0.2", lw=0.8)
+            ax.fill(np.cos(phi), np.sin(phi), color="0.85")
+            ax.plot(r_crit * np.cos(phi), r_crit * np.sin(phi), color="0.5", lw=0.6, ls="--")
+            ax.plot(r[:, 0], r[:, 1], lw=1.0)
+            ax.plot(r[0, 0], r[0, 1], "o", ms=3)
+            ax.set_aspect("equal")
+            ax.set_xlim(-3.2, 3.2)
+            ax.set_ylim(-3.2, 3.2)
+            ax.set_xlabel(r"$x/\sigma$")
+            ax.set_title(rf"{title}: $b={b}\sigma$, $v_i={w}v_{{\rm loss}}$ ({res.outcome})")
+        axes[0].set_ylabel(r"$y/\sigma$")
     return fig
