@@ -20,6 +20,14 @@ MODELS = {
     "willett-1.15": willett_model(**WATER, refined=True)[0],
 }
 ODE = dict(rtol=1e-12, atol=1e-13)
+# the tabulated Willett force (4096 kinks) makes DOP853 slow: one pair per test by default,
+# the second r_crit only in the slow run
+ODE_CASES = [pytest.param(k, marks=pytest.mark.slow) if k == "willett-1.15" else k
+             for k in MODELS]
+
+
+def _count(name, n):
+    return 1 if name.startswith("willett") else n
 
 
 def _random_pairs(model, n, seed, bound):
@@ -32,10 +40,10 @@ def _random_pairs(model, n, seed, bound):
     return b_crit(model, w) * rng.random(n) * 0.999, w
 
 
-@pytest.mark.parametrize("name", list(MODELS))
+@pytest.mark.parametrize("name", ODE_CASES)
 def test_scattering_angle_matches_direct_integration(name):
     model = MODELS[name]
-    b, w = _random_pairs(model, 4, 11, bound=False)
+    b, w = _random_pairs(model, _count(name, 4), 11, bound=False)
     theta = O.scattering_angle(model, b, w)
     for bi, wi, th in zip(b, w, theta, strict=True):
         res = integrate_impact(model, bi, wi, 1.0, **ODE)
@@ -43,10 +51,10 @@ def test_scattering_angle_matches_direct_integration(name):
         assert th == pytest.approx(res.theta, abs=1e-8)
 
 
-@pytest.mark.parametrize("name", list(MODELS))
+@pytest.mark.parametrize("name", ODE_CASES)
 def test_bound_orbit_matches_direct_integration(name):
     model = MODELS[name]
-    b, w = _random_pairs(model, 3, 12, bound=True)
+    b, w = _random_pairs(model, _count(name, 3), 12, bound=True)
     rmax, phi, tarc = O.bound_orbit(model, b, w)
     assert np.all(O.is_bound(model, b, w))
     for i in range(b.size):
