@@ -41,7 +41,6 @@ written (H5MD: absent unit means dimensionless); open with MDAnalysis through
 
 from __future__ import annotations
 
-import json
 import os
 from dataclasses import dataclass, field
 from typing import Any
@@ -146,7 +145,8 @@ class H5MDWriter:
         ``/h5md/author`` name.
     mode : {'w', 'x', 'a'}
         ``'w'`` create or overwrite, ``'x'`` create but fail if it exists, ``'a'`` continue
-        an existing file (N, D, box and, if given, the config hash must match).
+        an existing file (N, D, box and, if given, the config hash must match) or create
+        it if there is none.
     resume_step : int, optional
         With ``mode='a'``: drop frames whose step exceeds ``resume_step`` (frames written
         after the checkpoint a run is restarted from), so the continued file has no
@@ -606,8 +606,3 @@ def mdanalysis_universe(path):
     u.load_new(os.fspath(path), format="H5MD", convert_units=False)
     return u
 
-
-def parameters_json(path) -> str:
-    """``/parameters`` of a trajectory as JSON text (for logs and scripting)."""
-    with _open_checked(path) as f:
-        return json.dumps(_read_attrs(f["parameters"]), sort_keys=True)
