@@ -30,6 +30,12 @@ def _count(name, n):
     return 1 if name.startswith("willett") else n
 
 
+def _ode(name):
+    """DOP853 tolerances: near-grazing Willett orbits (force peaked at contact) need 1e-13
+    (at 1e-12 phi_arc is off by 2e-8 and converges to the quadrature as rtol shrinks)."""
+    return dict(rtol=1e-13, atol=1e-14) if name.startswith("willett") else ODE
+
+
 def _random_pairs(model, n, seed, bound):
     rng = np.random.default_rng(seed)
     w = 1.0 + 2.0 * rng.random(n)
@@ -46,7 +52,7 @@ def test_scattering_angle_matches_direct_integration(name):
     b, w = _random_pairs(model, _count(name, 4), 11, bound=False)
     theta = O.scattering_angle(model, b, w)
     for bi, wi, th in zip(b, w, theta, strict=True):
-        res = integrate_impact(model, bi, wi, 1.0, **ODE)
+        res = integrate_impact(model, bi, wi, 1.0, **_ode(name))
         assert res.outcome == "scattered"
         assert th == pytest.approx(res.theta, abs=1e-8)
 
@@ -58,7 +64,7 @@ def test_bound_orbit_matches_direct_integration(name):
     rmax, phi, tarc = O.bound_orbit(model, b, w)
     assert np.all(O.is_bound(model, b, w))
     for i in range(b.size):
-        res = integrate_impact(model, b[i], w[i], 1.0, **ODE)
+        res = integrate_impact(model, b[i], w[i], 1.0, **_ode(name))
         assert res.outcome == "bound"
         assert rmax[i] == pytest.approx(res.r_max, abs=1e-8)
         assert phi[i] == pytest.approx(res.phi_arc, abs=1e-8)
