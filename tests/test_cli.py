@@ -2,6 +2,7 @@
 
 import json
 
+import numpy as np
 import pytest
 from typer.testing import CliRunner
 
@@ -43,3 +44,64 @@ def test_vcrit_bad_input_names_the_parameter(args, name):
     assert res.exit_code == 2
     assert f"invalid {name}" in res.stderr
     assert res.stdout == ""
+
+
+def test_kse_json_keys_and_density():
+    res = run("theory", "kse", "--dim", 2, "--eps", 0.2, "--rcrit", 1.0, "--density", 0.01,
+              "--json")
+    assert res.exit_code == 0, res.output
+    out = json.loads(res.stdout)
+    for key in ("A", "B", "P_bound", "C_D", "C_tilde_D", "h_per_collision"):
+        assert key in out
+    # A = 1/2 + P_bound/2 and h = -A ln(n) + B, from the printed numbers themselves
+    assert out["A"] == pytest.approx(0.5 + out["P_bound"] / 2, rel=1e-12)
+    assert out["h_per_collision"] == pytest.approx(-out["A"] * np.log(0.01) + out["B"])
+
+
+def test_kse_flux_measure_capture_probability_at_short_bridges():
+    # Collision-weighted pairs at r_crit = sigma are captured iff their normal relative
+    # speed is below v_loss; the normal speed of a flux-weighted collision has density
+    # propto g_n exp(-m g_n^2/4T) in any D, so P_bound = 1 - exp(-E_loss/T).
+    for dim in (2, 3):
+        res = run("theory", "kse", "--dim", dim, "--eps", 0.7, "--rcrit", 1.0,
+                  "--measure", "flux", "--json")
+        assert json.loads(res.stdout)["P_bound"] == pytest.approx(1 - np.exp(-0.7), rel=1e-9)
+
+
+def test_pair_json():
+    res = run("theory", "pair", "--dim", 2, "--json")
+    out = json.loads(res.stdout)
+    assert out["mean_xi_over_l"] == pytest.approx(0.71, abs=0.005)
+    assert out["mean_ln_xi_over_l"] == pytest.approx(-1.016, abs=0.001)
+
+
+@pytest.mark.parametrize(
+    "args, name",
+    [
+        (("theory", "kse", "--dim", 2, "--eps", -0.1, "--rcrit", 1.0), "eps"),
+        (("theory", "kse", "--dim", 2, "--eps", 0.1, "--rcrit", 0.99), "rcrit"),
+        (("theory", "kse", "--dim", 1, "--eps", 0.1, "--rcrit", 1.0), "dim"),
+        (("theory", "kse", "--dim", 2, "--eps", 0.1, "--rcrit", 1.0, "--model", "wet"),
+         "model"),
+        (("theory", "kse", "--dim", 2, "--eps", 0.1, "--rcrit", 1.0, "--measure", "x"),
+         "measure"),
+        (("theory", "kse", "--dim", 2, "--eps", 0.1, "--rcrit", 1.0, "--density", 0),
+         "density"),
+        (("theory", "pair", "--dim", 0), "dim"),
+    ],
+)
+def test_theory_bad_input(args, name):
+    res = run(*args)
+    assert res.exit_code == 2
+    assert f"invalid {name}" in res.stderr
+
+
+def test_paper_check_json():
+    res = run("theory", "paper-check", "--json")
+    assert res.exit_code == 0, res.output
+    rows = json.loads(res.stdout)
+    assert all(set(r) == {"quantity", "paper", "computed", "agrees", "note"} for r in rows)
+    by_name = {r["quantity"]: r for r in rows}
+    # the paper's small-eps constant is wrong; its dry B_2 is right
+    assert by_name["small eps: constant C in A_2 = 1/2 + eps(C - ln(eps)/4)"]["agrees"] is False
+    assert by_name["B_2, dry limit, this method"]["agrees"] is True

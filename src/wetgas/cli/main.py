@@ -7,6 +7,7 @@ table otherwise.  Bad input exits with status 2 and a message naming the paramet
 from __future__ import annotations
 
 import functools
+import math
 import sys
 from pathlib import Path
 
@@ -83,9 +84,9 @@ def theory_pair(
 
     check_dimension(dim)
     _check_measure(measure)
-    result = {"dim": dim, "measure": measure,
-              "mean_xi_over_l": pair.mean_xi_over_l(dim, measure=measure),
-              "mean_ln_xi_over_l": pair.mean_ln_xi_over_l(dim, measure=measure)}
+    stats = pair.free_distance_stats(dim, measure=measure)
+    result = {"dim": dim, "measure": measure, "mean_xi_over_l": float(stats.mean),
+              "mean_ln_xi_over_l": float(stats.mean_log)}
     _emit(result, as_json, key_values)
 
 
@@ -112,14 +113,14 @@ def theory_kse(
     if density is not None:
         check_range("density", density, 0.0, lo_open=True)
     res = kse_coefficients(dim, eps, rcrit, model=model, measure=measure)
+    a = float(res.A)
+    b = None if res.B is None else float(res.B)
     result = {"dim": dim, "eps": eps, "r_crit": rcrit, "model": model, "measure": measure,
-              "A": res["A"], "B": res["B"], "P_bound": res["P_bound"],
-              "C_D": res["C_D"], "C_tilde_D": res["C_tilde_D"]}
+              "A": a, "B": b, "P_bound": float(res.P_bound),
+              "C_D": float(res.C_D), "C_tilde_D": float(res.C_tilde_D)}
     if density is not None:
         result["density"] = density
-        import math
-        result["h_per_collision"] = (None if res["B"] is None
-                                     else -res["A"] * math.log(density) + res["B"])
+        result["h_per_collision"] = None if b is None else -a * math.log(density) + b
     _emit(result, as_json, key_values)
 
 
