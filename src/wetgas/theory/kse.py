@@ -154,7 +154,7 @@ class BQuadrature:
 
 
 FAST = BQuadrature()
-ACCURATE = BQuadrature(b_nodes=8, b_panels=12, b_zero=6, tau_nodes=8, tau_log_width=1.0,
+ACCURATE = BQuadrature(b_nodes=8, b_panels=18, b_zero=6, tau_nodes=8, tau_log_width=1.0,
                        tau_graded=14, tau_floor=1e-12)
 
 

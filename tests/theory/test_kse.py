@@ -1,0 +1,249 @@
+"""KSE coefficients A_D, B_D: quadrature vs scipy.quad, Monte Carlo of the ensemble, limits."""
+
+import math
+
+import numpy as np
+import pytest
+from scipy import integrate
+
+from wetgas.errors import ParameterError
+from wetgas.models import bridge, critical, orbits
+from wetgas.theory import kse, pair, velocity
+
+
+def _a_quad(D, eps, rc, measure="paper", model="minimal"):
+    """A_D by scipy.quad over b, the speed integral as a second quad (no gammainc)."""
+    m = bridge.model_from_name(model, rc)
+    p = D - 1 if measure == "paper" else D
+    z = math.gamma((p + 1) / 2) / 2  # int_0^inf u^p e^(-u^2) du
+
+    def inner(b):
+        uc = math.sqrt(eps) * float(critical.v_crit(m, b))
+        if not np.isfinite(uc) or uc > 12:
+            return 1.0
+        return integrate.quad(lambda u: u**p * math.exp(-u * u), 0, uc, epsabs=1e-15,
+                              epsrel=1e-13)[0] / z
+
+    pts = [1 - 10.0**-k for k in range(1, 13)] if rc == 1.0 else None
+    pb = integrate.quad(lambda b: (D - 1) * b ** (D - 2) * inner(b), 0, 1, epsabs=1e-14,
+                        epsrel=1e-12, limit=400, points=pts)[0]
+    return (D - 1) / 2 + pb / 2
+
+
+@pytest.mark.parametrize("D,eps,rc,measure", [
+    (2, 0.01, 1.0, "paper"), (2, 0.5, 1.0, "paper"), (2, 2.0, 1.3, "paper"),
+    (3, 0.05, 1.0, "paper"), (3, 1.0, 1.1, "flux"), (2, 0.2, 1.0001, "flux"),
+    (4, 0.3, 2.0, "paper"),
+])
+def test_leading_coefficient_1e8_vs_quad(D, eps, rc, measure):
+    a = kse.leading_coefficient(D, eps, rc, measure=measure)
+    assert a == pytest.approx(_a_quad(D, eps, rc, measure), rel=1e-8)
+
+
+def test_leading_coefficient_squarewell_equals_minimal_and_extended_vs_quad():
+    assert kse.leading_coefficient(2, 0.4, 1.5, "squarewell") == pytest.approx(
+        kse.leading_coefficient(2, 0.4, 1.5, "minimal"), rel=1e-14)
+    # extended: v_crit by numerical maximisation, graded rule vs scipy.quad
+    a = kse.leading_coefficient(3, 0.4, 1.5, "extended")
+    assert a == pytest.approx(_a_quad(3, 0.4, 1.5, "paper", "extended"), rel=1e-8)
+
+
+def test_d2_closed_form_vs_general_code_and_quad():
+    for eps, rc in [(0.1, 1.0), (1.5, 1.2), (0.02, 2.0)]:
+        f = lambda x: 1.0 / (1.0 - x * x / rc**2)
+        pts = [1 - 10.0**-k for k in range(1, 13)] if rc == 1.0 else None
+        ref = 1 - 0.5 * integrate.quad(lambda x: math.exp(-eps * f(x)) if x < 1 else 0.0, 0, 1,
+                                       epsabs=1e-15, epsrel=1e-13, limit=400, points=pts)[0]
+        assert kse.a2_closed_form(eps, rc) == pytest.approx(ref, rel=1e-10)
+        assert kse.leading_coefficient(2, eps, rc) == pytest.approx(ref, rel=1e-10)
+
+
+def test_leading_coefficient_vectorised_and_dry_limit():
+    eps = np.array([[0.0, 0.1], [1.0, 3.0]])
+    rc = np.array([1.0, 1.5])
+    A = kse.leading_coefficient(3, eps, rc)
+    assert A.shape == (2, 2)
+    assert A[0, 0] == 1.0
+    for i in range(2):
+        for j in range(2):
+            assert A[i, j] == pytest.approx(kse.leading_coefficient(3, eps[i, j], rc[j]), 1e-15)
+    for D in (2, 3, 5):
+        assert kse.leading_coefficient(D, 1e-12, 1.7) == pytest.approx((D - 1) / 2, abs=1e-10)
+        assert kse.leading_coefficient(D, 0.0, 1.0) == (D - 1) / 2
+    # A grows with eps and, at fixed eps, falls with r_crit (the paper's Fig. LeadingT)
+    a = kse.leading_coefficient(2, np.linspace(0.01, 3, 30), 1.0)
+    assert np.all(np.diff(a) > 0)
+    assert kse.leading_coefficient(2, 0.5, 2.0) < kse.leading_coefficient(2, 0.5, 1.0)
+
+
+@pytest.mark.parametrize("D,eps,rc,model,measure", [
+    (2, 0.5, 1.0, "minimal", "paper"), (3, 1.0, 1.3, "extended", "paper"),
+    (2, 0.8, 1.2, "minimal", "flux"),
+])
+def test_bound_probability_monte_carlo(D, eps, rc, model, measure):
+    # sample the full pair ensemble (vectors v1, v2 and b); bound iff orbits.is_bound, an
+    # independent criterion (orbit quadrature) from v_crit and gammainc
+    s = pair.sample_pair_ensemble(100_000, D, measure, seed=21)
+    u = np.linalg.norm(s["v1"] - s["v2"], axis=1) / 2.0  # u = v sqrt(m / 4T), T = 1
+    w = u / math.sqrt(eps)
+    bound = orbits.is_bound(bridge.model_from_name(model, rc), s["b"], w)
+    p = bound.mean()
+    pb = kse.bound_probability(D, eps, rc, model, measure)
+    assert abs(p - pb) < 4 * math.sqrt(pb * (1 - pb) / u.size)
+
+
+def test_constants_from_their_definitions():
+    for D in (2, 3, 4, 6):
+        n = 0.013
+        l = pair.mean_free_path(n, D)
+        mean_ln_b = integrate.quad(lambda b: (D - 1) * b ** (D - 2) * math.log(b), 0, 1,
+                                   epsabs=1e-14, epsrel=1e-14)[0]
+        # (D-1) ln(l/sigma) - (D-2) <ln b> = -(D-1) ln(n sigma^D) - C_D
+        assert kse.c_constant(D) == pytest.approx(
+            -((D - 1) * math.log(l) - (D - 2) * mean_ln_b + (D - 1) * math.log(n)), abs=1e-11)
+        lp = pair.bound_pair_mean_free_path(n, D)
+        assert kse.c_tilde_constant(D) == pytest.approx(-math.log(n * lp), abs=1e-12)
+    assert kse.c_constant(2) == pytest.approx(1.5 * math.log(2), abs=1e-15)
+
+
+def test_transverse_factor_of_paper_matrix_is_eps_to_d_minus_2():
+    # det of the paper's M' (its Eq. for M') at random entries: (1 + X th_b) eps^(D-2)
+    # (cos th + X/b sin th)^(D-2), i.e. the log carries (D-2) ln eps_v: c_eps = 1
+    rng = np.random.default_rng(4)
+    for D in (3, 4, 5):
+        th, e, tv, tb, X, b, v = rng.uniform(0.2, 0.9, size=7)
+        M = np.zeros((D, D))
+        M[0, 0] = math.cos(th) / e - e * v * tv * math.sin(th)
+        M[0, 1] = -(1 + X * tb) * e * math.sin(th)
+        M[1, 0] = math.sin(th) / e + e * v * tv * math.cos(th)
+        M[1, 1] = (1 + X * tb) * e * math.cos(th)
+        for k in range(2, D):
+            M[k, k] = e * (math.cos(th) + X / b * math.sin(th))
+        expect = (1 + X * tb) * e ** (D - 2) * (math.cos(th) + X / b * math.sin(th)) ** (D - 2)
+        assert np.linalg.det(M) == pytest.approx(expect, rel=1e-12)
+
+
+def test_dry_b2_paper_value_and_exact_pieces():
+    r = kse.kse_coefficients(2, 0.0, 1.0, quadrature=kse.ACCURATE)
+    assert r.A == 0.5 and r.P_bound == 0.0
+    assert r.terms["log_dtheta_db_scatt"] == pytest.approx(1.0, abs=1e-9)  # exactly 1
+    assert r.B == pytest.approx(kse.dry_b_coefficient_2d(), abs=1e-9)
+    assert r.B == pytest.approx(-0.528, abs=5e-4)  # the paper: -0.52(8)
+
+
+def test_dry_b3_exact():
+    # D = 3 dry: <ln|theta_b|> = ln 2 + 1/2, <ln|sin theta|> = <ln(2 b sqrt(1-b^2))> = ln 2 - 1
+    r = kse.kse_coefficients(3, 0.0, 1.4, quadrature=kse.ACCURATE)
+    lx = pair.free_distance_stats(3).mean_log
+    exact = 0.5 * (-kse.c_constant(3) + 2 * lx + math.log(2) + 0.5 + math.log(2) - 1)
+    assert r.B == pytest.approx(exact, abs=1e-9)
+    assert kse.kse_coefficients(3, 0.0, 1.4).B == pytest.approx(exact, abs=2e-5)
+
+
+def test_b_fast_vs_accurate_and_bound_term_vs_quad():
+    eps, rc = 0.3, 1.2
+    fast = kse.kse_coefficients(2, eps, rc)
+    acc = kse.kse_coefficients(2, eps, rc, quadrature=kse.ACCURATE)
+    assert fast.B == pytest.approx(acc.B, abs=3e-4)
+    # <ln(v/V)>_bound = <ln v; bound> - P_bound psi(1)/2, v = 2u: 2-D quad
+    m = bridge.minimal(rc)
+
+    def inner(b):
+        uc = math.sqrt(eps) * float(critical.v_crit(m, b))
+        return integrate.quad(lambda u: math.log(2 * u) * 2 * u * math.exp(-u * u), 0, uc,
+                              epsabs=1e-13)[0]
+
+    lv = integrate.quad(inner, 0, 1, epsabs=1e-12)[0]
+    ref = lv - acc.P_bound * (-np.euler_gamma / 2)
+    assert acc.terms["log_v_over_V_bound"] == pytest.approx(ref, abs=1e-8)
+
+
+def test_scattering_average_vs_monte_carlo():
+    # <ln sigma|theta_b|>_scatt by sampling the ensemble and evaluating orbits directly
+    D, eps, rc = 2, 0.5, 1.2
+    m = bridge.minimal(rc)
+    s = pair.sample_pair_ensemble(40_000, D, seed=8)
+    w = np.linalg.norm(s["v1"] - s["v2"], axis=1) / 2 / math.sqrt(eps)
+    sc = ~orbits.is_bound(m, s["b"], w)
+    vals = np.zeros(w.size)
+    vals[sc] = np.log(np.abs(orbits.dtheta_db(m, s["b"][sc], w[sc])))
+    r = kse.kse_coefficients(D, eps, rc, quadrature=kse.ACCURATE)
+    assert abs(vals.mean() - r.terms["log_dtheta_db_scatt"]) < 4 * vals.std() / math.sqrt(w.size)
+
+
+def test_c_eps_selects_the_log_eps_coefficient():
+    a = kse.kse_coefficients(3, 0.4, 1.1)
+    p = kse.kse_coefficients(3, 0.4, 1.1, c_eps=kse.C_EPS_PAPER)
+    assert a.terms["log_eps_scatt"] < 0
+    assert a.B - p.B == pytest.approx(0.5 * 0.5 * a.terms["log_eps_scatt"], rel=1e-12)
+    assert kse.kse_coefficients(2, 0.4, 1.1, c_eps=0.5).B == kse.kse_coefficients(2, 0.4, 1.1).B
+
+
+def test_h_per_collision():
+    r = kse.kse_coefficients(2, 0.2, 1.0)
+    h = kse.h_per_collision(2, 0.2, 1.0, 0.01)
+    assert h == pytest.approx(-r.A * math.log(0.01) + r.B, rel=1e-14)
+    with pytest.raises(ParameterError, match="density"):
+        kse.h_per_collision(2, 0.2, 1.0, 0.0)
+
+
+def test_velocity_laws_plug_in():
+    D, eps, rc = 3, 0.5, 1.2
+    ref = kse.leading_coefficient(D, eps, rc)
+    # a user density equal to the Maxwell one (u^(D-1) e^(-u^2)) reproduces it
+    user = velocity.RelativeSpeedDensity(D, lambda u: u**2 * np.exp(-u * u))
+    assert kse.leading_coefficient(D, eps, rc, velocity=user) == pytest.approx(ref, rel=1e-9)
+    # Sonine with a2 = 0 is Maxwell; its cdf is the integral of its pdf
+    assert kse.leading_coefficient(D, eps, rc, velocity=velocity.Sonine(D, 0.0)) == (
+        pytest.approx(ref, rel=1e-14))
+    son = velocity.Sonine(D, 0.2, "flux")
+    cdf = integrate.quad(son.pdf, 0, 1.3)[0]
+    assert son.cdf(1.3) == pytest.approx(cdf, abs=1e-12)
+    assert integrate.quad(son.pdf, 0, np.inf)[0] == pytest.approx(1.0, abs=1e-12)
+    # Maxwell samples: within the sampling error
+    v = np.random.default_rng(1).normal(size=(3000, D))
+    law = velocity.VelocitySamples(v, n_pairs=100_000, seed=3)
+    pb = 2 * (kse.leading_coefficient(D, eps, rc, velocity=law) - 1.0)
+    pref = 2 * (ref - 1.0)
+    assert abs(pb - pref) < 4 * math.sqrt(pref * (1 - pref) / 3000) + 0.005
+    with pytest.raises(ParameterError, match="velocity"):
+        kse.leading_coefficient(2, eps, rc, velocity=user)
+
+
+def test_samples_b_coefficient_close_to_maxwell():
+    v = np.random.default_rng(5).normal(size=(1500, 2))
+    law = velocity.VelocitySamples(v, n_pairs=4000, seed=1)
+    r = kse.kse_coefficients(2, 0.3, 1.2, velocity=law)
+    ref = kse.kse_coefficients(2, 0.3, 1.2)
+    assert abs(r.B - ref.B) < 0.05
+    assert abs(law.mean_log_free_ratio - pair.free_distance_stats(2).mean_log_ratio) < 0.03
+
+
+def test_invalid_inputs():
+    with pytest.raises(ParameterError, match="eps"):
+        kse.leading_coefficient(2, -0.1, 1.0)
+    with pytest.raises(ParameterError, match="r_crit"):
+        kse.leading_coefficient(2, 0.1, 0.9)
+    with pytest.raises(ParameterError, match="model"):
+        kse.leading_coefficient(2, 0.1, 1.2, model="wet")
+    with pytest.raises(ParameterError, match="measure"):
+        kse.kse_coefficients(2, 0.1, 1.2, measure="lab")
+    with pytest.raises(ParameterError, match="r_crit"):
+        kse.leading_coefficient(2, 0.1, 1.2, model=bridge.minimal(1.5))
+    with pytest.raises(ParameterError, match="quadrature"):
+        kse.kse_coefficients(2, 0.1, 1.2, quadrature="fine")
+
+
+def test_gammainc_form_matches_paper_integral():
+    # the paper's Eq. for A_D: (D-1)/Gamma(D/2) (m/4T)^(D/2) int db b^(D-2) int dv v^(D-1)
+    # e^(-m v^2/4T), written with v (not u) and integrated by quad, without gammainc
+    D, eps, rc = 3, 0.7, 1.0
+    m = bridge.minimal(rc)
+    full = 2 ** (D - 1) * math.gamma(D / 2)
+    inner = lambda b: min(full, integrate.quad(
+        lambda v: v ** (D - 1) * math.exp(-v * v / 4), 0,
+        2 * math.sqrt(eps) * float(critical.v_crit(m, b)), epsabs=1e-14, epsrel=1e-13)[0])
+    val = integrate.quad(lambda b: b ** (D - 2) * inner(b), 0, 1, limit=400, epsabs=1e-14,
+                         epsrel=1e-12, points=[1 - 10.0**-k for k in range(1, 13)])[0]
+    a_paper = (D - 1) / 2 + (D - 1) / math.gamma(D / 2) * 0.25 ** (D / 2) * val
+    assert kse.leading_coefficient(D, eps, rc) == pytest.approx(a_paper, rel=1e-8)
