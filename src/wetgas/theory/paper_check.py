@@ -25,6 +25,15 @@ def _close(paper: float, computed: float, tol: float) -> bool:
     return abs(paper - computed) <= tol
 
 
+def _paper_discriminant(b, v, gamma):
+    """The discriminant printed in the paper's Sec. II (v in v_loss)."""
+    return (16 * v**4 * b**4
+            + (8 * v**6 - 4 * v**4 * (5 * gamma + 9) + v**2 * (27 + 18 * gamma - gamma**2))
+            * b**2
+            - v**6 + v**8 + 3 * v**6 * gamma + 3 * v**4 * (gamma - 1) * gamma
+            + v**2 * (gamma - 3) * gamma**2 - gamma**3)
+
+
 def two_body_rows() -> list[dict]:
     from wetgas.models.bridge import extended, minimal
     from wetgas.models.critical import b_crit, b_crit_extended_paper, v_crit
@@ -51,6 +60,22 @@ def two_body_rows() -> list[dict]:
         dev = max(dev, float(np.max(np.abs(num - pap))))
     rows.append(_row("Eq. (ECMkrit) b_crit(v), Extended model", "closed form", dev, dev < 1e-9,
                      "max |b_paper - b_numeric| / sigma, r_crit = 1.2, 1.5, 2 sigma"))
+    # the printed quartic discriminant, evaluated on the numeric critical line
+    bb = np.linspace(0.1, 0.9, 9)
+    on_line = {}
+    for unit_name in ("sigma", "r_crit - sigma"):
+        worst = 0.0
+        for rc in (1.2, 1.5, 3.0):
+            wc = v_crit(extended(rc), bb)
+            gam = (2 * rc - 1) / (rc - 1) ** 2
+            scale = 1.0 if unit_name == "sigma" else rc - 1.0
+            off = np.abs(_paper_discriminant(bb / scale, 1.2 * wc, gam)).max()
+            worst = max(worst, float(np.abs(_paper_discriminant(bb / scale, wc, gam)).max() / off))
+        on_line[unit_name] = worst
+    rows.append(_row("quartic discriminant vanishes on the critical line", "b in sigma",
+                     on_line, on_line["sigma"] < 1e-8,
+                     "max |disc| on the line / max off it (r_crit = 1.2, 1.5, 3): it vanishes "
+                     "only with b in units of r_crit - sigma (coincides at r_crit = 2 sigma)"))
     wv = 2.0
     rows.append(_row("restitution eps = E_f/E_i (text) vs Eq. (ResKoeff)",
                      "sqrt(1 - E_loss/E_i)",
