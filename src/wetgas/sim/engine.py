@@ -302,6 +302,23 @@ class Simulation:
         self._build()
         self.mark()
 
+    @classmethod
+    def from_state(cls, state: SimState, **overrides) -> Simulation:
+        """Continue a run from a (checkpointed) state with the parameters it records.
+
+        ``model``, ``eloss``, ``rcrit``, ``steps``, ``restitution``, ``thermostat``,
+        ``temperature``, ``seed``, ``delta`` and ``chunk`` are read from
+        ``state.params``; keyword arguments override them (a custom BridgeModel must be
+        passed again as ``model``).
+        """
+        p = state.params
+        kw = {k: p[k] for k in ("eloss", "rcrit", "steps", "restitution", "thermostat",
+                                "temperature", "seed", "delta", "chunk") if k in p}
+        if "model" in p and not str(p["model"]).startswith("bridge:"):
+            kw["model"] = p["model"]
+        kw.update(overrides)
+        return cls(state, **kw)
+
     # -- setup helpers -------------------------------------------------------------------
     def _load_bonds(self, state: SimState):
         if len(state.bonds) and not self.wet:

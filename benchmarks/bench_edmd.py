@@ -1,0 +1,149 @@
+"""Benchmarks of the EDMD engine (numbers go to docs/performance.md).
+
+Usage::
+
+    python benchmarks/bench_edmd.py dry --n 32000 --phi 0.25 --collisions 2000000
+    python benchmarks/bench_edmd.py dry --n 32000 --phi 0.05 --delta 0.5 1.0 1.5
+    python benchmarks/bench_edmd.py wet --n 32000 --phi 0.25      # eps = 0.1, r_crit = 1.07
+    python benchmarks/bench_edmd.py memory --n 1000000 --phi 0.25
+    python benchmarks/bench_edmd.py compile                       # cold numba compile time
+
+Every line printed is one JSON record with N, phi, the machine load (``uptime``) and the
+result.  One core: run with NUMBA_NUM_THREADS=1 (the kernels are serial anyway).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import subprocess
+import sys
+import time
+
+
+def _load():
+    try:
+        return os.getloadavg()[0]
+    except OSError:
+        return None
+
+
+def _machine():
+    cpu = platform.processor() or platform.machine()
+    try:
+        with open("/proc/cpuinfo") as f:
+            for line in f:
+                if line.startswith("model name"):
+                    cpu = line.split(":", 1)[1].strip()
+                    break
+    except OSError:
+        pass
+    return cpu
+
+
+def _state(n, phi, seed, dim=3):
+    from wetgas.sim.initial import random_state
+
+    return random_state(dim, n, phi, temperature=1.0, seed=seed)
+
+
+def bench_run(kind, n, phi, collisions, deltas, seed, dim, warmup, repeat):
+    from wetgas.sim.engine import Simulation
+
+    st = _state(n, phi, seed, dim)
+    for delta in deltas:
+        for _ in range(repeat):
+            kw = {} if delta is None else {"delta": delta}
+            if kind == "wet":
+                # E_loss / T = 0.1, r_crit = 1.07, thermostat so that T stays at 1
+                sim = Simulation(st, model="minimal", eloss=0.1, rcrit=1.07, thermostat=True,
+                                 temperature=1.0, **kw)
+            else:
+                sim = Simulation(st, model="dry", **kw)
+            sim.run(collisions=warmup)
+            sim.mark()
+            load0 = _load()
+            sim.run(collisions=collisions)
+            s = sim.summary()
+            rec = {"bench": kind, "dim": dim, "n": n, "phi": phi, "delta": sim.params["delta"],
+                   "collisions": s["collisions"], "events": s["events"], "wall_s": s["wall_s"],
+                   "collisions_per_s": s["collisions_per_s"], "events_per_s": s["events_per_s"],
+                   "us_per_collision": 1e6 * s["wall_s"] / max(s["collisions"], 1),
+                   "counters": {k: v for k, v in sim.counters().items()},
+                   "ledger_error": s["energy_ledger_error"], "load_before": load0,
+                   "load_after": _load(), "machine": _machine()}
+            print(json.dumps(rec), flush=True)
+
+
+def bench_memory(n, phi, seed, dim):
+    import numpy as np
+
+    from wetgas.sim.engine import Simulation
+
+    t0 = time.perf_counter()
+    st = _state(n, phi, seed, dim) if n <= 200000 else _lattice_state(n, phi, seed, dim)
+    t_init = time.perf_counter() - t0
+    sim = Simulation(st, model="minimal", eloss=0.1, rcrit=1.07)
+    nbytes = sum(v.nbytes for v in vars(sim).values() if isinstance(v, np.ndarray))
+    t0 = time.perf_counter()
+    sim.run(collisions=2 * n)
+    s = sim.summary()
+    import resource
+
+    rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
+    print(json.dumps({"bench": "memory", "dim": dim, "n": n, "phi": phi,
+                      "engine_bytes": nbytes, "bytes_per_particle": nbytes / n,
+                      "max_rss_bytes": rss, "init_s": t_init,
+                      "run_s": time.perf_counter() - t0,
+                      "collisions_per_s": s["collisions_per_s"], "load": _load(),
+                      "machine": _machine()}), flush=True)
+
+
+def _lattice_state(n, phi, seed, dim):
+    """A displaced-lattice state without melting (the melt of 1e6 particles is a run)."""
+    from wetgas.sim.initial import random_state
+
+    return random_state(dim, n, phi, seed=seed, melt=0.0)
+
+
+def bench_compile():
+    code = ("import time; t=time.perf_counter(); from wetgas.sim.initial import random_state;"
+            "from wetgas.sim.engine import Simulation;"
+            "s=random_state(3, 64, 0.2, seed=0, melt=1);"
+            "sim=Simulation(s, model='minimal', eloss=0.1, rcrit=1.1); sim.run(collisions=10);"
+            "print(time.perf_counter()-t)")
+    out = {}
+    for label, env in (("cold", {"WETGAS_NUMBA_CACHE": "0"}), ("cached", {})):
+        e = dict(os.environ, **env)
+        # warm the cache first for the cached measurement
+        subprocess.run([sys.executable, "-c", code], env=e, capture_output=True, check=True)
+        r = subprocess.run([sys.executable, "-c", code], env=e, capture_output=True,
+                           text=True, check=True)
+        out[label + "_s"] = float(r.stdout.strip().splitlines()[-1])
+    print(json.dumps({"bench": "compile", **out, "load": _load(), "machine": _machine()}))
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("what", choices=("dry", "wet", "memory", "compile"))
+    ap.add_argument("--n", type=int, default=32000)
+    ap.add_argument("--phi", type=float, default=0.25)
+    ap.add_argument("--dim", type=int, default=3)
+    ap.add_argument("--collisions", type=int, default=2_000_000)
+    ap.add_argument("--warmup", type=int, default=200_000)
+    ap.add_argument("--delta", type=float, nargs="*", default=[None])
+    ap.add_argument("--repeat", type=int, default=1)
+    ap.add_argument("--seed", type=int, default=1)
+    a = ap.parse_args(argv)
+    if a.what in ("dry", "wet"):
+        bench_run(a.what, a.n, a.phi, a.collisions, a.delta, a.seed, a.dim, a.warmup, a.repeat)
+    elif a.what == "memory":
+        bench_memory(a.n, a.phi, a.seed, a.dim)
+    else:
+        bench_compile()
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,208 @@
+"""The EDMD engine against the brute-force reference, invariants, restarts, errors."""
+
+import numpy as np
+import pytest
+
+from wetgas.errors import ParameterError
+from wetgas.models.bridge import BridgeModel
+from wetgas.sim.engine import SUMMARY_KEYS, Simulation, staircase
+from wetgas.sim.initial import random_state
+from wetgas.sim.reference import ReferenceEngine
+from wetgas.sim.state import SimState
+
+CASES = [  # dim, phi, model, kwargs
+    (3, 0.2, "dry", {}),
+    (2, 0.3, "dry", {}),
+    (3, 0.15, "minimal", {"eloss": 0.5, "rcrit": 1.2}),
+    (2, 0.3, "extended", {"eloss": 1.0, "rcrit": 1.3, "steps": 4}),
+    (3, 0.2, "dry", {"restitution": 0.9}),
+]
+
+
+@pytest.mark.parametrize(("dim", "phi", "model", "kw"), CASES)
+def test_event_sequence_matches_brute_force_reference(dim, phi, model, kw):
+    s = random_state(dim, 12, phi, seed=5, rcrit=1.3)
+    sim = Simulation(s, model=model, log_events=True, **kw)
+    wet = model != "dry"
+    ref = ReferenceEngine(s, sim.R if wet else None, sim.dE if wet else None,
+                          restitution=kw.get("restitution", 1.0))
+    nev = 80  # hard spheres are chaotic: round-off differences grow ~ e^(lambda t)
+    ref.run(nev)
+    ncoll = sum(r[0] in ("core", "capture") for r in ref.log)
+    sim.run(collisions=ncoll)
+    log = sim.event_log()
+    assert len(log["kind"]) >= nev - 5
+    m = min(len(log["kind"]), nev)
+    for k in range(m):
+        kind, t, i, j = ref.log[k]
+        assert log["kind"][k] == kind, k
+        assert {int(log["i"][k]), int(log["j"][k])} == {i, j}, k
+        if k < 40:  # beyond, the chaotic amplification of round-off reaches 1e-10
+            assert log["time"][k] == pytest.approx(t, abs=1e-11, rel=1e-12), k
+    if wet:
+        assert {"capture", "reflection"} <= set(log["kind"][:m]) or "rupture" in log["kind"]
+    assert sim.ledger() == pytest.approx(ref.energy(), rel=1e-9)
+
+
+@pytest.mark.parametrize(("dim", "model", "kw"), [
+    (3, "minimal", {"eloss": 0.3, "rcrit": 1.1}),
+    (2, "extended", {"eloss": 0.5, "rcrit": 1.25, "steps": 5}),
+    (3, "dry", {"restitution": 0.8}),
+])
+def test_ledger_momentum_and_no_overlap(dim, model, kw):
+    s = random_state(dim, 200, 0.1, seed=2, rcrit=1.25)
+    sim = Simulation(s, model=model, **kw)
+    e0 = sim.ledger()
+    sim.run(collisions=20000)
+    st = sim.state()
+    assert abs(sim.ledger() - e0) <= 1e-11 * e0
+    assert np.abs(st.momentum()).max() < 1e-11
+    summ = sim.summary()
+    assert tuple(summ) == SUMMARY_KEYS
+    assert summ["max_overlap"] < 1e-9
+    if model != "dry":
+        assert summ["captures"] > 100 and len(st.bonds) > 0
+        assert summ["ruptures"] + len(st.bonds) == summ["captures"]  # all start unbound
+        assert sim.dissipated == pytest.approx(kw["eloss"] * summ["ruptures"], rel=1e-12)
+    assert st.kinetic_energy() < e0 or model == "dry" and kw == {}
+
+
+def test_same_seed_same_run_and_chunking_invariance():
+    s = random_state(3, 100, 0.2, seed=9, rcrit=1.1)
+    kw = {"model": "minimal", "eloss": 0.2, "rcrit": 1.1, "chunk": 500}
+    a, b = Simulation(s.copy(), **kw), Simulation(s.copy(), **kw)
+    a.run(collisions=3000)
+    b.run(collisions=1000)
+    b.run(collisions=2000)  # synchronisation points at multiples of chunk, same in both
+    assert a.state().equal(b.state())
+
+
+@pytest.mark.parametrize("model", ["minimal", "extended", "dry"])
+def test_restart_from_exported_state_is_bitwise(model):
+    s = random_state(3, 80, 0.15, seed=4, rcrit=1.2)
+    kw = {"model": model, "eloss": 0.4, "rcrit": 1.2, "steps": 6, "chunk": 700}
+    if model == "dry":
+        kw = {"model": "dry", "chunk": 700}
+    a = Simulation(s, **kw)
+    a.run(collisions=1000)
+    ck = SimState.from_arrays(a.state().as_arrays())  # what a checkpoint file holds
+    a.run(collisions=1500)
+    b = Simulation.from_state(ck)
+    b.run(collisions=1500)
+    assert a.state().equal(b.state())
+    if model != "dry":
+        assert len(ck.bonds) > 0
+        assert a.counters() == b.counters()  # new-bridge outcomes too (pending flags)
+        assert a.counters()["new_bridges_bound"] > 0
+
+
+def test_thermostat_holds_temperature_and_ledger():
+    s = random_state(3, 200, 0.1, seed=3, rcrit=1.1, temperature=2.0)
+    sim = Simulation(s, model="minimal", eloss=0.4, rcrit=1.1, thermostat=True, chunk=200)
+    e0 = sim.ledger()
+    sim.run(collisions=4000)
+    assert sim.temperature() == pytest.approx(2.0, rel=1e-12)
+    assert sim.ledger() == pytest.approx(e0, rel=1e-11)
+    assert sim.dissipated < 0.4 * sim.counters()["ruptures"]  # the thermostat put energy in
+
+
+def test_time_run_ends_at_the_requested_time_and_free_cooling_slows():
+    s = random_state(2, 100, 0.2, seed=1, rcrit=1.2)
+    sim = Simulation(s, model="minimal", eloss=0.5, rcrit=1.2)
+    sim.run(time=3.0)
+    assert sim.time == 3.0
+    assert sim.temperature() < 1.0
+    T = [h["temperature"] for h in sim.history]
+    assert all(x >= y for x, y in zip(T, T[1:], strict=False))
+
+
+def two_body(b, w, rcrit, eloss=1.0, model="minimal", steps=1, dim=3):
+    """Pair with impact parameter b, relative speed w v_loss; returns sim after 1st pass."""
+    g = w * 2.0 * np.sqrt(eloss)  # E_loss = m v_loss^2 / 4
+    box = np.full(dim, 12.0)
+    pos = np.full((2, dim), 6.0)
+    pos[0, 0] -= 1.5
+    pos[1, 0] += 1.5
+    pos[1, 1] += b
+    vel = np.zeros((2, dim))
+    vel[0, 0], vel[1, 0] = 0.5 * g, -0.5 * g
+    st = SimState(dim=dim, box=box, pos=pos, vel=vel)
+    sim = Simulation(st, model=model, eloss=eloss, rcrit=rcrit, steps=steps,
+                     log_events=True, delta=0.5)
+    sim.run(collisions=1)
+    sim.run(time=(rcrit + 2.0) / g)  # long enough to reach r_crit once
+    return sim
+
+
+@pytest.mark.parametrize("b", [0.0, 0.3, 0.7, 0.95])
+def test_two_body_bound_scatter_boundary_is_vcrit(b):
+    rc = 1.1
+    wc = 1.0 / np.sqrt(1.0 - b * b / rc**2)  # Eq. (MCMkrit), exact for the square well
+    lo = two_body(b, wc * (1 - 1e-9), rc).summary()
+    hi = two_body(b, wc * (1 + 1e-9), rc).summary()
+    assert (lo["new_bridges_bound"], lo["new_bridges_scattered"]) == (1, 0)
+    assert (hi["new_bridges_bound"], hi["new_bridges_scattered"]) == (0, 1)
+
+
+def test_two_body_rupture_loses_exactly_eloss_of_radial_energy():
+    sim = two_body(0.4, 1.7, 1.2, eloss=0.3)
+    log = sim.event_log()
+    k = list(log["kind"]).index("rupture")
+    n = log["normal"][k]
+    g0 = log["vj_before"][k] - log["vi_before"][k]
+    g1 = log["vj_after"][k] - log["vi_after"][k]
+    assert 0.25 * (g0 @ n) ** 2 - 0.25 * (g1 @ n) ** 2 == pytest.approx(0.3, rel=1e-12)
+    t0, t1 = g0 - (g0 @ n) * n, g1 - (g1 @ n) * n
+    np.testing.assert_allclose(t1, t0, atol=1e-14)  # tangential part untouched
+    w_final = np.linalg.norm(g1) / (2 * np.sqrt(0.3))
+    assert w_final == pytest.approx(np.sqrt(1.7**2 - 1.0), rel=1e-12)  # sqrt(w^2 - 1)
+
+
+def test_staircase_radii_and_heights():
+    m = BridgeModel("extended", 1.3)
+    R, dE = staircase(m, 5, 2.0)
+    assert R[0] == 1.0 and R[-1] == 1.3 and len(dE) == 5
+    np.testing.assert_allclose(dE, 0.4)
+    # the continuous potential just outside each step equals the staircase level
+    np.testing.assert_allclose(m.depth(R[1:]), 1.0 - np.arange(1, 6) / 5, atol=1e-13)
+    assert len(staircase(BridgeModel("squarewell", 1.3), 7, 1.0)[1]) == 1
+
+
+@pytest.mark.parametrize(("kw", "name"), [
+    ({"model": "minimal", "rcrit": 0.9, "eloss": 1.0}, "rcrit"),
+    ({"model": "minimal", "rcrit": 1.0, "eloss": 1.0}, "rcrit"),
+    ({"model": "minimal", "rcrit": 1.1, "eloss": -1.0}, "eloss"),
+    ({"model": "wet"}, "model"),
+    ({"model": "dry", "restitution": 1.5}, "restitution"),
+    ({"model": "minimal", "rcrit": 3.0, "eloss": 1.0}, "box"),
+    ({"model": "extended", "rcrit": 1.2, "eloss": 1.0, "steps": 0}, "steps"),
+])
+def test_bad_parameters_name_themselves(kw, name):
+    s = random_state(3, 20, 0.2, seed=0)  # box edge ~ 4.4
+    with pytest.raises(ParameterError) as e:
+        Simulation(s, **kw)
+    assert e.value.name == name
+
+
+def test_overlapping_user_state_names_the_pair():
+    grid = np.stack(np.meshgrid(*[np.arange(3) * 2.5] * 3, indexing="ij"), -1).reshape(-1, 3)
+    s = SimState(dim=3, box=np.full(3, 7.5), pos=grid[:20], vel=np.ones((20, 3)))
+    s.pos[7] = s.pos[3] + 0.5
+    with pytest.raises(ParameterError, match="particles 3 and 7 overlap"):
+        Simulation(s)
+
+
+def test_capacities_grow_without_changing_the_run():
+    s = random_state(3, 150, 0.3, seed=8, rcrit=1.3)
+    kw = {"model": "minimal", "eloss": 2.0, "rcrit": 1.3, "chunk": 100000}
+    a = Simulation(s.copy(), **kw)
+    b = Simulation(s.copy(), **kw)
+    b.nl = b.nl[:, :2].copy()  # force neighbour-list growth
+    b.buf = b.buf[:2].copy()
+    b.bp, b.bs, b.bf = (x[:, :1].copy() for x in (b.bp, b.bs, b.bf))
+    a._build()
+    b._build()
+    a.run(collisions=5000)
+    b.run(collisions=5000)
+    assert b.nl.shape[1] > 2 and b.bp.shape[1] > 1
+    assert a.state().equal(b.state())
