@@ -137,14 +137,17 @@ def test_dry_b3_exact():
     lx = pair.free_distance_stats(3).mean_log
     exact = 0.5 * (-kse.c_constant(3) + 2 * lx + math.log(2) + 0.5 + math.log(2) - 1)
     assert r.B == pytest.approx(exact, abs=1e-9)
-    assert kse.kse_coefficients(3, 0.0, 1.4).B == pytest.approx(exact, abs=2e-5)
+    assert kse.kse_coefficients(3, 0.0, 1.4).B == pytest.approx(exact, abs=1e-4)
 
 
 def test_b_fast_vs_accurate_and_bound_term_vs_quad():
     eps, rc = 0.3, 1.2
     fast = kse.kse_coefficients(2, eps, rc)
     acc = kse.kse_coefficients(2, eps, rc, quadrature=kse.ACCURATE)
-    assert fast.B == pytest.approx(acc.B, abs=3e-4)
+    med = kse.kse_coefficients(2, eps, rc, quadrature=kse.MEDIUM)
+    # documented accuracy (kse_coefficients docstring): FAST worst 2.1e-3, MEDIUM 7e-4
+    assert abs(fast.B - acc.B) < 2.1e-3
+    assert abs(med.B - acc.B) < min(7e-4, abs(fast.B - acc.B))
     # <ln(v/V)>_bound = <ln v; bound> - P_bound psi(1)/2, v = 2u: 2-D quad
     m = bridge.minimal(rc)
 
@@ -247,3 +250,21 @@ def test_gammainc_form_matches_paper_integral():
                          epsrel=1e-12, points=[1 - 10.0**-k for k in range(1, 13)])[0]
     a_paper = (D - 1) / 2 + (D - 1) / math.gamma(D / 2) * 0.25 ** (D / 2) * val
     assert kse.leading_coefficient(D, eps, rc) == pytest.approx(a_paper, rel=1e-8)
+
+
+def test_sonine_relative_density_first_order_by_quadrature():
+    # relative-speed density of the Sonine product f(c1) f(c2), integrated over the CM by
+    # Gauss-Hermite (D = 2), vs the law's first-order form; the difference is O(a2^2)
+    D, a2 = 2, 1e-3
+    S2 = lambda x: x * x / 2 - (D + 2) * x / 2 + D * (D + 2) / 8
+    f = lambda c2: np.exp(-c2) / np.pi * (1 + a2 * S2(c2))  # c = v sqrt(m/2T), normalised
+    x, w = np.polynomial.hermite.hermgauss(60)
+    law = velocity.Sonine(D, a2)
+    for g in (0.3, 1.0, 2.2):  # g = |c1 - c2| = sqrt(2) u
+        # C = (c1 + c2)/2 = (X, Y); c1 = C + g e_x/2, c2 = C - g e_x/2; weight e^{-2 C^2}
+        X, Y = np.meshgrid(x / math.sqrt(2), x / math.sqrt(2), indexing="ij")
+        W = np.outer(w, w) / 2 * np.exp(2 * (X * X + Y * Y))
+        dens = np.sum(W * f((X + g / 2) ** 2 + Y * Y) * f((X - g / 2) ** 2 + Y * Y))
+        # density of the vector g is dens (Jacobian 1); of u = g/sqrt2 in 2-D: 2 pi g dens
+        pdf_u = 2 * math.pi * g * dens * math.sqrt(2)
+        assert law.pdf(g / math.sqrt(2)) == pytest.approx(pdf_u, abs=5 * a2**2)

@@ -145,15 +145,17 @@ class BQuadrature:
     """
 
     b_nodes: int = 4
-    b_panels: int = 5
-    b_zero: int = 2
+    b_panels: int = 4
+    b_zero: int = 1
     tau_nodes: int = 3
     tau_log_width: float = 3.0
-    tau_graded: int = 5
+    tau_graded: int = 4
     tau_floor: float = 1e-5
 
 
 FAST = BQuadrature()
+MEDIUM = BQuadrature(b_nodes=4, b_panels=5, b_zero=2, tau_nodes=3, tau_log_width=3.0,
+                     tau_graded=5)
 ACCURATE = BQuadrature(b_nodes=8, b_panels=18, b_zero=6, tau_nodes=8, tau_log_width=1.0,
                        tau_graded=14, tau_floor=1e-12)
 
@@ -336,17 +338,13 @@ def _scatt_direct(orbits, model, b, eps):
             w = np.where(se[:, None, None] > 0, u / se[:, None, None], np.inf)
         bb = np.broadcast_to(b[None, :, None], w.shape).ravel()
         ww = w.ravel()
-        ok = ww > _w_crit_cache(model, bb)
+        ok = ww > _w_crit(model, bb)
         vals = np.zeros((3, ww.size))
         if np.any(ok):
             vals[:, ok] = _observables(orbits, model, bb[ok], ww[ok])
         return vals.reshape((3,) + w.shape)
 
     return func
-
-
-def _w_crit_cache(model, b):
-    return _w_crit(model, b)
 
 
 @functools.lru_cache(maxsize=8)
@@ -440,14 +438,16 @@ def kse_coefficients(dim: int, eps, r_crit, model="minimal", measure: str = "pap
     include_b : bool
         Compute B_D (needs :mod:`wetgas.models.orbits`); A_D alone is much faster.
     quadrature : BQuadrature
-        Resolution of the B_D averages: ``FAST`` (default) or ``ACCURATE``.
+        Resolution of the B_D averages: ``FAST`` (default; a 100 x 100 grid in < 2 s),
+        ``MEDIUM`` (~1.3x the orbit evaluations) or ``ACCURATE`` (~15x).
 
     Returns
     -------
     KSECoefficients
-        A to ~1e-12.  B: ``FAST`` agrees with ``ACCURATE`` to ~1e-4 (worst seen 7e-4,
-        D = 3, r_crit = 1.1, where ln|sin theta| has interior zeros); ``ACCURATE`` gives the
-        exact dry values to 1e-10.
+        A to ~1e-12.  B, measured against ``ACCURATE`` on D = 2, 3, eps in {0, .01, .1, 1},
+        r_crit in {1, 1.1, 2}: ``FAST`` median error 1.4e-4, worst 2.1e-3; ``MEDIUM``
+        median 6e-5, worst 7e-4 (the worst cases: D = 3, r_crit = 1.1, where ln|sin theta|
+        has interior zeros).  ``ACCURATE`` gives the exact dry values to 1e-9.
     """
     D = _validate(dim, eps, r_crit, measure)
     check_range("c_eps", c_eps, 0.0)
