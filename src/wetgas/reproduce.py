@@ -40,11 +40,11 @@ def kse_table(dim: int, model: str, measure: str, eps, r_crits) -> str:
     lines = ["# wetgas " + wetgas.__version__ + f": KSE coefficients, D={dim}, model={model}, "
              f"measure={measure}; h_KS/(N nu) = -A ln(n sigma^D) + B",
              "eps,r_crit,A,B,P_bound"]
-    for rc in r_crits:
-        for e in eps:
-            res = kse_coefficients(dim, float(e), float(rc), model=model, measure=measure)
-            b = "" if res["B"] is None else f"{res['B']:.10g}"
-            lines.append(f"{e:.6g},{rc:.6g},{res['A']:.12g},{b},{res['P_bound']:.12g}")
+    e, rc = np.meshgrid(np.asarray(eps, float), np.asarray(r_crits, float))
+    res = kse_coefficients(dim, e, rc, model=model, measure=measure)
+    for row in zip(e.ravel(), rc.ravel(), np.ravel(res.A), np.ravel(res.B),
+                   np.ravel(res.P_bound), strict=True):
+        lines.append("{:.6g},{:.6g},{:.12g},{:.10g},{:.12g}".format(*row))
     return "\n".join(lines) + "\n"
 
 
