@@ -7,8 +7,6 @@ tables.  All files are written atomically into one output directory with a manif
 from __future__ import annotations
 
 import json
-import os
-import tempfile
 import time
 from pathlib import Path
 
@@ -16,20 +14,14 @@ import numpy as np
 
 import wetgas
 from wetgas.cli.output import dumps, table
+from wetgas.io.atomic import atomic_write
 
 
 def write_text(path: Path, text: str) -> Path:
     """Write ``text`` to ``path`` through a temporary file and an atomic rename."""
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
-    try:
-        with os.fdopen(fd, "w") as fh:
-            fh.write(text)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+    with atomic_write(path) as fh:
+        fh.write(text.encode())
     return path
 
 

@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import os
-import tempfile
 from contextlib import contextmanager
 from pathlib import Path
 
@@ -11,6 +9,8 @@ import matplotlib
 
 matplotlib.use("Agg")  # figures are files; never need a screen
 import matplotlib.pyplot as plt  # noqa: E402
+
+from wetgas.io.atomic import atomic_path  # noqa: E402
 
 STYLE = Path(__file__).with_name("wetgas.mplstyle")
 
@@ -29,15 +29,8 @@ def save(fig, out_dir: Path, name: str, formats=("png", "pdf")) -> list[Path]:
     written = []
     for fmt in formats:
         target = out_dir / f"{name}.{fmt}"
-        fd, tmp = tempfile.mkstemp(dir=out_dir, prefix=f".{name}.", suffix=f".{fmt}")
-        os.close(fd)
-        try:
+        with atomic_path(target) as tmp:
             fig.savefig(tmp, format=fmt)
-            os.replace(tmp, target)
-        except BaseException:
-            if os.path.exists(tmp):
-                os.unlink(tmp)
-            raise
         written.append(target)
     plt.close(fig)
     return written

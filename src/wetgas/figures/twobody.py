@@ -16,8 +16,8 @@ def force_laws(r_crit: float = 1.5):
     Willett-type law (the paper's Eq. 2) cut at the same rupture distance.  The approach
     branch (no force before contact) is drawn at zero: the hysteresis loop.
     """
-    from wetgas.models.forcelaw import willett_force
     from wetgas.models.bridge import from_force_law
+    from wetgas.models.forcelaw import willett_force
 
     # Willett law with the natural length sqrt(V/sigma) chosen so that s_crit = V^(1/3)
     # equals r_crit - 1 (sigma = 1): V = s_crit^3.
@@ -70,7 +70,8 @@ def effective_potential(r_crit: float = 2.0, w: float = 1.12):
         ax.set_ylabel(r"$\phi_{\rm eff}(r)/E_{\rm loss}$")
         ax.set_ylim(-1.05, 1.3)
         ax.legend(loc="lower right", fontsize=6.5)
-        ax.set_title(rf"Extended model, $r_{{\rm crit}}={r_crit:g}\sigma$, $v_i={w:g}v_{{\rm loss}}$")
+        ax.set_title(rf"Extended model, $r_{{\rm crit}}={r_crit:g}\sigma$, "
+                     rf"$v_i={w:g}v_{{\rm loss}}$")
         ins = ax.inset_axes([0.14, 0.62, 0.30, 0.30])
         bb = np.linspace(0.0, 0.999, 300)
         for mod, label in ((extended(r_crit), "Ext."), (minimal(r_crit), "Min.")):

@@ -189,7 +189,7 @@ def kse_rows() -> list[dict]:
                      _close(-0.25, slope, 1e-3), "finite differences of exact quadrature "
                      "at eps = 1e-5, 1e-6"))
     c_num = d2 + 0.25 * math.log(e2)
-    c_paper = float((a2_small_eps(1.0, constant="paper") - 0.5))
+    c_paper = float(a2_small_eps(1.0, constant="paper") - 0.5)
     rows.append(_row("small eps: constant C in A_2 = 1/2 + eps(C - ln(eps)/4)", 0.56, c_num,
                      _close(0.56, c_num, 0.005),
                      f"exact quadrature at eps = 1e-6; derived (1 - gamma_E + 2 ln 2)/4 = "
