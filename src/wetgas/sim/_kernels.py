@@ -2,10 +2,11 @@
 
 Algorithm (see :mod:`wetgas.sim.engine` for the public side and the docs):
 
-* Lazy streaming: particle i is stored at its local time ``tloc[i]``; anyone needing it
-  later extrapolates ``pos + vel (t - tloc)``.  Internally every array has 3 columns;
-  2-D runs carry z = 0, vz = 0 and one cell layer in z, so one compiled code path serves
-  both dimensions.
+* One 64-byte record per particle, ``P[i] = (x, y, z, vx, vy, vz, t_i, count_i)``:
+  everything needed to extrapolate a neighbour and check its collision counter is one
+  cache line.  Lazy streaming: particle i is stored at its local time ``t_i``; anyone
+  needing it later extrapolates ``x + v (t - t_i)``.  2-D runs carry z = 0, vz = 0 and
+  one cell layer in z, so one compiled code path serves both dimensions.
 * Neighbour spheres (Smallenburg-style, symmetric): every particle owns a sphere of
   radius ``delta`` around the point ``x0`` where its list was last built; i and j are
   neighbours iff |x0_i - x0_j| < 1 + 2 delta.  Two particles can only touch while both
@@ -15,7 +16,7 @@ Algorithm (see :mod:`wetgas.sim.engine` for the public side and the docs):
   sphere centres live in a cell list of width >= 1 + 2 delta (changed only on REBUILD,
   so there are no cell-crossing events at all).
 * One scheduled event per particle (the earliest of its core collisions, its bridge
-  step events and its REBUILD), in an indexed binary min-heap; an event involving a
+  step events and its REBUILD), in an indexed 4-ary min-heap; an event involving a
   partner is invalid if the partner's collision counter changed since scheduling.
 * Stable roots: "overlapping and approaching means now"; no jitter.  Bridged pairs
   carry their staircase region, and a boundary event is scheduled only in the
@@ -41,7 +42,7 @@ EV_NONE, EV_CORE, EV_STEP_IN, EV_STEP_OUT, EV_REBUILD = 0, 1, 2, 3, 4
 LOG_CORE, LOG_CAPTURE, LOG_STEP_IN, LOG_STEP_OUT, LOG_RUPTURE, LOG_REFLECT = 1, 2, 3, 4, 5, 6
 # status codes
 ST_COLLISIONS, ST_TIME, ST_EVENTS, ST_LOG_FULL, ST_NL_FULL, ST_BONDS_FULL = 0, 1, 2, 3, 4, 5
-ST_NO_EVENT = 6
+ST_NO_EVENT, ST_CELL_FULL = 6, 7
 
 # counter slots (cnt array)
 C_EVENTS, C_COLL, C_CAPT, C_RUPT, C_REFL, C_STEPX, C_SCAT, C_BOUND = 0, 1, 2, 3, 4, 5, 6, 7
@@ -63,92 +64,114 @@ O_TLAST, O_TVC, O_PATH = 0, 1, 2
 
 @jit
 def _mi(d, L):
-    """Minimum image of one coordinate difference."""
-    return d - L * np.floor(d / L + 0.5)
+    """Minimum image of a coordinate difference with |d| < 1.5 L.
+
+    Every difference the kernels form qualifies: stored positions are wrapped into
+    [0, L), and a particle extrapolated lazily has moved less than 2 delta < L / 2 since
+    it was stored (it is still inside its neighbour sphere).
+    """
+    h = 0.5 * L
+    if d > h:
+        return d - L
+    if d < -h:
+        return d + L
+    return d
 
 
 @jit
 def _wrap(x, L):
-    y = x - L * np.floor(x / L)
-    if y >= L:  # floor can leave y == L by round-off
-        y -= L
-    return y
+    """Wrap x into [0, L) for -L <= x < 2 L."""
+    if x < 0.0:
+        x += L
+    if x >= L:  # also catches -tiny + L rounding to L
+        x -= L
+    return x
 
 
 @jit
-def _advance(i, t, pos, vel, tloc, fp):
+def _advance(i, t, P, fp):
     """Bring particle i to time t (lazy streaming)."""
-    dt = t - tloc[i]
+    dt = t - P[i, 6]
     if dt != 0.0:
-        pos[i, 0] = _wrap(pos[i, 0] + vel[i, 0] * dt, fp[P_LX])
-        pos[i, 1] = _wrap(pos[i, 1] + vel[i, 1] * dt, fp[P_LY])
-        pos[i, 2] = _wrap(pos[i, 2] + vel[i, 2] * dt, fp[P_LZ])
-        tloc[i] = t
+        P[i, 0] = _wrap(P[i, 0] + P[i, 3] * dt, fp[P_LX])
+        P[i, 1] = _wrap(P[i, 1] + P[i, 4] * dt, fp[P_LY])
+        P[i, 2] = _wrap(P[i, 2] + P[i, 5] * dt, fp[P_LZ])
+        P[i, 6] = t
 
 
-# -- indexed binary min-heap over particles, keyed by evt --------------------------------
+# -- indexed 4-ary min-heap over particles ------------------------------------------------
+# heap[k]: particle at heap slot k, hkey[k]: its event time (stored beside it so a sift
+# reads one contiguous cache line of four children), hidx[i]: slot of particle i.
 @jit
-def _sift_up(k, heap, hidx, evt):
-    p = heap[k]
-    tp = evt[p]
+def _sift_up(k, t, p, heap, hkey, hidx):
     while k > 0:
-        parent = (k - 1) >> 1
-        q = heap[parent]
-        if evt[q] <= tp:
+        parent = (k - 1) >> 2
+        if hkey[parent] <= t:
             break
+        q = heap[parent]
         heap[k] = q
+        hkey[k] = hkey[parent]
         hidx[q] = k
         k = parent
     heap[k] = p
+    hkey[k] = t
     hidx[p] = k
 
 
 @jit
-def _sift_down(k, heap, hidx, evt, n):
-    p = heap[k]
-    tp = evt[p]
+def _sift_down(k, t, p, heap, hkey, hidx, n):
     while True:
-        c = 2 * k + 1
+        c = 4 * k + 1
         if c >= n:
             break
-        if c + 1 < n and evt[heap[c + 1]] < evt[heap[c]]:
-            c += 1
-        q = heap[c]
-        if evt[q] >= tp:
+        m = c
+        tm = hkey[c]
+        e = c + 4 if c + 4 <= n else n
+        for cc in range(c + 1, e):
+            if hkey[cc] < tm:
+                tm = hkey[cc]
+                m = cc
+        if tm >= t:
             break
+        q = heap[m]
         heap[k] = q
+        hkey[k] = tm
         hidx[q] = k
-        k = c
+        k = m
     heap[k] = p
+    hkey[k] = t
     hidx[p] = k
 
 
 @jit
-def _heap_fix(i, heap, hidx, evt):
+def _heap_fix(i, heap, hkey, hidx, evt):
+    """Move particle i to its place after its key changed to evt[i]."""
     k = hidx[i]
-    if k > 0 and evt[heap[(k - 1) >> 1]] > evt[i]:
-        _sift_up(k, heap, hidx, evt)
+    t = evt[i]
+    if k > 0 and hkey[(k - 1) >> 2] > t:
+        _sift_up(k, t, i, heap, hkey, hidx)
     else:
-        _sift_down(k, heap, hidx, evt, heap.shape[0])
+        _sift_down(k, t, i, heap, hkey, hidx, heap.shape[0])
 
 
 @jit
-def _heapify(heap, hidx, evt):
+def _heapify(heap, hkey, hidx, evt):
     n = heap.shape[0]
     for k in range(n):
         heap[k] = k
+        hkey[k] = evt[k]
         hidx[k] = k
-    for k in range(n // 2 - 1, -1, -1):
-        _sift_down(k, heap, hidx, evt, n)
+    for k in range((n - 2) // 4, -1, -1):
+        _sift_down(k, hkey[k], heap[k], heap, hkey, hidx, n)
 
 
 # -- event prediction --------------------------------------------------------------------
 @jit
-def _predict(i, t, pos, vel, tloc, x0, count, evt, ev, nl, nn, nb, bp, bs, fp, R):
+def _predict(i, t, P, x0, evt, ev, nl, nn, nb, bp, bs, fp, R):
     """Earliest event of particle i (up to date at t); writes evt[i], ev[i]."""
     Lx, Ly, Lz = fp[P_LX], fp[P_LY], fp[P_LZ]
-    xi, yi, zi = pos[i, 0], pos[i, 1], pos[i, 2]
-    ux, uy, uz = vel[i, 0], vel[i, 1], vel[i, 2]
+    xi, yi, zi = P[i, 0], P[i, 1], P[i, 2]
+    ux, uy, uz = P[i, 3], P[i, 4], P[i, 5]
     best = np.inf
     kind = EV_NONE
     partner = -1
@@ -175,13 +198,13 @@ def _predict(i, t, pos, vel, tloc, x0, count, evt, ev, nl, nn, nb, bp, bs, fp, R
     # core collisions with neighbours (bridged or not: the core is the same)
     for k in range(nn[i]):
         j = nl[i, k]
-        dtj = t - tloc[j]
-        dvx = vel[j, 0] - ux
-        dvy = vel[j, 1] - uy
-        dvz = vel[j, 2] - uz
-        dx = _mi(pos[j, 0] + vel[j, 0] * dtj - xi, Lx)
-        dy = _mi(pos[j, 1] + vel[j, 1] * dtj - yi, Ly)
-        dz = _mi(pos[j, 2] + vel[j, 2] * dtj - zi, Lz)
+        dtj = t - P[j, 6]
+        dvx = P[j, 3] - ux
+        dvy = P[j, 4] - uy
+        dvz = P[j, 5] - uz
+        dx = _mi(P[j, 0] + P[j, 3] * dtj - xi, Lx)
+        dy = _mi(P[j, 1] + P[j, 4] * dtj - yi, Ly)
+        dz = _mi(P[j, 2] + P[j, 5] * dtj - zi, Lz)
         b = dx * dvx + dy * dvy + dz * dvz
         if b >= 0.0:
             continue
@@ -205,13 +228,13 @@ def _predict(i, t, pos, vel, tloc, x0, count, evt, ev, nl, nn, nb, bp, bs, fp, R
     for k in range(nb[i]):
         j = bp[i, k]
         st = bs[i, k]
-        dtj = t - tloc[j]
-        dvx = vel[j, 0] - ux
-        dvy = vel[j, 1] - uy
-        dvz = vel[j, 2] - uz
-        dx = _mi(pos[j, 0] + vel[j, 0] * dtj - xi, Lx)
-        dy = _mi(pos[j, 1] + vel[j, 1] * dtj - yi, Ly)
-        dz = _mi(pos[j, 2] + vel[j, 2] * dtj - zi, Lz)
+        dtj = t - P[j, 6]
+        dvx = P[j, 3] - ux
+        dvy = P[j, 4] - uy
+        dvz = P[j, 5] - uz
+        dx = _mi(P[j, 0] + P[j, 3] * dtj - xi, Lx)
+        dy = _mi(P[j, 1] + P[j, 4] * dtj - yi, Ly)
+        dz = _mi(P[j, 2] + P[j, 5] * dtj - zi, Lz)
         b = dx * dvx + dy * dvy + dz * dvz
         r2 = dx * dx + dy * dy + dz * dz
         dv2 = dvx * dvx + dvy * dvy + dvz * dvz
@@ -254,11 +277,13 @@ def _predict(i, t, pos, vel, tloc, x0, count, evt, ev, nl, nn, nb, bp, bs, fp, R
     evt[i] = best
     ev[i, 0] = kind
     ev[i, 1] = partner
-    ev[i, 2] = count[partner] if partner >= 0 else 0
+    ev[i, 2] = P[partner, 7] if partner >= 0 else 0
     ev[i, 3] = slot
 
 
 # -- cells and neighbour spheres ---------------------------------------------------------
+# Cells hold contiguous copies of the sphere centres: cn[c] particles, ids cid[c, :cn[c]],
+# centres cx[c, k, :]; particle i sits in cell cl[i, 0] at slot cl[i, 1].
 @jit
 def _cell_of(x, y, z, ncell, fp):
     cx = int(x / fp[P_LX] * ncell[0])
@@ -274,31 +299,36 @@ def _cell_of(x, y, z, ncell, fp):
 
 
 @jit
-def _cell_insert(i, c, head, cl):
-    """Insert i at the head of cell c (cl columns: next, prev, cell)."""
-    h = head[c]
-    cl[i, 0] = h
-    cl[i, 1] = -1
-    cl[i, 2] = c
-    if h >= 0:
-        cl[h, 1] = i
-    head[c] = i
+def _cell_insert(i, c, x0, cn, cid, cx, cl):
+    """Append i to cell c (the caller checked the capacity)."""
+    k = cn[c]
+    cid[c, k] = i
+    cx[c, k, 0] = x0[i, 0]
+    cx[c, k, 1] = x0[i, 1]
+    cx[c, k, 2] = x0[i, 2]
+    cl[i, 0] = c
+    cl[i, 1] = k
+    cn[c] = k + 1
 
 
 @jit
-def _cell_remove(i, head, cl):
-    nx, pv, c = cl[i, 0], cl[i, 1], cl[i, 2]
-    if pv >= 0:
-        cl[pv, 0] = nx
-    else:
-        head[c] = nx
-    if nx >= 0:
-        cl[nx, 1] = pv
+def _cell_remove(i, cn, cid, cx, cl):
+    """Remove i from its cell; the cell's last entry takes its slot."""
+    c, k = cl[i, 0], cl[i, 1]
+    last = cn[c] - 1
+    if k != last:
+        j = cid[c, last]
+        cid[c, k] = j
+        cx[c, k, 0] = cx[c, last, 0]
+        cx[c, k, 1] = cx[c, last, 1]
+        cx[c, k, 2] = cx[c, last, 2]
+        cl[j, 1] = k
+    cn[c] = last
 
 
 @jit
 def _offsets(n):
-    """Distinct cell offsets along one axis with n cells."""
+    """Distinct cell offsets along one axis with n cells: (first offset, count)."""
     if n >= 3:
         return -1, 3
     if n == 2:
@@ -307,41 +337,55 @@ def _offsets(n):
 
 
 @jit
-def _gather(i, x0, head, cl, ncell, fp, buf):
-    """Particles j != i with |x0_j - x0_i| < 1 + 2 delta, in cell order, into buf.
+def _gather(i, x, y, z, c, cn, cid, cx, ncell, fp, buf):
+    """Particles j != i with sphere centre within 1 + 2 delta of (x, y, z), into buf.
 
-    Returns the count (may exceed buf's length: then only the count is meaningful).
+    c is the cell of (x, y, z).  Returns the count (it may exceed buf's length: then
+    only the count is meaningful).
     """
     Lx, Ly, Lz = fp[P_LX], fp[P_LY], fp[P_LZ]
     rn = 1.0 + 2.0 * fp[P_DELTA]
     rn2 = rn * rn
-    c = cl[i, 2]
     nx, ny, nz = ncell[0], ncell[1], ncell[2]
-    cx = c % nx
-    cy = (c // nx) % ny
-    cz = c // (nx * ny)
+    kz0 = c // (nx * ny)
+    r = c - kz0 * (nx * ny)
+    ky0 = r // nx
+    kx0 = r - ky0 * nx
     ox, mx = _offsets(nx)
     oy, my = _offsets(ny)
     oz, mz = _offsets(nz)
     cap = buf.shape[0]
     m = 0
     for a in range(mz):
-        kz = (cz + oz + a) % nz
+        kz = kz0 + oz + a  # wrapped without integer division (offsets are -1, 0, +1)
+        if kz < 0:
+            kz += nz
+        elif kz >= nz:
+            kz -= nz
         for bb in range(my):
-            ky = (cy + oy + bb) % ny
+            ky = ky0 + oy + bb
+            if ky < 0:
+                ky += ny
+            elif ky >= ny:
+                ky -= ny
+            row = (kz * ny + ky) * nx
             for cc in range(mx):
-                kx = (cx + ox + cc) % nx
-                j = head[(kz * ny + ky) * nx + kx]
-                while j >= 0:
-                    if j != i:
-                        dx = _mi(x0[j, 0] - x0[i, 0], Lx)
-                        dy = _mi(x0[j, 1] - x0[i, 1], Ly)
-                        dz = _mi(x0[j, 2] - x0[i, 2], Lz)
-                        if dx * dx + dy * dy + dz * dz < rn2:
+                kx = kx0 + ox + cc
+                if kx < 0:
+                    kx += nx
+                elif kx >= nx:
+                    kx -= nx
+                q = row + kx
+                for k in range(cn[q]):
+                    dx = _mi(cx[q, k, 0] - x, Lx)
+                    dy = _mi(cx[q, k, 1] - y, Ly)
+                    dz = _mi(cx[q, k, 2] - z, Lz)
+                    if dx * dx + dy * dy + dz * dz < rn2:
+                        j = cid[q, k]
+                        if j != i:
                             if m < cap:
                                 buf[m] = j
                             m += 1
-                    j = cl[j, 0]
     return m
 
 
@@ -365,33 +409,31 @@ def _nl_has(j, i, nl, nn):
 
 
 @jit
-def _rebuild_one(i, pos, x0, head, cl, ncell, nl, nn, fp, buf):
+def _rebuild_one(i, P, x0, cn, cid, cx, cl, ncell, nl, nn, fp, buf):
     """Move i's sphere to its current position and update both ends of its pairs.
 
-    Returns False (state untouched) if a neighbour list would overflow.
+    Returns 0, or ST_NL_FULL / ST_CELL_FULL with the state untouched.
     """
-    ox, oy, oz = x0[i, 0], x0[i, 1], x0[i, 2]
-    oc = cl[i, 2]
-    x0[i, 0], x0[i, 1], x0[i, 2] = pos[i, 0], pos[i, 1], pos[i, 2]
-    nc = _cell_of(pos[i, 0], pos[i, 1], pos[i, 2], ncell, fp)
-    if nc != oc:
-        _cell_remove(i, head, cl)
-        _cell_insert(i, nc, head, cl)
+    x, y, z = P[i, 0], P[i, 1], P[i, 2]
+    oc = cl[i, 0]
+    nc = _cell_of(x, y, z, ncell, fp)
+    if nc != oc and cn[nc] >= cid.shape[1]:
+        return ST_CELL_FULL
     cap = nl.shape[1]
-    m = _gather(i, x0, head, cl, ncell, fp, buf)
-    ok = m <= cap
-    if ok:
-        for k in range(m):
-            j = buf[k]
-            if nn[j] >= cap and not _nl_has(j, i, nl, nn):
-                ok = False
-                break
-    if not ok:  # undo the move
-        if nc != oc:
-            _cell_remove(i, head, cl)
-            _cell_insert(i, oc, head, cl)
-        x0[i, 0], x0[i, 1], x0[i, 2] = ox, oy, oz
-        return False
+    m = _gather(i, x, y, z, nc, cn, cid, cx, ncell, fp, buf)
+    if m > cap:
+        return ST_NL_FULL
+    for k in range(m):
+        j = buf[k]
+        if nn[j] >= cap and not _nl_has(j, i, nl, nn):
+            return ST_NL_FULL
+    x0[i, 0], x0[i, 1], x0[i, 2] = x, y, z
+    if nc != oc:
+        _cell_remove(i, cn, cid, cx, cl)
+        _cell_insert(i, nc, x0, cn, cid, cx, cl)
+    else:
+        k = cl[i, 1]
+        cx[oc, k, 0], cx[oc, k, 1], cx[oc, k, 2] = x, y, z
     for k in range(nn[i]):
         _nl_remove(nl[i, k], i, nl, nn)
     for k in range(m):
@@ -400,28 +442,32 @@ def _rebuild_one(i, pos, x0, head, cl, ncell, nl, nn, fp, buf):
         nl[j, nn[j]] = i
         nn[j] += 1
     nn[i] = m
-    return True
+    return 0
 
 
 @jit
-def build_all(pos, vel, tloc, x0, count, evt, ev, heap, hidx, nl, nn, head, cl, ncell,
+def build_all(P, x0, evt, ev, heap, hkey, hidx, nl, nn, cn, cid, cx, cl, ncell,
               nb, bp, bs, fp, R, buf):
     """Rebuild cells, neighbour lists, every event and the heap from synced positions.
 
-    All particles must be at the same local time.  Returns ST_NL_FULL if a list
-    overflows (the caller enlarges ``nl`` and calls again), else 0.
+    All particles must be at the same local time.  Returns ST_NL_FULL / ST_CELL_FULL if
+    an array is too small (the caller enlarges it and calls again), else 0.
     """
-    N = pos.shape[0]
-    for c in range(head.shape[0]):
-        head[c] = -1
-    for i in range(N - 1, -1, -1):  # reversed so each cell lists particles in index order
-        x0[i, 0], x0[i, 1], x0[i, 2] = pos[i, 0], pos[i, 1], pos[i, 2]
-        _cell_insert(i, _cell_of(pos[i, 0], pos[i, 1], pos[i, 2], ncell, fp), head, cl)
+    N = P.shape[0]
+    for c in range(cn.shape[0]):
+        cn[c] = 0
+    ccap = cid.shape[1]
+    for i in range(N):
+        x0[i, 0], x0[i, 1], x0[i, 2] = P[i, 0], P[i, 1], P[i, 2]
+        c = _cell_of(P[i, 0], P[i, 1], P[i, 2], ncell, fp)
+        if cn[c] >= ccap:
+            return ST_CELL_FULL
+        _cell_insert(i, c, x0, cn, cid, cx, cl)
     cap = nl.shape[1]
     for i in range(N):
         nn[i] = 0
     for i in range(N):
-        m = _gather(i, x0, head, cl, ncell, fp, buf)
+        m = _gather(i, x0[i, 0], x0[i, 1], x0[i, 2], cl[i, 0], cn, cid, cx, ncell, fp, buf)
         if m > cap:
             return ST_NL_FULL
         for k in range(m):
@@ -434,8 +480,8 @@ def build_all(pos, vel, tloc, x0, count, evt, ev, heap, hidx, nl, nn, head, cl, 
                 nl[j, nn[j]] = i
                 nn[j] += 1
     for i in range(N):
-        _predict(i, tloc[i], pos, vel, tloc, x0, count, evt, ev, nl, nn, nb, bp, bs, fp, R)
-    _heapify(heap, hidx, evt)
+        _predict(i, P[i, 6], P, x0, evt, ev, nl, nn, nb, bp, bs, fp, R)
+    _heapify(heap, hkey, hidx, evt)
     return 0
 
 
@@ -468,31 +514,31 @@ def _bond_del(i, k, nb, bp, bs, bf):
 
 # -- the event loop ----------------------------------------------------------------------
 @jit
-def _impulse(i, j, nx, ny, nz, dvr, vel):
+def _impulse(i, j, nx, ny, nz, dvr, P):
     """Change the radial relative velocity (v_j - v_i) . n by dvr, equal masses."""
     h = 0.5 * dvr
-    vel[i, 0] -= h * nx
-    vel[i, 1] -= h * ny
-    vel[i, 2] -= h * nz
-    vel[j, 0] += h * nx
-    vel[j, 1] += h * ny
-    vel[j, 2] += h * nz
+    P[i, 3] -= h * nx
+    P[i, 4] -= h * ny
+    P[i, 5] -= h * nz
+    P[j, 3] += h * nx
+    P[j, 4] += h * ny
+    P[j, 5] += h * nz
 
 
 @jit
-def _speed(i, vel):
-    return np.sqrt(vel[i, 0] ** 2 + vel[i, 1] ** 2 + vel[i, 2] ** 2)
+def _speed(i, P):
+    return np.sqrt(P[i, 3] ** 2 + P[i, 4] ** 2 + P[i, 5] ** 2)
 
 
 @jit
-def _path(i, t, vel, obs):
+def _path(i, t, P, obs):
     """Add the flight since the last velocity change to i's path (before a kick)."""
-    obs[i, O_PATH] += _speed(i, vel) * (t - obs[i, O_TVC])
+    obs[i, O_PATH] += _speed(i, P) * (t - obs[i, O_TVC])
     obs[i, O_TVC] = t
 
 
 @jit
-def run_events(pos, vel, tloc, x0, count, evt, ev, heap, hidx, nl, nn, head, cl, ncell,
+def run_events(P, x0, evt, ev, heap, hkey, hidx, nl, nn, cn, cid, cx, cl, ncell,
                nb, bp, bs, bf, fp, R, dE, wet, obs, cnt, acc, clock,
                max_coll, t_stop, max_events, logi, logf, log_on, buf):
     """Process events in time order until a limit or a capacity is reached.
@@ -514,7 +560,7 @@ def run_events(pos, vel, tloc, x0, count, evt, ev, heap, hidx, nl, nn, head, cl,
     nproc = 0
     while True:
         i = heap[0]
-        t = evt[i]
+        t = hkey[0]
         if cnt[C_COLL] >= max_coll:
             return ST_COLLISIONS
         if t > t_stop:
@@ -525,20 +571,21 @@ def run_events(pos, vel, tloc, x0, count, evt, ev, heap, hidx, nl, nn, head, cl,
             return ST_NO_EVENT
         kind = ev[i, 0]
         j = ev[i, 1]
-        if kind != EV_REBUILD and count[j] != ev[i, 2]:
+        if kind != EV_REBUILD and P[j, 7] != ev[i, 2]:
             # partner changed since scheduling: recompute i's event
-            _advance(i, t, pos, vel, tloc, fp)
-            _predict(i, t, pos, vel, tloc, x0, count, evt, ev, nl, nn, nb, bp, bs, fp, R)
-            _heap_fix(i, heap, hidx, evt)
+            _advance(i, t, P, fp)
+            _predict(i, t, P, x0, evt, ev, nl, nn, nb, bp, bs, fp, R)
+            _heap_fix(i, heap, hkey, hidx, evt)
             cnt[C_INVALID] += 1
             continue
         if kind == EV_REBUILD:
-            _advance(i, t, pos, vel, tloc, fp)
-            if not _rebuild_one(i, pos, x0, head, cl, ncell, nl, nn, fp, buf):
-                return ST_NL_FULL
+            _advance(i, t, P, fp)
+            code = _rebuild_one(i, P, x0, cn, cid, cx, cl, ncell, nl, nn, fp, buf)
+            if code != 0:
+                return code
             clock[0] = t
-            _predict(i, t, pos, vel, tloc, x0, count, evt, ev, nl, nn, nb, bp, bs, fp, R)
-            _heap_fix(i, heap, hidx, evt)
+            _predict(i, t, P, x0, evt, ev, nl, nn, nb, bp, bs, fp, R)
+            _heap_fix(i, heap, hkey, hidx, evt)
             cnt[C_REBUILD] += 1
             cnt[C_EVENTS] += 1
             nproc += 1
@@ -556,31 +603,31 @@ def run_events(pos, vel, tloc, x0, count, evt, ev, heap, hidx, nl, nn, head, cl,
                         return ST_BONDS_FULL
         if log_on and cnt[C_NLOG] >= logi.shape[0]:
             return ST_LOG_FULL
-        _advance(i, t, pos, vel, tloc, fp)
-        _advance(j, t, pos, vel, tloc, fp)
+        _advance(i, t, P, fp)
+        _advance(j, t, P, fp)
         clock[0] = t
-        dx = _mi(pos[j, 0] - pos[i, 0], fp[P_LX])
-        dy = _mi(pos[j, 1] - pos[i, 1], fp[P_LY])
-        dz = _mi(pos[j, 2] - pos[i, 2], fp[P_LZ])
+        dx = _mi(P[j, 0] - P[i, 0], fp[P_LX])
+        dy = _mi(P[j, 1] - P[i, 1], fp[P_LY])
+        dz = _mi(P[j, 2] - P[i, 2], fp[P_LZ])
         r = np.sqrt(dx * dx + dy * dy + dz * dz)
         nx, ny, nz = dx / r, dy / r, dz / r
-        vr = ((vel[j, 0] - vel[i, 0]) * nx + (vel[j, 1] - vel[i, 1]) * ny
-              + (vel[j, 2] - vel[i, 2]) * nz)
+        vr = ((P[j, 3] - P[i, 3]) * nx + (P[j, 4] - P[i, 4]) * ny
+              + (P[j, 5] - P[i, 5]) * nz)
         if log_on:
             q = cnt[C_NLOG]
             logf[q, 0] = t
             logf[q, 1], logf[q, 2], logf[q, 3] = nx, ny, nz
             for d in range(3):
-                logf[q, 4 + d] = vel[i, d]
-                logf[q, 7 + d] = vel[j, d]
-        _path(i, t, vel, obs)
-        _path(j, t, vel, obs)
+                logf[q, 4 + d] = P[i, 3 + d]
+                logf[q, 7 + d] = P[j, 3 + d]
+        _path(i, t, P, obs)
+        _path(j, t, P, obs)
         lk = 0
         if kind == EV_CORE:
             if vr < 0.0:
                 vnew = -rest * vr
                 acc[A_DISS] += 0.25 * (vr * vr - vnew * vnew)
-                _impulse(i, j, nx, ny, nz, vnew - vr, vel)
+                _impulse(i, j, nx, ny, nz, vnew - vr, P)
             # free times and paths of the colliding pair (the paper's x_i)
             ti, tj = obs[i, O_TLAST], obs[j, O_TLAST]
             if ti > -np.inf:
@@ -623,7 +670,7 @@ def run_events(pos, vel, tloc, x0, count, evt, ev, heap, hidx, nl, nn, head, cl,
             if kind == EV_STEP_IN:
                 # inward across R[st]: gain dE[st - 1]
                 vnew = -np.sqrt(vr * vr + 4.0 * dE[st - 1])
-                _impulse(i, j, nx, ny, nz, vnew - vr, vel)
+                _impulse(i, j, nx, ny, nz, vnew - vr, P)
                 bs[i, si] = st - 1
                 bs[j, sj] = st - 1
                 cnt[C_STEPX] += 1
@@ -632,7 +679,7 @@ def run_events(pos, vel, tloc, x0, count, evt, ev, heap, hidx, nl, nn, head, cl,
                 cost = dE[st]
                 if vr > 0.0 and vr * vr > 4.0 * cost:
                     vnew = np.sqrt(vr * vr - 4.0 * cost)
-                    _impulse(i, j, nx, ny, nz, vnew - vr, vel)
+                    _impulse(i, j, nx, ny, nz, vnew - vr, P)
                     if st + 1 == K:  # rupture: the bridge's whole energy is dissipated
                         acc[A_DISS] += cost
                         for s2 in range(st):
@@ -652,21 +699,21 @@ def run_events(pos, vel, tloc, x0, count, evt, ev, heap, hidx, nl, nn, head, cl,
                     vnew = -abs(vr)
                     c = r * r - R[st + 1] * R[st + 1]
                     if c > 0.0:  # numerically outside: make sure the pair heads back in
-                        dv2 = ((vel[j, 0] - vel[i, 0]) ** 2 + (vel[j, 1] - vel[i, 1]) ** 2
-                               + (vel[j, 2] - vel[i, 2]) ** 2)
+                        dv2 = ((P[j, 3] - P[i, 3]) ** 2 + (P[j, 4] - P[i, 4]) ** 2
+                               + (P[j, 5] - P[i, 5]) ** 2)
                         vmin = np.sqrt(2.0 * c * dv2) / r
                         if -vnew < vmin:
                             vnew = -vmin
                     acc[A_DISS] -= 0.25 * (vnew * vnew - vr * vr)
-                    _impulse(i, j, nx, ny, nz, vnew - vr, vel)
+                    _impulse(i, j, nx, ny, nz, vnew - vr, P)
                     if bf[i, si]:
                         cnt[C_BOUND] += 1
                         bf[i, si] = 0
                         bf[j, sj] = 0
                     cnt[C_REFL] += 1
                     lk = LOG_REFLECT
-        count[i] += 1
-        count[j] += 1
+        P[i, 7] += 1
+        P[j, 7] += 1
         cnt[C_EVENTS] += 1
         nproc += 1
         if log_on:
@@ -677,18 +724,18 @@ def run_events(pos, vel, tloc, x0, count, evt, ev, heap, hidx, nl, nn, head, cl,
             sl = _bond_slot(i, j, nb, bp)
             logi[q, 3] = bs[i, sl] if sl >= 0 else -1
             for d in range(3):
-                logf[q, 10 + d] = vel[i, d]
-                logf[q, 13 + d] = vel[j, d]
+                logf[q, 10 + d] = P[i, 3 + d]
+                logf[q, 13 + d] = P[j, 3 + d]
             cnt[C_NLOG] = q + 1
-        _predict(i, t, pos, vel, tloc, x0, count, evt, ev, nl, nn, nb, bp, bs, fp, R)
-        _heap_fix(i, heap, hidx, evt)
-        _predict(j, t, pos, vel, tloc, x0, count, evt, ev, nl, nn, nb, bp, bs, fp, R)
-        _heap_fix(j, heap, hidx, evt)
+        _predict(i, t, P, x0, evt, ev, nl, nn, nb, bp, bs, fp, R)
+        _heap_fix(i, heap, hkey, hidx, evt)
+        _predict(j, t, P, x0, evt, ev, nl, nn, nb, bp, bs, fp, R)
+        _heap_fix(j, heap, hkey, hidx, evt)
 
 
 @jit
-def sync_all(t, pos, vel, tloc, fp, obs):
+def sync_all(t, P, fp, obs):
     """Bring every particle to time t (positions and streamed path lengths)."""
-    for i in range(pos.shape[0]):
-        _advance(i, t, pos, vel, tloc, fp)
-        _path(i, t, vel, obs)
+    for i in range(P.shape[0]):
+        _advance(i, t, P, fp)
+        _path(i, t, P, obs)

@@ -252,27 +252,30 @@ class Simulation:
         self.fp[K.P_LX:K.P_LZ + 1] = box3
         self.fp[K.P_DELTA] = delta
         self.fp[K.P_REST] = restitution
-        pos = np.zeros((N, 3))
-        pos[:, :D] = np.mod(state.pos, state.box)
-        pos[:, :D] = np.where(pos[:, :D] >= state.box, 0.0, pos[:, :D])
-        vel = np.zeros((N, 3))
-        vel[:, :D] = state.vel
-        self.pos, self.vel = pos, vel
-        self.tloc = np.zeros(N)
+        self.P = np.zeros((N, 8))  # x y z vx vy vz t_local count (kernel record)
+        self.P[:, :D] = np.mod(state.pos, state.box)
+        self.P[:, :D] = np.where(self.P[:, :D] >= state.box, 0.0, self.P[:, :D])
+        self.P[:, 3:3 + D] = state.vel
+        self.ids = np.arange(N)  # internal slot -> particle id of the SimState
         self.x0 = np.zeros((N, 3))
-        self.count = np.zeros(N, dtype=np.int64)
         self.evt = np.zeros(N)
         self.ev = np.zeros((N, 4), dtype=np.int64)
         self.heap = np.zeros(N, dtype=np.int64)
+        self.hkey = np.zeros(N)
         self.hidx = np.zeros(N, dtype=np.int64)
         width = 1.0 + 2.0 * delta
         ncell = np.ones(3, dtype=np.int64)
         ncell[:D] = np.maximum(1, np.floor(state.box / width)).astype(np.int64)
         self.ncell = ncell
-        self.head = np.full(int(np.prod(ncell)), -1, dtype=np.int64)
-        self.cl = np.zeros((N, 3), dtype=np.int64)
+        nc = int(np.prod(ncell))
+        per_cell = N / nc  # capacities start near the need and grow on overflow
+        ccap = int(min(N, max(4, math.ceil(per_cell + 3 * math.sqrt(per_cell) + 2))))
+        self.cn = np.zeros(nc, dtype=np.int64)
+        self.cid = np.zeros((nc, ccap), dtype=np.int64)
+        self.cx = np.zeros((nc, ccap, 3))
+        self.cl = np.zeros((N, 2), dtype=np.int64)
         expect = n_density * unit_ball_volume(D) * width**D
-        cap = int(min(N - 1, max(8, math.ceil(1.5 * expect + 6.0 * math.sqrt(expect) + 4))))
+        cap = int(min(N - 1, max(8, math.ceil(expect + 4.0 * math.sqrt(expect) + 4))))
         self.nl = np.zeros((N, cap), dtype=np.int32)
         self.nn = np.zeros(N, dtype=np.int32)
         self.buf = np.zeros(cap, dtype=np.int64)
@@ -354,15 +357,67 @@ class Simulation:
         self.nl = b
         self.buf = np.zeros(new, dtype=np.int64)
 
+    def _grow_cells(self):
+        nc, old = self.cid.shape
+        new = min(self.n, 2 * old)
+        cid = np.zeros((nc, new), dtype=np.int64)
+        cid[:, :old] = self.cid
+        cx = np.zeros((nc, new, 3))
+        cx[:, :old] = self.cx
+        self.cid, self.cx = cid, cx
+
+    def _spatial_order(self):
+        """Sort the internal slots along a Morton curve (memory locality of neighbours).
+
+        The order is a function of the positions and particle ids only, so a restarted
+        run sorts exactly as the run that exported its state.
+        """
+        D = self.dim
+        bits = 10
+        q = np.floor(self.P[:, :D] / self.box * (1 << bits)).astype(np.int64)
+        q = np.clip(q, 0, (1 << bits) - 1)
+        key = np.zeros(self.n, dtype=np.int64)
+        for b in range(bits):
+            for d in range(D):
+                key |= ((q[:, d] >> b) & 1) << (b * D + d)
+        order = np.lexsort((self.ids, key))
+        if np.array_equal(order, np.arange(self.n)):
+            return
+        inv = np.empty(self.n, dtype=np.int64)
+        inv[order] = np.arange(self.n)
+        self.P = self.P[order]
+        self.obs = self.obs[order]
+        self.ids = self.ids[order]
+        self.nb = self.nb[order]
+        self.bs = self.bs[order]
+        self.bf = self.bf[order]
+        bp = self.bp[order]
+        mask = np.arange(bp.shape[1])[None, :] < self.nb[:, None]
+        bp[mask] = inv[bp[mask]]
+        self.bp = bp
+
     def _build(self):
+        self._spatial_order()
         while True:
-            st = K.build_all(self.pos, self.vel, self.tloc, self.x0, self.count, self.evt,
-                             self.ev, self.heap, self.hidx, self.nl, self.nn, self.head,
-                             self.cl, self.ncell, self.nb, self.bp, self.bs, self.fp, self.R,
-                             self.buf)
+            st = K.build_all(self.P, self.x0, self.evt, self.ev, self.heap, self.hkey, self.hidx,
+                             self.nl, self.nn, self.cn, self.cid, self.cx, self.cl,
+                             self.ncell, self.nb, self.bp, self.bs, self.fp, self.R, self.buf)
             if st == 0:
                 return
-            self._grow_nl()
+            if st == K.ST_CELL_FULL:
+                self._grow_cells()
+            else:
+                self._grow_nl()
+
+    @property
+    def pos(self) -> np.ndarray:
+        """Internal positions (N, 3), internal slot order (see ``ids``)."""
+        return self.P[:, :3]
+
+    @property
+    def vel(self) -> np.ndarray:
+        """Internal velocities (N, 3), internal slot order (see ``ids``)."""
+        return self.P[:, 3:6]
 
     # -- time ----------------------------------------------------------------------------
     @property
@@ -374,9 +429,9 @@ class Simulation:
         """Bring all particles to t_rel and re-base times to 0 (the caller rebuilds)."""
         if self.log_events:
             self._drain_log()
-        K.sync_all(t_rel, self.pos, self.vel, self.tloc, self.fp, self.obs)
+        K.sync_all(t_rel, self.P, self.fp, self.obs)
         self.tbase = self.tbase + t_rel
-        self.tloc[:] = 0.0
+        self.P[:, 6] = 0.0
         self.obs[:, K.O_TLAST] -= t_rel
         self.obs[:, K.O_TVC] -= t_rel
         self.clock[0] = 0.0
@@ -387,7 +442,7 @@ class Simulation:
         if T > 0:
             f = math.sqrt(self.T0 / T)
             e0 = self.kinetic_energy()
-            self.vel[:, :D] *= f
+            self.P[:, 3:3 + D] *= f
             self.acc[K.A_DISS] -= self.kinetic_energy() - e0
 
     # -- running -------------------------------------------------------------------------
@@ -440,9 +495,9 @@ class Simulation:
                 boundary = (self.cnt[K.C_COLL] // self.chunk + 1) * self.chunk
                 limit = min(target, boundary)
                 t_stop = t_end - self.tbase
-                st = K.run_events(self.pos, self.vel, self.tloc, self.x0, self.count,
-                                  self.evt, self.ev, self.heap, self.hidx, self.nl, self.nn,
-                                  self.head, self.cl, self.ncell, self.nb, self.bp, self.bs,
+                st = K.run_events(self.P, self.x0, self.evt, self.ev, self.heap, self.hkey,
+                                  self.hidx, self.nl, self.nn, self.cn, self.cid, self.cx, self.cl,
+                                  self.ncell, self.nb, self.bp, self.bs,
                                   self.bf, self.fp, self.R, self.dE, self.wet, self.obs,
                                   self.cnt, self.acc, self.clock, limit, t_stop, 2_000_000,
                                   self.logi, self.logf, self.log_events, self.buf)
@@ -456,6 +511,9 @@ class Simulation:
                     continue
                 if st == K.ST_BONDS_FULL:
                     self._grow_bonds()
+                    continue
+                if st == K.ST_CELL_FULL:
+                    self._grow_cells()
                     continue
                 if st == K.ST_TIME or (st == K.ST_NO_EVENT and t_end < math.inf):
                     self._sync(t_stop)
@@ -509,7 +567,9 @@ class Simulation:
         if m:
             lf = self.logf[:m].copy()
             lf[:, 0] += self.tbase  # kernel times are relative to the current base
-            self._log_chunks.append((self.logi[:m].copy(), lf))
+            li = self.logi[:m].copy()
+            li[:, 1:3] = self.ids[li[:, 1:3]]  # internal slots -> particle ids
+            self._log_chunks.append((li, lf))
         self.cnt[K.C_NLOG] = 0
 
     def event_log(self, clear: bool = True) -> dict:
@@ -580,9 +640,9 @@ class Simulation:
     def bonds(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Bridged pairs (i < j, sorted), their staircase regions and pending flags."""
         N, maxb = self.bp.shape
-        ii = np.repeat(np.arange(N), self.nb)
+        ii = self.ids[np.repeat(np.arange(N), self.nb)]
         mask = np.arange(maxb)[None, :] < self.nb[:, None]
-        jj, ss, ff = self.bp[mask], self.bs[mask], self.bf[mask]
+        jj, ss, ff = self.ids[self.bp[mask]], self.bs[mask], self.bf[mask]
         keep = ii < jj
         pairs = np.stack([ii[keep], jj[keep]], axis=1).astype(np.int64)
         ss, ff = ss[keep].astype(np.int64), ff[keep].astype(bool)
@@ -590,14 +650,20 @@ class Simulation:
         return pairs[order], ss[order], ff[order]
 
     def bond_numbers(self) -> np.ndarray:
-        """Number of bridges on each particle, shape (N,)."""
-        return self.nb.astype(np.int64).copy()
+        """Number of bridges on each particle (by particle id), shape (N,)."""
+        out = np.empty(self.n, dtype=np.int64)
+        out[self.ids] = self.nb
+        return out
 
     def state(self) -> SimState:
         """The current state (synchronised: valid between runs and in progress callbacks)."""
         pairs, steps, pend = self.bonds()
-        return SimState(dim=self.dim, box=self.box.copy(), pos=self.pos[:, :self.dim].copy(),
-                        vel=self.vel[:, :self.dim].copy(), time=self.time, bonds=pairs,
+        D = self.dim
+        pos = np.empty((self.n, D))
+        vel = np.empty((self.n, D))
+        pos[self.ids] = self.P[:, :D]
+        vel[self.ids] = self.P[:, 3:3 + D]
+        return SimState(dim=D, box=self.box.copy(), pos=pos, vel=vel, time=self.time, bonds=pairs,
                         bond_step=steps, bond_pending=pend, dissipated=self.dissipated,
                         counters=self.counters(), params=dict(self.params),
                         rng_state=self.rng.bit_generator.state)
