@@ -14,6 +14,7 @@ from pathlib import Path
 import typer
 
 from wetgas.cli.output import dumps, key_values, table
+from wetgas.cli.simulate import simulate
 from wetgas.errors import ParameterError, WetgasError, check_dimension, check_range
 
 app = typer.Typer(add_completion=False, no_args_is_help=True,
@@ -21,6 +22,7 @@ app = typer.Typer(add_completion=False, no_args_is_help=True,
 theory_app = typer.Typer(no_args_is_help=True,
                          help="Analytic theory: critical velocity, pair ensemble, KS entropy.")
 app.add_typer(theory_app, name="theory")
+app.command("simulate")(simulate)
 
 MEASURES = ("paper", "flux")
 

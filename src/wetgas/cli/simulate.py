@@ -1,0 +1,278 @@
+"""``wetgas simulate``: run the event-driven simulation from a TOML file and/or flags.
+
+The flags build (or override the keys of) a :class:`~wetgas.sim.config.RunConfig`, so a
+run from flags is validated exactly like one from a file, and both go through
+:func:`wetgas.sim.driver.run_config`.  ``--json`` prints the summary dict and nothing
+else on stdout; otherwise a readable table.  A progress line with ETA goes to stderr
+when stderr is a terminal.  Bad input exits with status 2 and a message naming the
+parameter; Ctrl-C writes a checkpoint, says how to resume and exits with status 130.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+import os
+import sys
+import time
+import tomllib
+from pathlib import Path
+
+import typer
+
+from wetgas.cli.output import dumps, key_values
+from wetgas.errors import WetgasError
+
+__all__ = ["simulate", "ProgressLine", "build_config"]
+
+#: Exit status after Ctrl-C (128 + SIGINT), as shells report it.
+EXIT_INTERRUPTED = 130
+
+
+def _errors_to_exit(fn):
+    """WetgasError -> one line on stderr, status 2; RunInterrupted -> its message, 130.
+
+    (The same contract as ``wetgas.cli.main.handle_errors``; not imported from there
+    because ``main`` imports this module.)
+    """
+
+    @functools.wraps(fn)
+    def wrapper(*args, **kwargs):
+        from wetgas.sim.driver import RunInterrupted
+
+        try:
+            return fn(*args, **kwargs)
+        except WetgasError as exc:
+            typer.echo(f"error: {exc}", err=True)
+            raise typer.Exit(code=2) from None
+        except RunInterrupted as exc:
+            typer.echo(f"wetgas: {exc}", err=True)
+            raise typer.Exit(code=EXIT_INTERRUPTED) from None
+
+    return wrapper
+
+
+class ProgressLine:
+    """A one-line progress bar with ETA, redrawn in place with carriage returns.
+
+    Parameters
+    ----------
+    stream : file object
+        Where to draw (default ``sys.stderr``).
+    enabled : bool, optional
+        Draw at all; default: only if ``stream`` is a terminal.
+    width : int
+        Characters of the bar.
+    min_interval : float
+        Seconds between redraws (the last update of a phase is always drawn).
+    """
+
+    def __init__(self, stream=None, enabled: bool | None = None, width: int = 30,
+                 min_interval: float = 0.2):
+        self.stream = sys.stderr if stream is None else stream
+        if enabled is None:
+            isatty = getattr(self.stream, "isatty", None)
+            enabled = bool(isatty and isatty())
+        self.enabled = enabled
+        self.width = int(width)
+        self.min_interval = float(min_interval)
+        self._last = -math.inf
+        self._drawn = False
+
+    @staticmethod
+    def _clock(seconds) -> str:
+        if seconds is None or not math.isfinite(seconds):
+            return "--:--"
+        s = int(round(seconds))
+        h, rem = divmod(s, 3600)
+        m, s = divmod(rem, 60)
+        return f"{h}:{m:02d}:{s:02d}" if h else f"{m:02d}:{s:02d}"
+
+    def render(self, info: dict) -> str:
+        """The text of one progress line for a driver ``progress`` info dict."""
+        phase = {"warmup": "warm-up", "measure": "measure", "done": "done"}.get(
+            info.get("phase"), str(info.get("phase")))
+        f = info.get("fraction")
+        if f is None:
+            bar = " " * self.width
+            pct = "   ?  "
+        else:
+            fill = int(round(f * self.width))
+            bar = "#" * fill + "." * (self.width - fill)
+            pct = f"{100 * f:5.1f}%"
+        T = info.get("temperature")
+        temp = f"T={T:.4g}" if T is not None else ""
+        return (f"{phase:<8} [{bar}] {pct}  {info.get('collisions', 0):,} coll  {temp}  "
+                f"elapsed {self._clock(info.get('wall_s'))}  "
+                f"ETA {self._clock(info.get('eta_s'))}")
+
+    def __call__(self, info: dict) -> bool:
+        if not self.enabled:
+            return False
+        now = time.monotonic()
+        final = info.get("phase") == "done"
+        if not final and now - self._last < self.min_interval:
+            return False
+        self._last = now
+        self.stream.write("\r" + self.render(info) + "\x1b[K")
+        self._drawn = True
+        if final:
+            self.close()
+        self.stream.flush()
+        return False
+
+    def close(self) -> None:
+        """End the line (once something was drawn)."""
+        if self._drawn:
+            self.stream.write("\n")
+            self.stream.flush()
+            self._drawn = False
+
+
+def _run(config, **kwargs):
+    """The driver call (a seam for tests)."""
+    from wetgas.sim.driver import run_config
+
+    return run_config(config, **kwargs)
+
+
+def build_config(config_file: Path | None, overrides: dict, output: dict):
+    """The RunConfig of a ``wetgas simulate`` call: file keys, then flags on top.
+
+    Parameters
+    ----------
+    config_file : Path or None
+        TOML file (or ``None``: the flags alone).
+    overrides : dict
+        Top-level keys given as flags (``None`` values are ignored).  ``phi`` replaces a
+        file's ``density`` and ``collisions`` a file's ``time``.
+    output : dict
+        Keys of the ``[output]`` table given as flags (``None`` ignored).
+
+    Returns
+    -------
+    RunConfig
+
+    Raises
+    ------
+    ConfigError
+        Naming the key (and the file, if there is one).
+    """
+    from wetgas.sim.config import ConfigError, RunConfig
+
+    data: dict = {}
+    if config_file is not None:
+        try:
+            text = Path(config_file).read_bytes().decode("utf-8")
+        except UnicodeDecodeError:
+            raise ConfigError("toml", os.fspath(config_file), "a UTF-8 encoded TOML file") \
+                from None
+        try:
+            data = tomllib.loads(text)
+        except tomllib.TOMLDecodeError as exc:
+            raise ConfigError("toml", f"{config_file}: {exc}", "a valid TOML document") \
+                from None
+    given = {k: v for k, v in overrides.items() if v is not None}
+    if "phi" in given:
+        data.pop("density", None)
+    if "collisions" in given:
+        data.pop("time", None)
+    data.update(given)
+    out = {k: v for k, v in output.items() if v is not None}
+    if out:
+        table = data.get("output")
+        table = dict(table) if isinstance(table, dict) else {}
+        table.update(out)
+        data["output"] = table
+    try:
+        return RunConfig.from_dict(data)
+    except ConfigError as exc:
+        if config_file is not None:
+            exc.args = (f"{exc.args[0]} [in {os.fspath(config_file)}]",)
+        raise
+
+
+@_errors_to_exit
+def simulate(
+    config_file: Path | None = typer.Argument(
+        None, metavar="CONFIG.toml", exists=True, dir_okay=False,
+        help="run configuration (TOML); flags override its keys"),
+    dim: int | None = typer.Option(None, "--dim", help="spatial dimension D: 2 or 3"),
+    n: int | None = typer.Option(None, "--n", help="number of particles N >= 2"),
+    phi: float | None = typer.Option(None, "--phi", help="packing fraction"),
+    model: str | None = typer.Option(None, "--model", help="dry | minimal | extended"),
+    steps: int | None = typer.Option(None, "--steps",
+                                     help="staircase steps K (extended only; default 8)"),
+    eloss: float | None = typer.Option(None, "--eloss",
+                                       help="E_loss >= 0, energy units of --temperature"),
+    rcrit: float | None = typer.Option(None, "--rcrit", help="r_crit in units of sigma"),
+    temperature: float | None = typer.Option(None, "--temperature",
+                                             help="initial temperature T0 > 0"),
+    restitution: float | None = typer.Option(None, "--restitution",
+                                             help="core restitution e in (0, 1]"),
+    thermostat: bool | None = typer.Option(None, "--thermostat/--no-thermostat",
+                                           help="hold T at T0 (default: free cooling)"),
+    warmup_collisions: int | None = typer.Option(None, "--warmup-collisions",
+                                                 help="collisions before measuring"),
+    collisions: int | None = typer.Option(None, "--collisions",
+                                          help="collisions in the measured part"),
+    seed: int | None = typer.Option(None, "--seed", help="root seed >= 0"),
+    out: Path | None = typer.Option(None, "--out", help="output directory (files written "
+                                    "only with one)"),
+    trajectory_every: int | None = typer.Option(
+        None, "--trajectory-every", help="collisions between H5MD frames (0: none)"),
+    checkpoint_every: int | None = typer.Option(
+        None, "--checkpoint-every", help="collisions between checkpoints (0: final only)"),
+    initial: Path | None = typer.Option(
+        None, "--initial", help="start from the last frame of this .h5md trajectory or "
+        "this .npz checkpoint"),
+    resume: bool = typer.Option(False, "--resume", help="continue the run in --out DIR "
+                                "from its checkpoint (bitwise as if never interrupted)"),
+    as_json: bool = typer.Option(False, "--json", help="print the summary as JSON only"),
+):
+    """Event-driven MD of the wet granular gas; prints the summary of the measured part.
+
+    From a file: wetgas simulate run.toml
+
+    From flags: wetgas simulate --dim 3 --n 1000 --phi 0.05 --model minimal --eloss 0.1
+    --rcrit 1.07 --temperature 1 --collisions 100000 --seed 1 --json
+
+    Continue an interrupted run: wetgas simulate --out DIR --resume
+    """
+    from wetgas.errors import ParameterError
+    from wetgas.sim.driver import RunFiles
+
+    overrides = {"dim": dim, "n": n, "phi": phi, "model": model, "steps": steps,
+                 "eloss": eloss, "rcrit": rcrit, "temperature": temperature,
+                 "restitution": restitution, "thermostat": thermostat,
+                 "warmup_collisions": warmup_collisions, "collisions": collisions,
+                 "seed": seed}
+    output = {"dir": None if out is None else os.fspath(out),
+              "trajectory_every": trajectory_every, "checkpoint_every": checkpoint_every}
+    source = config_file
+    if (resume and config_file is None and out is not None
+            and all(v is None for v in overrides.values())):
+        source = RunFiles(out).config
+        if not source.is_file():
+            raise ParameterError("out", os.fspath(out), "the directory of an earlier run "
+                                 "(with config.toml), or give the configuration too")
+    config = build_config(source, overrides, output)
+    if resume:
+        if config.output.dir is None:
+            raise ParameterError("out", None, "the directory of the run to resume (--out "
+                                 "DIR)")
+        if not RunFiles(config.output.dir).checkpoint.exists():
+            typer.echo(f"wetgas: no checkpoint in {config.output.dir}: starting the run "
+                       "from the beginning", err=True)
+    bar = ProgressLine()
+    try:
+        summary = _run(config, progress=bar if bar.enabled else None, resume=resume,
+                       initial=initial)
+    finally:
+        bar.close()
+    if as_json:
+        typer.echo(dumps(summary))
+        return
+    typer.echo(key_values(summary))
+    if config.output.dir is not None:
+        typer.echo(f"{'files'.ljust(max(len(k) for k in summary))}  {config.output.dir}")
