@@ -47,18 +47,31 @@ at r0) and resolves a near-double root or a small q0 at any distance to the crit
 so a fixed-order Gauss-Legendre rule in t is accurate to ~1e-13 everywhere.  q near the
 anchor is evaluated as q0 + (r - r0) D(r, r0) with D the exact divided difference, so no
 cancellation spoils it where q is tiny.
+
+Kernels
+-------
+All of the above runs in numba kernels (:func:`wetgas._jit.jit`) that loop over the
+points: one pass per point finds the minimum of q and evaluates the integrands of the
+bridge angle, of d theta/db and of d theta/dw at ONE shared set of mapped nodes
+(:func:`scattering_quantities`).  A model enters the kernels as its kind code, r_crit and
+(for ``custom``) the arrays of its force table, so g(r), f(r) and f'(r) are evaluated
+pointwise, exactly as :class:`~wetgas.models.bridge.BridgeModel` does.
 """
 
 from __future__ import annotations
 
+import math
 from functools import lru_cache
+from typing import NamedTuple
 
 import numpy as np
 
+from wetgas._jit import jit
 from wetgas.errors import ParameterError, check_range
 from wetgas.models.bridge import BridgeModel
 
 __all__ = [
+    "ScatteringQuantities",
     "bound_orbit",
     "bridge_angle",
     "critical_divergence",
@@ -66,144 +79,415 @@ __all__ = [
     "dtheta_dw",
     "is_bound",
     "scattering_angle",
+    "scattering_quantities",
     "theta_bound",
 ]
 
-_GOLDEN = 0.5 * (np.sqrt(5.0) - 1.0)
+_GOLDEN = 0.5 * (math.sqrt(5.0) - 1.0)
 _NGL = 48  # Gauss-Legendre nodes per half interval
+_KIND = {"minimal": 0, "extended": 1, "squarewell": 2, "custom": 3}
+_EMPTY = np.zeros(1)
+# slots of the integral accumulator
+_ANG, _DB, _DW, _TIME = 0, 1, 2, 3
 
 
 @lru_cache(maxsize=8)
 def _gauss(n: int):
-    """Gauss-Legendre nodes and weights on [0, 1]."""
+    """Gauss-Legendre nodes and weights on [0, 1] (read-only)."""
     x, wt = np.polynomial.legendre.leggauss(n)
-    return 0.5 * (x + 1.0), 0.5 * wt
+    t, w = 0.5 * (x + 1.0), 0.5 * wt
+    t.setflags(write=False)
+    w.setflags(write=False)
+    return t, w
 
 
-# -- the reduced radial function q and its pieces ------------------------------------------
-def _q(model, r, b2, iw2):
-    """q(r) = 1 - b^2/r^2 - (1 - g(r)) / w^2, computed directly."""
-    return (1.0 - b2 / (r * r)) - (1.0 - model.depth(r)) * iw2
+def _params(model: BridgeModel):
+    """(kind code, r_crit, grid, g table, f table) of a model, as the kernels take them."""
+    if model.zero_range:  # all kinds coincide: a step of depth 1 at r_c = 1
+        return _KIND["squarewell"], model.r_crit, _EMPTY, _EMPTY, _EMPTY
+    if model.kind == "custom":
+        grid, gv, fv = model._table
+        return _KIND["custom"], model.r_crit, grid, gv, fv
+    return _KIND[model.kind], model.r_crit, _EMPTY, _EMPTY, _EMPTY
 
 
-def _fprime(model, r):
-    """df/dr of the reduced force (exact for built-ins, finite difference for custom)."""
-    rc = model.r_crit
-    if model.kind == "minimal" or model.kind == "squarewell" or model.zero_range:
-        return np.zeros_like(r)
-    if model.kind == "extended":
-        return np.full_like(r, -2.0 / (rc - 1.0) ** 2)
+# -- scalar kernels: the depth profile and the reduced radial function q ------------------
+@jit
+def _table_index(grid, r):
+    n = grid.size
+    h = (grid[n - 1] - grid[0]) / (n - 1)
+    k = int((r - grid[0]) / h)
+    return min(max(k, 0), n - 2)
+
+
+@jit
+def _depth_k(kind, rc, grid, gv, fv, r):
+    """g(r) of BridgeModel.depth (continuous kinds and the custom table)."""
+    if kind == 3:
+        rr = min(max(r, 1.0), rc)
+        k = _table_index(grid, rr)
+        x = rr - grid[k]
+        slope = (fv[k + 1] - fv[k]) / (grid[k + 1] - grid[k])
+        return gv[k] - (fv[k] * x + 0.5 * slope * x * x)
+    if kind == 2:
+        return 1.0 if r < rc else 0.0
+    x = min(max((rc - r) / (rc - 1.0), 0.0), 1.0)
+    return x if kind == 0 else x * x
+
+
+@jit
+def _force_k(kind, rc, grid, gv, fv, r):
+    """f(r) of BridgeModel.force_reduced (0 outside [1, r_c] and for the square well)."""
+    if r < 1.0 or r > rc or kind == 2:
+        return 0.0
+    if kind == 0:
+        return 1.0 / (rc - 1.0)
+    if kind == 1:
+        return 2.0 * (rc - r) / (rc - 1.0) ** 2
+    k = _table_index(grid, r)
+    x = (r - grid[k]) / (grid[k + 1] - grid[k])
+    return fv[k] + x * (fv[k + 1] - fv[k])
+
+
+@jit
+def _fprime_k(kind, rc, grid, gv, fv, r):
+    """df/dr: exact for the built-in kinds, a central difference of the table for custom."""
+    if kind == 0 or kind == 2:
+        return 0.0
+    if kind == 1:
+        return -2.0 / (rc - 1.0) ** 2
     h = 1e-5 * (rc - 1.0)
-    lo = np.clip(r - h, 1.0, rc)
-    hi = np.clip(r + h, 1.0, rc)
-    return (model.force_reduced(hi) - model.force_reduced(lo)) / (hi - lo)
+    lo = min(max(r - h, 1.0), rc)
+    hi = min(max(r + h, 1.0), rc)
+    return (_force_k(kind, rc, grid, gv, fv, hi) - _force_k(kind, rc, grid, gv, fv, lo)) / (
+        hi - lo)
 
 
-def _gdiv(model, r, r0):
-    """Divided difference (g(r) - g(r0)) / (r - r0) without cancellation."""
-    rc = model.r_crit
-    if model.kind == "minimal":
-        return np.full(np.broadcast(r, r0).shape, -1.0 / (rc - 1.0))
-    if model.kind == "extended":
+@jit
+def _gdiv_k(kind, rc, grid, gv, fv, r, r0):
+    """(g(r) - g(r0)) / (r - r0) without cancellation (3-point mean of -f when close)."""
+    if kind == 0:
+        return -1.0 / (rc - 1.0)
+    if kind == 1:
         return -(2.0 * rc - r - r0) / (rc - 1.0) ** 2
-    # custom: the table difference where the points are apart, a local 3-point
-    # Gauss-Legendre mean of -f where they are close (the table would cancel there)
     d = r - r0
-    close = np.abs(d) < 1e-3 * (rc - 1.0)
-    safe = np.where(close, 1.0, d)
-    far = (model.depth(r) - model.depth(r0)) / safe
-    nodes = (0.5 - np.sqrt(0.15), 0.5, 0.5 + np.sqrt(0.15))
-    wts = (5.0 / 18.0, 8.0 / 18.0, 5.0 / 18.0)
-    mean_f = sum(wt * model.force_reduced(r0 + x * d) for x, wt in zip(nodes, wts, strict=True))
-    return np.where(close, -mean_f, far)
+    if abs(d) >= 1e-3 * (rc - 1.0):
+        return (_depth_k(kind, rc, grid, gv, fv, r) - _depth_k(kind, rc, grid, gv, fv, r0)) / d
+    s = math.sqrt(0.15)
+    mean_f = (5.0 / 18.0 * _force_k(kind, rc, grid, gv, fv, r0 + (0.5 - s) * d)
+              + 8.0 / 18.0 * _force_k(kind, rc, grid, gv, fv, r0 + 0.5 * d)
+              + 5.0 / 18.0 * _force_k(kind, rc, grid, gv, fv, r0 + (0.5 + s) * d))
+    return -mean_f
 
 
-def _qdiv(model, r, r0, b2, iw2):
-    """(q(r) - q(r0)) / (r - r0)."""
-    return b2 * (r + r0) / (r * r * r0 * r0) + iw2 * _gdiv(model, r, r0)
+@jit
+def _q_k(kind, rc, grid, gv, fv, r, b2, iw2):
+    """q(r) = 1 - b^2/r^2 - (1 - g(r)) / w^2."""
+    return (1.0 - b2 / (r * r)) - (1.0 - _depth_k(kind, rc, grid, gv, fv, r)) * iw2
+
+
+@jit
+def _dq_k(kind, rc, grid, gv, fv, r, b2, iw2):
+    """dq/dr = 2 b^2 / r^3 - f(r) / w^2."""
+    return 2.0 * b2 / r**3 - iw2 * _force_k(kind, rc, grid, gv, fv, r)
+
+
+@jit
+def _d2q_k(kind, rc, grid, gv, fv, r, b2, iw2):
+    """d^2q/dr^2 = -6 b^2 / r^4 - f'(r) / w^2."""
+    return -6.0 * b2 / r**4 - iw2 * _fprime_k(kind, rc, grid, gv, fv, r)
+
+
+@jit
+def _scale_k(q0, c, a, length):
+    """Distance mu from the anchor to the nearest root of q0 + c x + a x^2, in (0, length]."""
+    if q0 > 0.0:
+        disc = c * c - 4.0 * a * q0
+        if disc < 0.0:
+            mu = math.sqrt(abs(q0 / a))
+        else:
+            mu = 2.0 * q0 / (abs(c) + math.sqrt(abs(disc)))
+    else:
+        mu = abs(c / a)
+    if not np.isfinite(mu):
+        mu = length
+    return min(max(mu, 1e-30 * length + 1e-300), max(length, 1e-300))
+
+
+@jit
+def _half_k(kind, rc, grid, gv, fv, b2, iw2, r0, q0, sign, length, tn, tw, acc):
+    """Add int over r = r0 + sign x, x in [0, length], of the four integrands to acc.
+
+    acc[0] += int b / (r^2 sqrt q) dr (angle), acc[1] += int (q + b^2/r^2) / (r^2 q^1.5) dr
+    (d/db), acc[2] += int (1 - g) / (r^2 q^1.5) dr (d/dw; 0 in the dry limit),
+    acc[3] += int dr / sqrt q (time).  q0 = q(r0) >= 0; the map x = mu sinh^2 t.
+    """
+    if not length > 0.0:
+        return
+    c = sign * _dq_k(kind, rc, grid, gv, fv, r0, b2, iw2)
+    a = 0.5 * _d2q_k(kind, rc, grid, gv, fv, r0, b2, iw2)
+    mu = _scale_k(q0, c, a, length)
+    tmax = math.asinh(math.sqrt(length / mu))
+    b = math.sqrt(b2)
+    s_ang = 0.0
+    s_db = 0.0
+    s_dw = 0.0
+    s_t = 0.0
+    for i in range(tn.size):
+        t = tmax * tn[i]
+        sh = math.sinh(t)
+        x = mu * sh * sh
+        jw = mu * math.sinh(2.0 * t) * tw[i]
+        r = r0 + sign * x
+        q = q0 + x * sign * (b2 * (r + r0) / (r * r * r0 * r0)
+                             + iw2 * _gdiv_k(kind, rc, grid, gv, fv, r, r0))
+        q = max(q, 0.0)
+        sq = math.sqrt(q)
+        ir2 = 1.0 / (r * r)
+        s_ang += b * ir2 / sq * jw
+        s_db += (q + b2 * ir2) * ir2 / (q * sq) * jw
+        if iw2 > 0.0:
+            s_dw += (1.0 - b2 * ir2 - q) / iw2 * ir2 / (q * sq) * jw
+        s_t += jw / sq
+    acc[0] += s_ang * tmax
+    acc[1] += s_db * tmax
+    acc[2] += s_dw * tmax
+    acc[3] += s_t * tmax
+
+
+@jit
+def _q_min_k(kind, rc, grid, gv, fv, b2, iw2, ngrid, iters):
+    """(r_m, q_m): minimum of q over [1, r_c]; the contact is excluded for a grazing orbit
+    (b = 1) that leaves it (q rises), so that q_m > 0 still means "scatters"."""
+    graze = b2 >= 1.0 and _dq_k(kind, rc, grid, gv, fv, 1.0, b2, iw2) > 0.0
+    rm = 0.5 * (1.0 + rc)
+    qm = np.inf
+    if kind != 0:  # the Minimal model's q is concave: its minimum is an end point
+        step = (rc - 1.0) / (ngrid - 1)
+        k = 0
+        best = np.inf
+        for i in range(ngrid):
+            r = rc if i == ngrid - 1 else 1.0 + i * step
+            v = _q_k(kind, rc, grid, gv, fv, r, b2, iw2)
+            if i == 0 and graze:
+                v = np.inf
+            if v < best:
+                best = v
+                k = i
+        lo = min(max(1.0 + (k - 1) * step, 1.0), rc)
+        hi = min(max(1.0 + (k + 1) * step, 1.0), rc)
+        for _ in range(iters):
+            x1 = hi - _GOLDEN * (hi - lo)
+            x2 = lo + _GOLDEN * (hi - lo)
+            if _q_k(kind, rc, grid, gv, fv, x1, b2, iw2) < _q_k(kind, rc, grid, gv, fv, x2,
+                                                                  b2, iw2):
+                hi = x2
+            else:
+                lo = x1
+        rm = 0.5 * (lo + hi)
+        qm = _q_k(kind, rc, grid, gv, fv, rm, b2, iw2)
+    q_rc = (1.0 - b2 / (rc * rc)) - iw2
+    if q_rc <= qm:
+        rm, qm = rc, q_rc
+    q_1 = np.inf if graze else 1.0 - b2
+    if q_1 <= qm:
+        rm, qm = 1.0, q_1
+    return rm, qm
+
+
+@jit
+def _bridge_k(kind, rc, grid, gv, fv, b2, iw2, rm, qm, tn, tw, acc):
+    """acc[:] = int_1^{r_c} of the integrands over four mapped halves (cut at r_m, middles)."""
+    acc[:] = 0.0
+    q1 = math.sqrt(1.0 - b2) ** 2  # 1 - b^2 (b <= 1)
+    qrc = (1.0 - b2 / (rc * rc)) - iw2
+    l1 = 0.5 * (rm - 1.0)
+    l2 = 0.5 * (rc - rm)
+    _half_k(kind, rc, grid, gv, fv, b2, iw2, 1.0, q1, 1.0, l1, tn, tw, acc)
+    _half_k(kind, rc, grid, gv, fv, b2, iw2, rm, qm, -1.0, l1, tn, tw, acc)
+    _half_k(kind, rc, grid, gv, fv, b2, iw2, rm, qm, 1.0, l2, tn, tw, acc)
+    _half_k(kind, rc, grid, gv, fv, b2, iw2, rc, qrc, -1.0, l2, tn, tw, acc)
+
+
+# -- vectorised kernels ----------------------------------------------------------------------
+@jit
+def _q_min_many(kind, rc, grid, gv, fv, b2, iw2):
+    rm = np.empty(b2.size)
+    qm = np.empty(b2.size)
+    for i in range(b2.size):
+        rm[i], qm[i] = _q_min_k(kind, rc, grid, gv, fv, b2[i], iw2[i], 65, 64)
+    return rm, qm
+
+
+@jit
+def _scatter_many(kind, rc, grid, gv, fv, b2, iw2, tn, tw):
+    """Per point: scattering flag and, where it scatters, the bridge integrals
+    (angle Phi, d/db, d/dw parts); the min of q and all integrands in one pass."""
+    n = b2.size
+    scat = np.zeros(n, dtype=np.bool_)
+    out = np.full((3, n), np.nan)
+    acc = np.zeros(4)
+    for i in range(n):
+        rm, qm = _q_min_k(kind, rc, grid, gv, fv, b2[i], iw2[i], 65, 64)
+        if qm > 0.0:
+            scat[i] = True
+            _bridge_k(kind, rc, grid, gv, fv, b2[i], iw2[i], rm, qm, tn, tw, acc)
+            out[0, i] = acc[0]
+            out[1, i] = acc[1]
+            out[2, i] = acc[2]
+    return scat, out
+
+
+@jit
+def _halves_many(kind, rc, grid, gv, fv, b2, iw2, r0, q0, sign, length, tn, tw):
+    """(4, n) integrals of _half_k for arrays of (b2, iw2, anchor, q0, sign, length)."""
+    n = b2.size
+    out = np.zeros((4, n))
+    acc = np.zeros(4)
+    for i in range(n):
+        acc[:] = 0.0
+        _half_k(kind, rc, grid, gv, fv, b2[i], iw2[i], r0[i], q0[i], sign[i], length[i], tn,
+                tw, acc)
+        out[:, i] = acc
+    return out
+
+
+@jit
+def _q_many(kind, rc, grid, gv, fv, r, b2, iw2):
+    out = np.empty(r.size)
+    for i in range(r.size):
+        out[i] = _q_k(kind, rc, grid, gv, fv, r[i], b2[i], iw2[i])
+    return out
+
+
+@jit
+def _d2q_many(kind, rc, grid, gv, fv, r, b2, iw2):
+    out = np.empty(r.size)
+    for i in range(r.size):
+        out[i] = _d2q_k(kind, rc, grid, gv, fv, r[i], b2[i], iw2[i])
+    return out
+
+
+@jit
+def _turning_many(kind, rc, grid, gv, fv, b2, iw2, rm, ngrid, iters):
+    """Smallest root r_max > 1 of q on bound orbits (q(r_m) < 0): grid bracket, bisection."""
+    n = b2.size
+    out = np.empty(n)
+    step = (rc - 1.0) / (ngrid - 1)
+    for i in range(n):
+        k = -1
+        for j in range(1, ngrid):  # q(1) = 1 - b^2 >= 0: the orbit starts at the contact
+            r = rc if j == ngrid - 1 else 1.0 + j * step
+            if _q_k(kind, rc, grid, gv, fv, r, b2[i], iw2[i]) < 0.0:
+                k = j
+                break
+        rk = rc if k == ngrid - 1 else 1.0 + k * step
+        if k >= 0 and rk <= rm[i]:
+            hi = rk
+            j = k - 1
+        else:
+            # all grid points before the first negative one have q >= 0
+            hi = rm[i]
+            j = int(math.floor((rm[i] - 1.0) / step))
+        j = min(max(j, 0), ngrid - 1)
+        rj = rc if j == ngrid - 1 else 1.0 + j * step
+        lo = min(rj, hi)
+        for _ in range(iters):
+            mid = 0.5 * (lo + hi)
+            if _q_k(kind, rc, grid, gv, fv, mid, b2[i], iw2[i]) >= 0.0:
+                lo = mid
+            else:
+                hi = mid
+        out[i] = 0.5 * (lo + hi)
+    return out
+
+
+@jit
+def _h_k(kind, rc, grid, gv, fv, r, b2, lim):
+    """h_b(r) = (1 - g(r)) / (1 - b^2/r^2) of :mod:`wetgas.models.critical` (lim at den <= 0)."""
+    den = 1.0 - b2 / (r * r)
+    if den <= 0.0:
+        return lim
+    return (1.0 - _depth_k(kind, rc, grid, gv, fv, r)) / den
+
+
+@jit
+def _w_crit2_many(kind, rc, grid, gv, fv, b2, ngrid, iters):
+    """w_crit(b)^2 = max over [1, r_c] of h_b: the algorithm of critical._max_h (grid
+    bracket, golden section, end points), one point at a time."""
+    lim = 0.5 * _force_k(kind, rc, grid, gv, fv, 1.0)
+    out = np.empty(b2.size)
+    step = (rc - 1.0) / (ngrid - 1)
+    for i in range(b2.size):
+        k = 0
+        vmax = -np.inf
+        for j in range(ngrid):
+            r = rc if j == ngrid - 1 else 1.0 + j * step
+            v = _h_k(kind, rc, grid, gv, fv, r, b2[i], lim)
+            if v > vmax:
+                vmax = v
+                k = j
+        lo = min(max(1.0 + (k - 1) * step, 1.0), rc)
+        hi = min(max(1.0 + (k + 1) * step, 1.0), rc)
+        for _ in range(iters):
+            x1 = hi - _GOLDEN * (hi - lo)
+            x2 = lo + _GOLDEN * (hi - lo)
+            if _h_k(kind, rc, grid, gv, fv, x1, b2[i], lim) > _h_k(kind, rc, grid, gv, fv, x2,
+                                                                     b2[i], lim):
+                hi = x2
+            else:
+                lo = x1
+        best = max(_h_k(kind, rc, grid, gv, fv, 0.5 * (lo + hi), b2[i], lim), vmax)
+        ends = max(_h_k(kind, rc, grid, gv, fv, rc, b2[i], lim),
+                   _h_k(kind, rc, grid, gv, fv, 1.0, b2[i], lim))
+        out[i] = max(best, ends)
+    return out
+
+
+def _w_crit(model, b):
+    """w_crit(b) = v_crit / v_loss of :func:`wetgas.models.critical.v_crit` (its closed form
+    where that is exact, else its maximisation of h_b run in a kernel: same algorithm, same
+    value to rounding).  ``b``: array in [0, 1] (not validated)."""
+    from wetgas.models.critical import v_crit
+
+    b = np.asarray(b, dtype=float)
+    if not _continuous(model) or model.kind == "minimal":
+        return np.asarray(v_crit(model, b), dtype=float)
+    flat = np.ascontiguousarray((b * b).ravel())
+    return np.sqrt(_w_crit2_many(*_params(model), flat, 129, 60)).reshape(b.shape)
+
+
+# -- numpy-level helpers ------------------------------------------------------------------------
+def _q(model, r, b2, iw2):
+    """q(r) for broadcast arrays (r, b^2, 1/w^2)."""
+    r, b2, iw2 = np.broadcast_arrays(*(np.asarray(x, dtype=float) for x in (r, b2, iw2)))
+    out = _q_many(*_params(model), r.ravel(), b2.ravel(), iw2.ravel())
+    return out.reshape(r.shape)
 
 
 def _dq(model, r, b2, iw2):
-    """dq/dr = 2 b^2 / r^3 - f(r) / w^2."""
+    """dq/dr = 2 b^2 / r^3 - f(r) / w^2 (numpy)."""
     return 2.0 * b2 / r**3 - iw2 * model.force_reduced(r)
 
 
 def _d2q(model, r, b2, iw2):
-    """d^2q/dr^2 = -6 b^2 / r^4 - f'(r) / w^2."""
-    return -6.0 * b2 / r**4 - iw2 * _fprime(model, r)
+    r, b2, iw2 = np.broadcast_arrays(*(np.asarray(x, dtype=float) for x in (r, b2, iw2)))
+    return _d2q_many(*_params(model), r.ravel(), b2.ravel(), iw2.ravel()).reshape(r.shape)
 
 
-def _scale(q0, c, a, length):
-    """Distance mu from the anchor to the nearest root of q0 + c x + a x^2, in (0, length]."""
-    with np.errstate(divide="ignore", invalid="ignore"):
-        disc = c * c - 4.0 * a * q0
-        complex_mod = np.sqrt(np.abs(q0 / a))
-        real_mod = 2.0 * q0 / (np.abs(c) + np.sqrt(np.abs(disc)))
-        mu_pos = np.where(disc < 0.0, complex_mod, real_mod)
-        mu_zero = np.abs(c / a)
-        mu = np.where(q0 > 0.0, mu_pos, mu_zero)
-    mu = np.where(np.isfinite(mu), mu, length)
-    return np.clip(mu, 1e-30 * length + 1e-300, np.maximum(length, 1e-300))
+def _q_min(model, b2, iw2):
+    """Location r_m and value q_m of the minimum of q over [1, r_c] (flat arrays)."""
+    return _q_min_many(*_params(model), np.ascontiguousarray(b2, dtype=float),
+                       np.ascontiguousarray(iw2, dtype=float))
 
 
-def _half(model, b2, iw2, r0, q0, sign, length, integrand, n=_NGL):
-    """int over r = r0 + sign * x, x in [0, length], of integrand(r, q) dr (vectorised).
-
-    ``q0 = q(r0) >= 0``; the map x = mu sinh^2 t (see the module docstring).
-    """
-    c = sign * _dq(model, r0, b2, iw2)
-    a = 0.5 * _d2q(model, r0, b2, iw2)
-    mu = _scale(q0, c, a, length)
-    tmax = np.arcsinh(np.sqrt(length / mu))
-    t_nodes, t_wts = _gauss(n)
-    t = tmax[..., None] * t_nodes
-    sh = np.sinh(t)
-    x = mu[..., None] * sh * sh
-    jac = mu[..., None] * np.sinh(2.0 * t)
-    r0e = r0[..., None]
-    r = r0e + sign * x
-    b2e, iw2e = b2[..., None], iw2[..., None]
-    q = q0[..., None] + x * sign * _qdiv(model, r, r0e, b2e, iw2e)
-    q = np.maximum(q, 0.0)
-    with np.errstate(divide="ignore", invalid="ignore"):  # empty halves (length 0) only
-        vals = integrand(r, q, b2e, iw2e) * jac
-        out = np.sum(vals * t_wts, axis=-1) * tmax
-    return np.where(length > 0.0, out, 0.0)
-
-
-# -- minimum of q over the bridge ------------------------------------------------------------
-def _q_min(model, b2, iw2, ngrid=65, iters=64):
-    """Location r_m and value q_m of the minimum of q over [1, r_c] (vectorised).
-
-    At b = 1, where q(1) = 0, the contact point is excluded when q rises from it (the
-    grazing orbit leaves the contact), so that q_m > 0 still means "scatters".
-    """
-    rc = model.r_crit
-    grid = np.linspace(1.0, rc, ngrid)
-    b2e, iw2e = b2[..., None], iw2[..., None]
-    vals = _q(model, grid, b2e, iw2e)
-    graze = (b2 >= 1.0) & (_dq(model, np.ones_like(b2), b2, iw2) > 0.0)
-    vals[..., 0] = np.where(graze, np.inf, vals[..., 0])
-    k = np.argmin(vals, axis=-1)
-    step = (rc - 1.0) / (ngrid - 1)
-    lo = np.clip(1.0 + (k - 1) * step, 1.0, rc)
-    hi = np.clip(1.0 + (k + 1) * step, 1.0, rc)
-    for _ in range(iters):
-        x1 = hi - _GOLDEN * (hi - lo)
-        x2 = lo + _GOLDEN * (hi - lo)
-        left = _q(model, x1, b2, iw2) < _q(model, x2, b2, iw2)
-        hi = np.where(left, x2, hi)
-        lo = np.where(left, lo, x1)
-    rm = 0.5 * (lo + hi)
-    qm = _q(model, rm, b2, iw2)
-    # the end points exactly, where they are lower (Minimal model: q is concave)
-    q_rc = (1.0 - b2 / rc**2) - iw2
-    use_rc = q_rc <= qm
-    rm, qm = np.where(use_rc, rc, rm), np.where(use_rc, q_rc, qm)
-    q_1 = np.where(graze, np.inf, 1.0 - b2)
-    use_1 = q_1 <= qm
-    rm, qm = np.where(use_1, 1.0, rm), np.where(use_1, q_1, qm)
-    return rm, qm
+def _halves(model, b2, iw2, r0, q0, sign, length, n=_NGL):
+    """(4, n) integrals (angle, d/db, d/dw, time) of mapped halves (see _half_k)."""
+    arrs = np.broadcast_arrays(*(np.asarray(x, dtype=float)
+                                 for x in (b2, iw2, r0, q0, sign, length)))
+    tn, tw = _gauss(n)
+    flat = [np.ascontiguousarray(a.ravel()) for a in arrs]
+    return _halves_many(*_params(model), *flat, tn, tw)
 
 
 def _inputs(model, b, w):
@@ -219,9 +503,13 @@ def _inputs(model, b, w):
     return shape, b, w, b * b, iw2
 
 
+def _continuous(model):
+    return not (model.zero_range or model.kind == "squarewell")
+
+
 def _scatters(model, b, b2, iw2):
     """Boolean mask of scattering (b, w) and the minimum (r_m, q_m) of q."""
-    if model.zero_range or model.kind == "squarewell":
+    if not _continuous(model):
         qrc = (1.0 - b2 / model.r_crit**2) - iw2
         return qrc > 0.0, None, None
     rm, qm = _q_min(model, b2, iw2)
@@ -248,55 +536,99 @@ def is_bound(model: BridgeModel, b, w):
     return (~scat).reshape(shape)
 
 
-# -- integrals over the bridge of a scattering orbit ----------------------------------------
-def _bridge_integral(model, b2, iw2, rm, qm, integrand, n=_NGL):
-    """int_1^{r_c} integrand(r, q) dr over four mapped halves (cut at r_m and the middles)."""
+# -- scattering orbits ----------------------------------------------------------------------
+class ScatteringQuantities(NamedTuple):
+    """Result of :func:`scattering_quantities` (arrays of the broadcast shape of b, w).
+
+    Attributes
+    ----------
+    theta : ndarray
+        Scattering angle, radians.
+    dtheta_db : ndarray
+        d theta / d b at fixed w, radians per sigma (-inf at b = 1).
+    dtheta_dw : ndarray
+        d theta / d w at fixed b, radians per v_loss (0 at w = inf).
+    phi : ndarray
+        Bridge angle Phi (:func:`bridge_angle`), radians.
+
+    All NaN where (b, w) is bound.
+    """
+
+    theta: np.ndarray
+    dtheta_db: np.ndarray
+    dtheta_dw: np.ndarray
+    phi: np.ndarray
+
+
+def _eps(iw2):
+    return np.sqrt(np.clip(1.0 - iw2, 0.0, 1.0))
+
+
+def _scattering_flat(model, b, w, b2, iw2, n=_NGL):
+    """(scat, theta, theta_b, theta_w, phi) on flat arrays: one kernel pass per point."""
     rc = model.r_crit
-    one = np.ones_like(b2)
-    q1 = np.sqrt(1.0 - b2) ** 2  # 1 - b^2 (b <= 1)
-    qrc = (1.0 - b2 / rc**2) - iw2
-    l1 = 0.5 * (rm - 1.0)
-    l2 = 0.5 * (rc - rm)
-    total = _half(model, b2, iw2, one, q1, 1.0, l1, integrand, n)
-    total = total + _half(model, b2, iw2, rm, qm, -1.0, l1, integrand, n)
-    total = total + _half(model, b2, iw2, rm, qm, 1.0, l2, integrand, n)
-    total = total + _half(model, b2, iw2, rc * one, qrc, -1.0, l2, integrand, n)
-    return total
-
-
-def _ang_integrand(r, q, b2, iw2):
-    return np.sqrt(b2) / (r * r * np.sqrt(q))
-
-
-def _db_integrand(r, q, b2, iw2):
-    # d/db of (b / r^2) q^(-1/2):  (1/r^2) q^(-3/2) (q + b^2/r^2) = (1 - (1-g)/w^2)/(r^2 q^1.5)
-    return (q + b2 / (r * r)) / (r * r * q * np.sqrt(q))
-
-
-def _dw_integrand(r, q, b2, iw2):
-    # (1 - g) / (r^2 q^(3/2)), with 1 - g = (1 - b^2/r^2 - q) w^2
-    one_minus_g = (1.0 - b2 / (r * r) - q) / iw2
-    return one_minus_g / (r * r * q * np.sqrt(q))
-
-
-def _scatter_setup(model, b, w):
-    shape, b, w, b2, iw2 = _inputs(model, b, w)
-    scat, rm, qm = _scatters(model, b, b2, iw2)
-    return shape, b, w, b2, iw2, scat, rm, qm
-
-
-def _bridge_angle_flat(model, b, b2, iw2, scat, rm, qm):
-    rc = model.r_crit
-    if model.zero_range:
-        phi = np.zeros_like(b)
-    elif model.kind == "squarewell":
-        phi = np.arcsin(b) - np.arcsin(b / rc)
+    eps = _eps(iw2)
+    if _continuous(model):
+        tn, tw = _gauss(n)
+        scat, integ = _scatter_many(*_params(model), b2, iw2, tn, tw)
+        phi, inner_b, inner_w = integ
     else:
-        phi = np.zeros_like(b)
-        s = scat
-        if np.any(s):
-            phi[s] = _bridge_integral(model, b2[s], iw2[s], rm[s], qm[s], _ang_integrand)
-    return np.where(scat, phi, np.nan)
+        scat = (1.0 - b2 / rc**2) - iw2 > 0.0
+        with np.errstate(invalid="ignore", divide="ignore"):
+            if model.zero_range:
+                phi = inner_b = inner_w = np.zeros_like(b)
+            else:  # square well: free flight in the bridge, radial impulse at r_c
+                phi = np.arcsin(b) - np.arcsin(b / rc)
+                inner_b = 1.0 / np.sqrt(1.0 - b2) - 1.0 / np.sqrt(rc * rc - b2)
+                inner_w = np.zeros_like(b)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        u = np.where(scat, b / (eps * rc), 0.0)
+        theta = np.pi - np.arcsin(b) - np.arcsin(np.clip(u, 0.0, 1.0)) - phi
+        root = np.sqrt((eps * rc) ** 2 - b2)
+        th_b = -1.0 / np.sqrt(1.0 - b2) - 1.0 / root - inner_b
+        th_w = b * iw2 * np.sqrt(iw2) * (1.0 / (eps * eps * root) + inner_w)
+    th_b = np.where(b >= 1.0, -np.inf, th_b)
+    th_w = np.where(np.isinf(w), 0.0, th_w)
+    nan = np.nan
+    return (scat, np.where(scat, theta, nan), np.where(scat, th_b, nan),
+            np.where(scat, th_w, nan), np.where(scat, phi, nan))
+
+
+def scattering_quantities(model: BridgeModel, b, w, *, nodes: int = _NGL
+                          ) -> ScatteringQuantities:
+    """theta, d theta/db, d theta/dw and the bridge angle of scattering orbits, in one pass.
+
+    The minimum of q and the integrands of all three bridge integrals are evaluated at one
+    shared set of mapped Gauss-Legendre nodes per point, so this costs about as much as
+    any one of :func:`scattering_angle`, :func:`dtheta_db`, :func:`dtheta_dw` alone.
+
+    Parameters
+    ----------
+    model : BridgeModel
+    b : array_like
+        Impact parameter in sigma, 0 <= b <= 1.
+    w : array_like
+        Relative speed v / v_loss, broadcast against ``b``; inf allowed (dry limit).
+    nodes : int
+        Gauss-Legendre nodes per mapped half interval, 4 to 256.  The default 48 (used by
+        every other function here) gives ~1e-13; fewer trade accuracy for speed, e.g. 16:
+        ~1e-5 on theta and d theta/db away from the critical line (used by the FAST
+        averages of :mod:`wetgas.theory.kse`).
+
+    Returns
+    -------
+    ScatteringQuantities
+        (theta [rad], dtheta_db [rad / sigma], dtheta_dw [rad / v_loss], phi [rad]), each
+        of the broadcast shape, NaN where (b, w) is bound.  The formulas are those of
+        :func:`scattering_angle`, :func:`dtheta_db`, :func:`dtheta_dw`, :func:`bridge_angle`.
+    """
+    if isinstance(nodes, bool) or not isinstance(nodes, (int, np.integer)):
+        raise ParameterError("nodes", nodes, "an integer from 4 to 256")
+    check_range("nodes", nodes, 4, 256)
+    shape, b, w, b2, iw2 = _inputs(model, b, w)
+    _, th, thb, thw, phi = _scattering_flat(model, b, w, b2, iw2, int(nodes))
+    return ScatteringQuantities(th.reshape(shape), thb.reshape(shape), thw.reshape(shape),
+                                phi.reshape(shape))
 
 
 def bridge_angle(model: BridgeModel, b, w):
@@ -317,12 +649,7 @@ def bridge_angle(model: BridgeModel, b, w):
         NaN where (b, w) is bound.  Closed forms: square well (free flight)
         arcsin b - arcsin(b / r_c); zero range (r_c = 1) 0.
     """
-    shape, b, w, b2, iw2, scat, rm, qm = _scatter_setup(model, b, w)
-    return _bridge_angle_flat(model, b, b2, iw2, scat, rm, qm).reshape(shape)
-
-
-def _eps(iw2):
-    return np.sqrt(np.clip(1.0 - iw2, 0.0, 1.0))
+    return scattering_quantities(model, b, w).phi
 
 
 def scattering_angle(model: BridgeModel, b, w):
@@ -345,13 +672,7 @@ def scattering_angle(model: BridgeModel, b, w):
         theta in radians (angle from the incoming relative velocity e_x towards e_y);
         NaN for bound (b, w).
     """
-    shape, b, w, b2, iw2, scat, rm, qm = _scatter_setup(model, b, w)
-    phi = _bridge_angle_flat(model, b, b2, iw2, scat, rm, qm)
-    eps = _eps(iw2)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        u = np.where(scat, b / (eps * model.r_crit), 0.0)
-    theta = np.pi - np.arcsin(b) - np.arcsin(np.clip(u, 0.0, 1.0)) - phi
-    return np.where(scat, theta, np.nan).reshape(shape)
+    return scattering_quantities(model, b, w).theta
 
 
 def dtheta_db(model: BridgeModel, b, w):
@@ -365,23 +686,7 @@ def dtheta_db(model: BridgeModel, b, w):
 
     Dry limit -2 / sqrt(1 - b^2); -inf at b = 1; NaN for bound (b, w).
     """
-    shape, b, w, b2, iw2, scat, rm, qm = _scatter_setup(model, b, w)
-    rc = model.r_crit
-    eps = _eps(iw2)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        outer = -1.0 / np.sqrt(1.0 - b2) - 1.0 / np.sqrt((eps * rc) ** 2 - b2)
-        if model.zero_range:
-            inner = np.zeros_like(b)
-        elif model.kind == "squarewell":
-            inner = 1.0 / np.sqrt(1.0 - b2) - 1.0 / np.sqrt(rc * rc - b2)
-        else:
-            inner = np.zeros_like(b)
-            s = scat & (b < 1.0)
-            if np.any(s):
-                inner[s] = _bridge_integral(model, b2[s], iw2[s], rm[s], qm[s], _db_integrand)
-        out = outer - inner
-    out = np.where(b >= 1.0, -np.inf, out)
-    return np.where(scat, out, np.nan).reshape(shape)
+    return scattering_quantities(model, b, w).dtheta_db
 
 
 def dtheta_dw(model: BridgeModel, b, w):
@@ -392,47 +697,14 @@ def dtheta_dw(model: BridgeModel, b, w):
 
     0 in the dry limit w = inf; NaN for bound (b, w).
     """
-    shape, b, w, b2, iw2, scat, rm, qm = _scatter_setup(model, b, w)
-    rc = model.r_crit
-    eps = _eps(iw2)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        outer = 1.0 / (eps * eps * np.sqrt((eps * rc) ** 2 - b2))
-        inner = np.zeros_like(b)
-        cont = not (model.zero_range or model.kind == "squarewell")
-        s = scat & np.isfinite(w)
-        if cont and np.any(s):
-            inner[s] = _bridge_integral(model, b2[s], iw2[s], rm[s], qm[s], _dw_integrand)
-        out = b * iw2 * np.sqrt(iw2) * (outer + inner)
-    out = np.where(np.isinf(w), 0.0, out)
-    return np.where(scat, out, np.nan).reshape(shape)
+    return scattering_quantities(model, b, w).dtheta_dw
 
 
 # -- bound orbits --------------------------------------------------------------------------
 def _turning_point(model, b2, iw2, rm, ngrid=65, iters=62):
     """Smallest root r_max > 1 of q on a bound orbit (q(r_m) < 0), by bracketed bisection."""
-    rc = model.r_crit
-    grid = np.linspace(1.0, rc, ngrid)
-    step = (rc - 1.0) / (ngrid - 1)
-    vals = _q(model, grid, b2[..., None], iw2[..., None])
-    vals[..., 0] = 1.0  # q(1) = 1 - b^2 >= 0: the orbit starts at the contact
-    neg = vals < 0.0
-    has = neg.any(axis=-1)
-    k = np.argmax(neg, axis=-1)
-    use_grid = has & (grid[k] <= rm)
-    hi = np.where(use_grid, grid[k], rm)
-    # all grid points before the first negative one have q >= 0: the root is above them
-    j = np.where(use_grid, k - 1, np.floor((rm - 1.0) / step).astype(int))
-    lo = np.minimum(grid[np.clip(j, 0, ngrid - 1)], hi)
-    for _ in range(iters):
-        mid = 0.5 * (lo + hi)
-        pos = _q(model, mid, b2, iw2) >= 0.0
-        lo = np.where(pos, mid, lo)
-        hi = np.where(pos, hi, mid)
-    return 0.5 * (lo + hi)
-
-
-def _time_integrand(r, q, b2, iw2):
-    return 1.0 / np.sqrt(q)
+    return _turning_many(*_params(model), np.ascontiguousarray(b2), np.ascontiguousarray(iw2),
+                         np.ascontiguousarray(rm), ngrid, iters)
 
 
 def _bound_flat(model, b, w, b2, iw2, n=_NGL):
@@ -458,15 +730,10 @@ def _bound_flat(model, b, w, b2, iw2, n=_NGL):
     if np.any(s):
         bs2, iws2 = b2[s], iw2[s]
         rmx = _turning_point(model, bs2, iws2, rm[s])
-        q1 = 1.0 - bs2
         half = 0.5 * (rmx - 1.0)
-        one = np.ones_like(rmx)
-        zero = np.zeros_like(rmx)
-        ang = (_half(model, bs2, iws2, one, q1, 1.0, half, _ang_integrand, n)
-               + _half(model, bs2, iws2, rmx, zero, -1.0, half, _ang_integrand, n))
-        tim = (_half(model, bs2, iws2, one, q1, 1.0, half, _time_integrand, n)
-               + _half(model, bs2, iws2, rmx, zero, -1.0, half, _time_integrand, n))
-        rmax[s], phi[s], tarc[s] = rmx, 2.0 * ang, 2.0 * tim * np.sqrt(iws2)
+        out = (_halves(model, bs2, iws2, 1.0, 1.0 - bs2, 1.0, half, n)
+               + _halves(model, bs2, iws2, rmx, 0.0, -1.0, half, n))
+        rmax[s], phi[s], tarc[s] = rmx, 2.0 * out[_ANG], 2.0 * out[_TIME] * np.sqrt(iws2)
     return rmax, phi, tarc
 
 
@@ -539,8 +806,8 @@ def critical_divergence(model: BridgeModel, b):
     if model.zero_range or model.kind == "squarewell":
         raise ParameterError("model", model.kind, "a continuous model with r_crit > 1")
     check_range("b", b, 0.0, 1.0, lo_open=True)
-    b = np.atleast_1d(np.asarray(b, dtype=float))
-    wc = np.atleast_1d(v_crit(model, b, method="numeric"))
+    b = np.atleast_1d(np.asarray(b, dtype=float)).ravel()
+    wc = np.atleast_1d(v_crit(model, b, method="numeric")).ravel()
     b2, iw2 = b * b, 1.0 / (wc * wc)
     rm, _ = _q_min(model, b2, iw2)
     interior = rm < model.r_crit * (1.0 - 1e-9)
@@ -553,20 +820,13 @@ def critical_divergence(model: BridgeModel, b):
 
 def _partial_out(model, b2, iw2, rmx, r, n=_NGL):
     """(time, angle) swept from the contact out to r <= r_max on a bound orbit (reduced q)."""
-    q1 = 1.0 - b2
-    one = np.ones_like(r)
-    zero = np.zeros_like(r)
     mid = 0.5 * (1.0 + rmx)
     first = r <= mid
-
-    def pair(anchor, q0, sign, length):
-        return (_half(model, b2, iw2, anchor, q0, sign, length, _time_integrand, n),
-                _half(model, b2, iw2, anchor, q0, sign, length, _ang_integrand, n))
-
-    t_a, p_a = pair(one, q1, 1.0, np.where(first, r - 1.0, mid - 1.0))
-    t_b, p_b = pair(rmx, zero, -1.0, np.where(first, 0.0, rmx - mid))
-    t_c, p_c = pair(rmx, zero, -1.0, np.where(first, 0.0, rmx - r))
-    return (t_a + t_b - t_c) * np.sqrt(iw2), p_a + p_b - p_c
+    a = _halves(model, b2, iw2, 1.0, 1.0 - b2, 1.0, np.where(first, r - 1.0, mid - 1.0), n)
+    bb = _halves(model, b2, iw2, rmx, 0.0, -1.0, np.where(first, 0.0, rmx - mid), n)
+    c = _halves(model, b2, iw2, rmx, 0.0, -1.0, np.where(first, 0.0, rmx - r), n)
+    tot = a + bb - c
+    return tot[_TIME] * np.sqrt(iw2), tot[_ANG]
 
 
 def _swept(model, b, w, b2, iw2, t3, iters=55):

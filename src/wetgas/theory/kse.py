@@ -58,12 +58,13 @@ from numpy.polynomial.legendre import leggauss
 from scipy.special import gammaln
 
 from wetgas.errors import ParameterError, check_dimension, check_range
+from wetgas.models import orbits as _orbit_mod
 from wetgas.models.bridge import BridgeModel, model_from_name
-from wetgas.models.critical import v_crit
 from wetgas.theory.pair import check_measure, free_distance_stats
 from wetgas.theory.velocity import VelocityLaw, VelocitySamples, resolve_velocity
 
 C_EPS_DERIVED = 1.0
+_ORBIT_NODES_DEFAULT = 48
 C_EPS_PAPER = 0.5
 
 
@@ -142,6 +143,9 @@ class BQuadrature:
     tau_floor : float
         Smallest tau tabulated.  The dry values F(b, 0) are subtracted before the tau
         quadrature (F - F_dry = O(tau)), so the rest below the floor is O(tau_floor).
+    orbit_nodes : int
+        Gauss-Legendre nodes per mapped half interval of the orbit integrals
+        (:func:`wetgas.models.orbits.scattering_quantities`; 48 gives ~1e-13 orbits).
     """
 
     b_nodes: int = 4
@@ -151,11 +155,12 @@ class BQuadrature:
     tau_log_width: float = 3.0
     tau_graded: int = 4
     tau_floor: float = 1e-5
+    orbit_nodes: int = 48
 
 
-FAST = BQuadrature()
+FAST = BQuadrature(orbit_nodes=16)
 MEDIUM = BQuadrature(b_nodes=4, b_panels=5, b_zero=2, tau_nodes=3, tau_log_width=3.0,
-                     tau_graded=5)
+                     tau_graded=5, orbit_nodes=16)
 ACCURATE = BQuadrature(b_nodes=8, b_panels=18, b_zero=6, tau_nodes=8, tau_log_width=1.0,
                        tau_graded=14, tau_floor=1e-12)
 
@@ -175,8 +180,9 @@ def _model_builder(model, r_crit):
 
 
 def _w_crit(model: BridgeModel, b):
+    """w_crit(b) (v_crit / v_loss): closed form, or critical's maximisation in a kernel."""
     with np.errstate(divide="ignore", invalid="ignore"):
-        return np.asarray(v_crit(model, b), dtype=float)
+        return _orbit_mod._w_crit(model, b)
 
 
 def _u_crit(eps, wc):
@@ -308,21 +314,17 @@ class KSECoefficients:
 
 
 def _orbits():
-    try:
-        from wetgas.models import orbits
-    except ImportError as exc:  # pragma: no cover - only while the module is missing
-        raise ParameterError("include_b", True,
-                             "False until wetgas.models.orbits is available") from exc
-    return orbits
+    return _orbit_mod
 
 
-def _observables(orbits, model, b, w):
+def _observables(orbits, model, b, w, nodes=48):
     """[ln|sigma theta_b|, ln|sin theta|, ln eps_v] at scattering (b, w), stacked first.
 
+    theta and theta_b come from one orbit pass (:func:`orbits.scattering_quantities`).
     A node exactly on a zero of sin(theta) (log singularity) carries zero weight.
     """
-    th = orbits.scattering_angle(model, b, w)
-    db = orbits.dtheta_db(model, b, w)
+    sq = orbits.scattering_quantities(model, b, w, nodes=nodes)
+    th, db = sq.theta, sq.dtheta_db
     with np.errstate(divide="ignore", invalid="ignore"):
         vals = np.stack([np.log(np.abs(db)), np.log(np.abs(np.sin(th))),
                          np.where(np.isinf(w), 0.0, 0.5 * np.log1p(-1.0 / (w * w)))])
@@ -401,8 +403,12 @@ def _scatt_tabulated(orbits, model, law, b, wc, uc, eps, q: BQuadrature):
     ba = b[active]
     bb = np.repeat(ba, tau.size)
     ww = (wc[active][:, None] / np.sqrt(tau)[None, :]).ravel()
-    F = _observables(orbits, model, bb, ww).reshape(3, ba.size, tau.size)
-    F = F - f_dry[:, active, None]
+    F = _observables(orbits, model, bb, ww, q.orbit_nodes).reshape(3, ba.size, tau.size)
+    # subtract the dry values at the same orbit resolution (their errors cancel at small
+    # tau); the accurate dry values are added back with the scattering probability below
+    f_dry_q = (f_dry if q.orbit_nodes == _ORBIT_NODES_DEFAULT else
+               _observables(orbits, model, ba, np.full_like(ba, np.inf), q.orbit_nodes))
+    F = F - (f_dry_q if f_dry_q is not f_dry else f_dry[:, active])[:, :, None]
     u = ucw[:, active][..., None] / np.sqrt(tau)  # (ne_wet, nb_act, ntau)
     K = wt * law.pdf(u) * ucw[:, active][..., None] / (2.0 * tau ** 1.5)
     p_scatt = 1.0 - law.cdf(ucw[:, active])

@@ -198,14 +198,17 @@ def kse_rows() -> list[dict]:
     last = integrate.quad(lambda b: math.log(2 / math.sqrt(1 - b * b)), 0, 1)[0]
     rows.append(_row("dry limit of <ln sigma|dtheta_scatt/db|>_scatt", 1.0, last,
                      _close(1.0, last, 1e-12), "quadrature of ln(2/sqrt(1-b^2))"))
-    term = float(kse_coefficients(2, 0.0, 1.0).terms["log_dtheta_db_scatt"])
+    from wetgas.theory import kse  # the exact dry rows need the ACCURATE B_D quadrature
+
+    term = float(kse_coefficients(2, 0.0, 1.0, quadrature=kse.ACCURATE)
+                 .terms["log_dtheta_db_scatt"])
     rows.append(_row("same, from the scattering-angle code at E_loss = 0", 1.0, term,
                      _close(1.0, term, 1e-8), "orbits.dtheta_db averaged by the KSE code"))
     b2 = dry_b_coefficient_2d("paper")
     rows.append(_row("B_2, dry limit, this method", "-0.52(8)", b2, _close(-0.528, b2, 0.0015),
                      "paper measure; flux measure: "
                      f"{dry_b_coefficient_2d('flux'):.5f}"))
-    b2_full = float(kse_coefficients(2, 0.0, 1.0).B)
+    b2_full = float(kse_coefficients(2, 0.0, 1.0, quadrature=kse.ACCURATE).B)
     rows.append(_row("B_2, dry limit, full B_D code at eps = 0", "-0.52(8)", b2_full,
                      _close(b2, b2_full, 1e-8), "agrees with the closed dry expression"))
     rows.append(_row("B_2 of dry disks: analytic estimate / simulation (van Beijeren et al.)",
