@@ -17,10 +17,11 @@ from wetgas.io.checkpoint import (
     read_checkpoint,
 )
 from wetgas.io.h5md import H5MDWriter, read_h5md
+from wetgas.models.bridge import BridgeModel
 from wetgas.sim import driver
 from wetgas.sim.config import RunConfig, parse_config
 from wetgas.sim.driver import RunFiles, RunInterrupted, load_initial, run_config
-from wetgas.sim.engine import SUMMARY_KEYS, Simulation, run_simulation
+from wetgas.sim.engine import SUMMARY_KEYS, Simulation, run_simulation, staircase
 
 pytestmark = pytest.mark.usefixtures("warm_engine")
 
@@ -101,9 +102,11 @@ def test_files_on_schedule_and_ledger_from_the_files(tmp_path):
     assert tr.position[-1].tobytes() == st.pos.tobytes()
     assert tr.velocity[-1].tobytes() == st.vel.tobytes()
     # energy ledger rebuilt from the stored arrays: kinetic from the velocities, bridge
-    # potential from the staircase regions (E_loss / K per step crossed outward)
+    # potential from the staircase regions (the step heights crossed outward)
     kin = 0.5 * np.einsum("fij,fij->f", tr.velocity, tr.velocity)
-    pot = np.array([s.sum() * cfg.eloss / cfg.steps for s in tr.bond_step])
+    _, dE = staircase(BridgeModel("extended", cfg.rcrit), cfg.steps, cfg.eloss)
+    ucum = np.concatenate([[0.0], np.cumsum(dE)])
+    pot = np.array([ucum[s].sum() for s in tr.bond_step])
     total = kin + pot + tr.observables["dissipated"]
     assert np.all(np.abs(total - total[0]) <= 1e-12 * total[0])
     assert np.array_equal(tr.observables["bound_pairs"], [len(b) for b in tr.bonds])

@@ -54,6 +54,18 @@ events; the checkpoint is then taken between synchronisation points, and the res
 is a valid continuation but no longer bitwise identical to an uninterrupted run (the
 message says so).  A ``progress`` callback that raises :class:`KeyboardInterrupt` or
 returns True requests the same clean stop as the first Ctrl-C.
+
+Notes
+-----
+* Every synchronisation point rounds the lazily streamed positions differently, and the
+  gas is chaotic: runs of one configuration with different output schedules agree
+  statistically, not bitwise, although :meth:`RunConfig.config_hash
+  <wetgas.sim.config.RunConfig.config_hash>` leaves the ``[output]`` table out.
+* The measurement origin of :meth:`Simulation.mark <wetgas.sim.engine.Simulation.mark>`
+  has no public accessor yet; the driver saves and restores the attributes
+  :meth:`~wetgas.sim.engine.Simulation.summary` reads (``_mark_cnt``, ``_mark_time``,
+  ``_mark_ledger``, ``_mark_scale``, ``_mark_wall``) in the checkpoint's
+  ``params['driver']``.
 """
 
 from __future__ import annotations
@@ -75,6 +87,7 @@ from wetgas.errors import ParameterError
 from wetgas.io.atomic import atomic_write
 from wetgas.io.checkpoint import read_checkpoint, write_checkpoint
 from wetgas.io.h5md import H5MDWriter, read_h5md_frame
+from wetgas.sim._kernels import COUNTER_SLOTS
 from wetgas.sim.config import RunConfig
 from wetgas.sim.engine import Simulation
 from wetgas.sim.initial import random_state
@@ -290,14 +303,26 @@ def _engine_kwargs(config: RunConfig) -> dict:
 
 
 def _mark_of(sim: Simulation) -> dict:
-    # Simulation has no public accessor for its measurement origin (see the module notes)
-    return {"cnt": sim._mark_cnt.tolist(), "acc": sim._mark_acc.tolist(),
-            "time": sim._mark_time, "ledger": sim._mark_ledger, "scale": sim._mark_scale}
+    """The measurement origin :meth:`Simulation.summary` counts from (just after mark()).
+
+    Simulation has no public accessor for it (see the module Notes); only what the
+    summary uses is kept: the counters a SimState carries, the time, the ledger.
+    """
+    return {"counters": sim.counters(), "time": sim._mark_time,
+            "ledger": sim._mark_ledger, "scale": sim._mark_scale}
 
 
 def _restore_mark(sim: Simulation, mark: dict, measured_wall: float) -> None:
-    sim._mark_cnt = np.array(mark["cnt"], dtype=np.int64)
-    sim._mark_acc = np.array(mark["acc"], dtype=np.float64)
+    """Put the measurement origin of the checkpointed run back into a rebuilt simulation.
+
+    Counters a SimState does not carry (free-flight sample sizes) and the free-flight
+    accumulators keep the origin the constructor gave them: :meth:`Simulation.free_flight`
+    of a resumed run covers the part after the restart.
+    """
+    cnt = sim._mark_cnt.copy()
+    for name, value in mark["counters"].items():
+        cnt[COUNTER_SLOTS[name]] = value
+    sim._mark_cnt = cnt
     sim._mark_time = float(mark["time"])
     sim._mark_ledger = float(mark["ledger"])
     sim._mark_scale = float(mark["scale"])
