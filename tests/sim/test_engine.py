@@ -162,9 +162,13 @@ def test_staircase_radii_and_heights():
     m = BridgeModel("extended", 1.3)
     R, dE = staircase(m, 5, 2.0)
     assert R[0] == 1.0 and R[-1] == 1.3 and len(dE) == 5
-    np.testing.assert_allclose(dE, 0.4)
-    # the continuous potential just outside each step equals the staircase level
-    np.testing.assert_allclose(m.depth(R[1:]), 1.0 - np.arange(1, 6) / 5, atol=1e-13)
+    np.testing.assert_allclose(np.diff(R), 0.06, rtol=1e-12)
+    assert dE.sum() == pytest.approx(2.0, rel=1e-14)
+    # the level after crossing step k is the continuous -E g(R[k]): (1 - x)^2 profile
+    x = (R - 1.0) / 0.3
+    np.testing.assert_allclose(2.0 - np.cumsum(dE), 2.0 * (1 - x[1:]) ** 2, atol=1e-13)
+    R1, dE1 = staircase(BridgeModel("minimal", 1.3), 4, 1.0)
+    np.testing.assert_allclose(dE1, 0.25, rtol=1e-12)  # linear g: equal heights
     assert len(staircase(BridgeModel("squarewell", 1.3), 7, 1.0)[1]) == 1
 
 

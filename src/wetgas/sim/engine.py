@@ -17,11 +17,12 @@ Physics (units sigma = m = k_B = 1)
     m v_r^2 / 4) and unbinds, or, if that is less than E_loss, reflects elastically and
     stays bridged.
 ``model='extended'`` or a :class:`~wetgas.models.bridge.BridgeModel`
-    The bridge potential -E_loss g(r) as a hysteretic staircase of K = ``steps`` steps of
-    equal height E_loss / K at the radii r_k = g^{-1}(1 - k/K), k = 1..K (so r_K = r_crit
-    and the staircase potential equals the continuous one just outside every step).
-    Crossing a step outward costs E_loss / K of radial kinetic energy (or reflects if
-    there is less), inward it gains E_loss / K; the last step is the rupture.  A
+    The bridge potential -E_loss g(r) as a hysteretic staircase of K = ``steps`` steps at
+    equally spaced radii r_k = 1 + k (r_crit - 1)/K (so r_K = r_crit), the staircase
+    equal to the continuous potential just outside every step (see :func:`staircase`).
+    Crossing step k outward costs its height E_loss (g(r_{k-1}) - g(r_k)) of radial
+    kinetic energy (or reflects if there is less), inward it gains it; the last step is
+    the rupture, which dissipates the bridge's whole E_loss.  A
     BridgeModel of kind 'squarewell' is the square well; of kind 'minimal' it is the
     *continuous* Minimal model (constant force) as a staircase, which converges to the
     constant-force orbits as K grows.
@@ -94,6 +95,16 @@ def kissing_bound(dim: int, rcrit: float) -> int:
 def staircase(model: BridgeModel, steps: int, eloss: float):
     """Radii and step heights of the K-step staircase of a bridge model.
 
+    Steps at equally spaced radii r_k = 1 + k (r_crit - 1) / K, k = 1..K; the staircase
+    potential in the region [r_{k-1}, r_k) is the continuous one at its inner end,
+    -E_loss g(r_{k-1}), so it equals the continuous potential just outside every step
+    and at contact (the capture stays energy-neutral).  Consequences: a pair crosses
+    the step r_k outward iff w^2 (1 - b^2/r_k^2) > 1 - g(r_k), the continuous escape
+    condition sampled at the step radii, so the staircase v_crit(b) is the maximum of
+    h_b over the r_k (error O(K^-2) at a smooth interior maximum, exact where the
+    maximum sits at r_crit); the orbits inside see a potential too deep by at most one
+    step height, so angles converge as O(K^-1).
+
     Parameters
     ----------
     model : BridgeModel
@@ -105,9 +116,10 @@ def staircase(model: BridgeModel, steps: int, eloss: float):
     Returns
     -------
     R : ndarray, shape (K + 1,)
-        R[0] = 1 (the core), R[k] = g^{-1}(1 - k/K) for k = 1..K, R[K] = r_crit.
+        R[0] = 1 (the core), R[k] = 1 + k (r_crit - 1)/K, R[K] = r_crit exactly.
     dE : ndarray, shape (K,)
-        Cost of crossing R[k + 1] outward from region k: E_loss / K each.
+        dE[k] = E_loss (g(R[k]) - g(R[k+1])): cost of crossing R[k + 1] outward from
+        region k; they sum to E_loss.
     """
     rc = model.r_crit
     if model.kind == "squarewell" or model.zero_range:
@@ -115,23 +127,17 @@ def staircase(model: BridgeModel, steps: int, eloss: float):
     if isinstance(steps, bool) or int(steps) != steps or steps < 1:
         raise ParameterError("steps", steps, "an integer K >= 1")
     steps = int(steps)
-    R = np.empty(steps + 1)
-    R[0] = 1.0
-    R[steps] = rc
-    levels = 1.0 - np.arange(1, steps) / steps
-    lo = np.full(levels.shape, 1.0)
-    hi = np.full(levels.shape, rc)
-    for _ in range(200):  # g decreases from 1 at r = 1 to 0 at r_crit: bisection
-        mid = 0.5 * (lo + hi)
-        above = np.asarray(model.depth(mid)) > levels
-        lo = np.where(above, mid, lo)
-        hi = np.where(above, hi, mid)
-        if np.all(hi - lo <= 4e-16 * rc):
-            break
-    R[1:steps] = 0.5 * (lo + hi)
-    if np.any(np.diff(R) <= 0):
-        raise ParameterError("steps", steps, "few enough steps that the radii are distinct")
-    return R, np.full(steps, eloss / steps)
+    R = 1.0 + (rc - 1.0) * np.arange(steps + 1) / steps
+    R[0], R[steps] = 1.0, rc
+    if model.kind == "squarewell" or model.zero_range:
+        return R, np.array([float(eloss)])
+    g = np.asarray(model.depth(R), dtype=float)
+    g[0], g[steps] = 1.0, 0.0
+    dE = float(eloss) * (g[:-1] - g[1:])
+    if np.any(dE < 0):
+        raise ParameterError("model", model.kind, "a depth profile g(r) that does not grow "
+                             "with r (attractive force)")
+    return R, dE
 
 
 class Simulation:
