@@ -285,3 +285,12 @@ def test_run_kwargs():
     assert "steps" not in kw and "time" not in kw and kw["collisions"] == 10_000
     assert "eloss" not in make(model="dry").run_kwargs()
     assert make(model="extended").run_kwargs()["steps"] == DEFAULT_STEPS
+
+
+def test_from_dict_reports_every_problem_like_the_constructor():
+    bad = dict(dim=3, n=1, phi=0.1, model="minimal", eloss=-1.0, rcrit=0.5,
+               temperature=1.0, collisions=10, seed=1)
+    with pytest.raises(ConfigError) as via_dict:
+        RunConfig.from_dict(bad)
+    names = {via_dict.value.name, *(e.name for e in via_dict.value.others)}
+    assert names == {"n", "eloss", "rcrit"}

@@ -142,7 +142,8 @@ def _convert(exc: ValidationError, cls) -> ConfigError:
                 errors.append(ConfigError(name, e.value, e.allowed))
             continue
         if isinstance(inner, ParameterError):  # raised by our validators: already named
-            errors.append(ConfigError(inner.name, inner.value, inner.allowed))
+            for e in [inner, *getattr(inner, "others", [])]:
+                errors.append(ConfigError(e.name, e.value, e.allowed))
             continue
         kind = err["type"]
         if kind == "missing":
