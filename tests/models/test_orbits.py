@@ -197,3 +197,40 @@ def test_theta_bound_matches_direct_integration(name):
 def test_invalid_input(call):
     with pytest.raises(ParameterError):
         call()
+
+
+@pytest.mark.parametrize("name", ["minimal-1.5", "extended-1.5", "extended-1.1",
+                                  "square-1.5", "willett-1.1"])
+def test_scattering_quantities_one_pass_and_fewer_nodes(name):
+    """One pass gives what the single functions give; 16 nodes (kse FAST) still match the
+    direct integration to 1e-8 away from the critical line (b < 0.999 b_crit)."""
+    model = MODELS[name]
+    b, w = _random_pairs(model, 40, 14, bound=False)
+    sq = O.scattering_quantities(model, b, w)
+    assert np.array_equal(sq.theta, O.scattering_angle(model, b, w))
+    assert np.array_equal(sq.dtheta_db, O.dtheta_db(model, b, w))
+    assert np.array_equal(sq.dtheta_dw, O.dtheta_dw(model, b, w))
+    assert np.array_equal(sq.phi, O.bridge_angle(model, b, w))
+    few = O.scattering_quantities(model, b, w, nodes=16)
+    for a, c in zip(sq[:3], few[:3], strict=True):
+        assert np.allclose(c, a, rtol=1e-8, atol=1e-8)
+    res = integrate_impact(model, b[0], w[0], 1.0, **_ode(name))
+    assert few.theta[0] == pytest.approx(res.theta, abs=1e-8)
+    bb = np.array([0.3, 0.99])
+    assert np.all(np.isnan(O.scattering_quantities(model, bb, 0.5).theta))  # bound: w < 1
+
+
+@pytest.mark.parametrize("name", ["extended-1.1", "extended-1.5", "willett-1.1"])
+def test_w_crit_kernel_equals_numeric_v_crit(name):
+    # the kernel runs the maximisation of critical.v_crit point by point (numpy there)
+    model = MODELS[name]
+    b = np.concatenate([np.linspace(0.0, 1.0, 201), 1.0 - np.logspace(-14, -1, 14)])
+    assert np.allclose(O._w_crit(model, b), v_crit(model, b, method="numeric"), rtol=1e-14,
+                       atol=0)
+    assert np.array_equal(O._w_crit(minimal(1.5), b), v_crit(minimal(1.5), b))
+
+
+@pytest.mark.parametrize("nodes", [3, 300, 16.0, True])
+def test_scattering_quantities_invalid_nodes(nodes):
+    with pytest.raises(ParameterError, match="nodes"):
+        O.scattering_quantities(minimal(1.5), 0.2, 2.0, nodes=nodes)

@@ -268,3 +268,148 @@ def test_sonine_relative_density_first_order_by_quadrature():
         # density of the vector g is dens (Jacobian 1); of u = g/sqrt2 in 2-D: 2 pi g dens
         pdf_u = 2 * math.pi * g * dens * math.sqrt(2)
         assert law.pdf(g / math.sqrt(2)) == pytest.approx(pdf_u, abs=5 * a2**2)
+
+
+# -- the bound time t3 (bound_time = 'paper' | 'log-mean' | 'kinetic') -----------------------
+def _chi_mean(D):
+    return math.sqrt(2) * math.exp(math.lgamma((D + 1) / 2) - math.lgamma(D / 2))
+
+
+@pytest.mark.parametrize("D", [2, 3])
+def test_mean_relative_speed_vs_hypergeometric_and_monte_carlo(D):
+    from scipy.special import hyp1f1
+
+    s = np.array([0.0, 1e-6, 3e-5, 0.4, 1.0, 2.5, 7.0, 30.0])
+    g = kse.mean_relative_speed(D, s)
+    # non-central chi mean: sqrt2 Gamma((D+1)/2)/Gamma(D/2) 1F1(-1/2; D/2; -s^2/2)
+    ref = _chi_mean(D) * hyp1f1(-0.5, D / 2, -s * s / 2)
+    assert np.allclose(g, ref, rtol=1e-12, atol=0)
+    assert g[0] == pytest.approx(_chi_mean(D), rel=1e-14)  # <|v3|>
+    rng = np.random.default_rng(17)
+    v3 = rng.normal(size=(400_000, D))
+    for si in (0.0, 0.7, 2.0):
+        d = np.linalg.norm(v3 - np.eye(D)[0] * si, axis=1)
+        assert abs(d.mean() - kse.mean_relative_speed(D, si)) < 4 * d.std() / math.sqrt(d.size)
+
+
+def test_kinetic_constant_and_rate_from_their_definitions():
+    from scipy.special import hyp1f1
+
+    for D in (2, 3):
+        # <ln g(|V|)>, |V| chi-distributed with scale 1/sqrt2, by quad on the 1F1 form
+        dens = lambda s, d=D: 2 * s ** (d - 1) * math.exp(-s * s) / math.gamma(d / 2)
+        lng = lambda s, d=D: math.log(_chi_mean(d) * hyp1f1(-0.5, d / 2, -s * s / 2))
+        mean_lng = integrate.quad(lambda s: dens(s) * lng(s), 0, np.inf, epsabs=1e-13)[0]
+        mean_lnv = integrate.quad(lambda s: dens(s) * math.log(s), 0, np.inf,
+                                  epsabs=1e-13)[0]
+        s_prime = pair.dimer_cross_section_ratio(D) * (2.0 if D == 2 else math.pi)
+        assert kse.dimer_cross_section(D) == pytest.approx(s_prime, rel=1e-14)
+        expect = math.log(s_prime) + mean_lng + np.euler_gamma - mean_lnv
+        assert kse.kinetic_bound_constant(D) == pytest.approx(expect, abs=1e-10)
+        # the rate: finite at V = 0, -> n S' V at large V
+        n = 0.02
+        assert kse.bound_pair_collision_rate(D, n, 0.0) == pytest.approx(
+            n * s_prime * _chi_mean(D), rel=1e-14)
+        assert kse.bound_pair_collision_rate(D, n, 1e3) == pytest.approx(n * s_prime * 1e3,
+                                                                          rel=1e-5)
+    assert kse.dimer_cross_section(2) == pytest.approx(2 + 2 / math.pi, rel=1e-14)
+
+
+def _thinned_kinetic_t3(rng, V, rate_scale):
+    """t3 ~ first hit of a Poisson stream of third particles, intensity
+    rate_scale |V - v3| f(v3) dv3 dt (f Maxwell), by thinning: proposals with intensity
+    rate_scale (|V| + |v3|) f(v3), accepted with probability |V - v3| / (|V| + |v3|).
+    No mean relative speed is computed: the exponential law and its rate come out."""
+    n, D = V.shape
+    speed = np.linalg.norm(V, axis=1)
+    mean_v3 = _chi_mean(D)
+    lam = rate_scale * (speed + mean_v3)
+    t = np.zeros(n)
+    out = np.full(n, np.nan)
+    todo = np.arange(n)
+    while todo.size:
+        k = todo.size
+        t[todo] += rng.exponential(1.0 / lam[todo])
+        # the mark: v3 from f with prob |V|/(|V| + <|v3|>), else from |v3| f / <|v3|>
+        plain = rng.uniform(size=k) < speed[todo] / (speed[todo] + mean_v3)
+        v3 = rng.normal(size=(k, D))
+        radius = np.linalg.norm(rng.normal(size=(k, D + 1)), axis=1)  # chi_(D+1)
+        biased = v3 / np.linalg.norm(v3, axis=1)[:, None] * radius[:, None]
+        v3 = np.where(plain[:, None], v3, biased)
+        rel = np.linalg.norm(V[todo] - v3, axis=1)
+        acc = rng.uniform(size=k) * (speed[todo] + np.linalg.norm(v3, axis=1)) < rel
+        out[todo[acc]] = t[todo[acc]]
+        todo = todo[~acc]
+    return out
+
+
+@pytest.mark.parametrize("D,eps,rc", [(2, 1.0, 1.2), (3, 2.0, 1.5)])
+def test_bound_time_terms_vs_monte_carlo(D, eps, rc):
+    """<ln sigma|dtheta_bound/db|>_bound = <ln(v t3 / sigma)>_bound sampled directly: pairs
+    from the ensemble, bound by orbits.is_bound, t3 exponential with the paper's rate V/l'
+    ('log-mean'), by thinning a third-particle stream ('kinetic'), or t3 = l'/V ('paper');
+    n sigma^D = 1 so that the ln(n sigma^D) part vanishes."""
+    rng = np.random.default_rng(99)
+    s = pair.sample_pair_ensemble(200_000, D, seed=31)
+    vrel = np.linalg.norm(s["v1"] - s["v2"], axis=1)
+    V = 0.5 * (s["v1"] + s["v2"])
+    bound = orbits.is_bound(bridge.minimal(rc), s["b"], vrel / 2 / math.sqrt(eps))
+    vb, Vb = vrel[bound], V[bound]
+    Vs = np.linalg.norm(Vb, axis=1)
+    lp = pair.bound_pair_mean_free_path(1.0, D)
+    samples = {
+        "paper": np.log(vb * lp / Vs),
+        "log-mean": np.log(vb * rng.exponential(lp / Vs)),
+        "kinetic": np.log(vb * _thinned_kinetic_t3(rng, Vb, kse.dimer_cross_section(D))),
+    }
+    for bt, x in samples.items():
+        full = np.zeros(vrel.size)
+        full[bound] = x
+        r = kse.kse_coefficients(D, eps, rc, bound_time=bt, quadrature=kse.MEDIUM)
+        assert r.bound_time == bt
+        err = full.std() / math.sqrt(full.size)
+        assert abs(full.mean() - r.terms["log_dtheta_db_bound"]) < 4 * err, bt
+
+
+def test_bound_time_shifts_and_a_unchanged():
+    for D, eps, rc, model in [(2, 0.5, 1.1, "minimal"), (3, 1.0, 1.3, "extended")]:
+        r = {bt: kse.kse_coefficients(D, eps, rc, model, bound_time=bt)
+             for bt in kse.BOUND_TIMES}
+        pb = r["paper"].P_bound
+        assert r["paper"].B == kse.kse_coefficients(D, eps, rc, model).B
+        assert r["log-mean"].B - r["paper"].B == pytest.approx(-np.euler_gamma * pb / 2,
+                                                               rel=1e-12)
+        assert r["kinetic"].B - r["paper"].B == pytest.approx(
+            (kse.c_tilde_constant(D) - kse.kinetic_bound_constant(D)) * pb / 2, rel=1e-12)
+        for bt in kse.BOUND_TIMES:
+            assert r[bt].A == r["paper"].A
+    # dry: no bound pairs, nothing changes
+    assert kse.kse_coefficients(2, 0.0, 1.2, bound_time="kinetic").B == (
+        kse.kse_coefficients(2, 0.0, 1.2).B)
+
+
+def test_kinetic_bound_time_with_velocity_samples():
+    v = np.random.default_rng(6).normal(size=(1500, 2))
+    law = velocity.VelocitySamples(v, n_pairs=4000, seed=2)
+    r = kse.kse_coefficients(2, 0.5, 1.2, velocity=law, bound_time="kinetic")
+    ref = kse.kse_coefficients(2, 0.5, 1.2, bound_time="kinetic")
+    assert abs(r.terms["log_dtheta_db_bound"] - ref.terms["log_dtheta_db_bound"]) < 0.05
+    # the samples' own V per pair: a direct sum over the bound sampled pairs
+    uc = math.sqrt(0.5) * kse._w_crit(bridge.minimal(1.2), kse._b_rule_coarse(2)[0])
+    vals = np.log(2 * law.u) - np.log(kse.mean_relative_speed(2, law.V))
+    direct = np.array([np.sum(law.weights * vals * (law.u < c)) for c in uc])
+    assert np.allclose(kse._samples_log_v_over_g(law, uc), direct, rtol=1e-12, atol=1e-14)
+
+
+def test_bound_time_invalid():
+    with pytest.raises(ParameterError, match="bound_time"):
+        kse.kse_coefficients(2, 0.1, 1.2, bound_time="mean")
+    with pytest.raises(ParameterError, match="dim"):
+        kse.kse_coefficients(4, 0.1, 1.2, bound_time="kinetic")
+    with pytest.raises(ParameterError, match="velocity"):
+        kse.kse_coefficients(2, 0.1, 1.2, velocity=velocity.Sonine(2, 0.1),
+                             bound_time="kinetic")
+    with pytest.raises(ParameterError, match="cm_speed"):
+        kse.mean_relative_speed(2, -1.0)
+    with pytest.raises(ParameterError, match="density"):
+        kse.bound_pair_collision_rate(3, 0.0, 1.0)

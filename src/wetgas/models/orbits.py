@@ -611,9 +611,10 @@ def scattering_quantities(model: BridgeModel, b, w, *, nodes: int = _NGL
         Relative speed v / v_loss, broadcast against ``b``; inf allowed (dry limit).
     nodes : int
         Gauss-Legendre nodes per mapped half interval, 4 to 256.  The default 48 (used by
-        every other function here) gives ~1e-13; fewer trade accuracy for speed, e.g. 16:
-        ~1e-5 on theta and d theta/db away from the critical line (used by the FAST
-        averages of :mod:`wetgas.theory.kse`).
+        every other function here) gives ~1e-13; fewer trade accuracy for speed: 16 (the
+        FAST averages of :mod:`wetgas.theory.kse`) gives ~1e-9 for b < 0.999 b_crit(w),
+        degrading towards the critical line (~1e-3 on d theta/db at tau = 1 - 2^-15 in
+        the kse variable tau = (w_crit / w)^2).
 
     Returns
     -------

@@ -55,13 +55,13 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.polynomial.legendre import leggauss
-from scipy.special import gammaln
+from scipy.special import digamma, erf, gammaln, i0e, i1e, roots_genlaguerre
 
 from wetgas.errors import ParameterError, check_dimension, check_range
 from wetgas.models import orbits as _orbit_mod
 from wetgas.models.bridge import BridgeModel, model_from_name
-from wetgas.theory.pair import check_measure, free_distance_stats
-from wetgas.theory.velocity import VelocityLaw, VelocitySamples, resolve_velocity
+from wetgas.theory.pair import check_measure, dimer_cross_section_ratio, free_distance_stats
+from wetgas.theory.velocity import Maxwell, VelocityLaw, VelocitySamples, resolve_velocity
 
 C_EPS_DERIVED = 1.0
 _ORBIT_NODES_DEFAULT = 48
@@ -88,6 +88,109 @@ def c_tilde_constant(dim: int) -> float:
     D = check_dimension(dim)
     return ((D - 1) * math.log(1.25) + math.log(3) / 2 + (D - 1) / 2 * math.log(math.pi)
             - gammaln((D + 1) / 2))
+
+
+BOUND_TIMES = ("paper", "log-mean", "kinetic")
+
+
+# -- the bound time t3 (option bound_time of kse_coefficients) -----------------------------
+def _check_kinetic_dim(dim) -> int:
+    D = check_dimension(dim)
+    if D not in (2, 3):
+        raise ParameterError("dim", dim, "2 or 3 (the dimer cross-section is known there)")
+    return D
+
+
+def mean_relative_speed(dim: int, cm_speed):
+    """<|V - v3|> over a third particle v3 Maxwell distributed at T, for a given |V|.
+
+    v3 ~ N(0, (T/m) I_D), so |V - v3| is a non-central chi variable; in units of sqrt(T/m),
+    with s = |V|:
+
+        D = 2:  g(s) = sqrt(pi/2) e^(-s^2/4) [(1 + s^2/2) I_0(s^2/4) + (s^2/2) I_1(s^2/4)],
+        D = 3:  g(s) = sqrt(2/pi) e^(-s^2/2) + (s + 1/s) erf(s / sqrt 2),
+
+    (I_0, I_1 modified Bessel functions); g(0) = <|v3|> and g(s) -> s for s -> inf.
+
+    Parameters
+    ----------
+    dim : {2, 3}
+    cm_speed : array_like
+        |V| in sqrt(T/m), >= 0.
+
+    Returns
+    -------
+    ndarray or float
+        <|V - v3|> in sqrt(T/m).
+    """
+    D = _check_kinetic_dim(dim)
+    check_range("cm_speed", cm_speed, 0.0)
+    s = np.asarray(cm_speed, dtype=float)
+    if D == 2:
+        x = 0.25 * s * s
+        out = math.sqrt(math.pi / 2) * ((1.0 + 2.0 * x) * i0e(x) + 2.0 * x * i1e(x))
+    else:
+        small = s < 1e-5  # series 2 sqrt(2/pi) (1 + s^2/6): (1/s) erf(s/sqrt2) is 0/0 at 0
+        ss = np.where(small, 1.0, s)
+        out = math.sqrt(2.0 / math.pi) * np.exp(-0.5 * ss * ss) + (ss + 1.0 / ss) * erf(
+            ss / math.sqrt(2.0))
+        out = np.where(small, 2.0 * math.sqrt(2.0 / math.pi) * (1.0 + s * s / 6.0), out)
+    return out if out.ndim else float(out)
+
+
+def dimer_cross_section(dim: int) -> float:
+    """S' = orientation-averaged cross-section of a touching dimer (sigma^(D-1)).
+
+    :func:`wetgas.theory.pair.dimer_cross_section_ratio` times the sphere's
+    S_D = pi^((D-1)/2) sigma^(D-1) / Gamma((D+1)/2) (D = 2: 2 sigma; D = 3: pi sigma^2).
+    """
+    D = _check_kinetic_dim(dim)
+    return dimer_cross_section_ratio(D) * math.pi ** ((D - 1) / 2) / math.exp(
+        gammaln((D + 1) / 2))
+
+
+def bound_pair_collision_rate(dim: int, density, cm_speed):
+    """Kinetic rate k(V) = n S' <|V - v3|> of a third particle hitting a bound pair.
+
+    Parameters
+    ----------
+    dim : {2, 3}
+    density : array_like
+        Number density n in sigma^-D, > 0.
+    cm_speed : array_like
+        |V| of the pair's centre of mass in sqrt(T/m), >= 0.
+
+    Returns
+    -------
+    ndarray or float
+        k in units of sqrt(T/m) / sigma; finite at V = 0 (the paper's V / l' vanishes).
+    """
+    D = _check_kinetic_dim(dim)
+    check_range("density", density, 0.0, lo_open=True)
+    out = np.asarray(density, dtype=float) * dimer_cross_section(D) * np.asarray(
+        mean_relative_speed(D, cm_speed))
+    return out if out.ndim else float(out)
+
+
+@functools.lru_cache(maxsize=8)
+def _mean_log_g(D: int, n: int = 64) -> float:
+    """<ln g(|V|)> for V ~ N(0, T/2m): y = |V|^2 m/T is Gamma(D/2); Gauss-Laguerre in y."""
+    y, wy = roots_genlaguerre(n, D / 2 - 1)
+    return float(np.sum(wy * np.log(mean_relative_speed(D, np.sqrt(y))))
+                 / math.exp(gammaln(D / 2)))
+
+
+def kinetic_bound_constant(dim: int) -> float:
+    """C~_kin = ln(S'/sigma^(D-1)) + <ln <|V - v3|>>_V + gamma_E - <ln |V|>_V (Maxwell V).
+
+    With the kinetic rate and the exact <ln t3>, the bound term of Eq. (LT2) becomes
+    -(ln n sigma^D + C~_kin) P_bound + <ln v_i/V_i>_bound: C~_kin replaces the paper's
+    C~_D (velocities in sqrt(T/m), V ~ N(0, T/2m) independent of v under both measures).
+    D = 2: 2.25145; D = 3: 2.75985 (the paper's C~_D: 1.46560, 2.14032).
+    """
+    D = _check_kinetic_dim(dim)
+    return (math.log(dimer_cross_section(D)) + _mean_log_g(D) + float(np.euler_gamma)
+            - 0.5 * float(digamma(D / 2)))
 
 
 # -- quadrature rules in b ----------------------------------------------------------------
@@ -295,8 +398,12 @@ class KSECoefficients:
     P_bound : ndarray
         <1>_{v < v_crit}.
     C_D, C_tilde_D : float
+    bound_time : str
+        Treatment of the bound time t3 ('paper', 'log-mean' or 'kinetic').
     terms : dict of ndarray
         The pieces of B_D: ``log_x`` = <ln x_i/l>, ``log_v_over_V_bound``,
+        ``log_dtheta_db_bound`` (<ln sigma|dtheta_bound/db|>_bound + P_bound ln n sigma^D,
+        the bound term as ``bound_time`` evaluates it),
         ``log_dtheta_db_scatt``, ``log_eps_scatt`` (<ln eps_v>, eps_v the velocity ratio),
         ``log_sin_scatt`` and ``log_sin`` (all pairs, bound ones contributing -ln 2).
     """
@@ -311,6 +418,7 @@ class KSECoefficients:
     C_D: float
     C_tilde_D: float
     terms: dict
+    bound_time: str = "paper"
 
 
 def _orbits():
@@ -419,9 +527,30 @@ def _scatt_tabulated(orbits, model, law, b, wc, uc, eps, q: BQuadrature):
     return out
 
 
+def _samples_log_v_over_g(law: VelocitySamples, uc):
+    """E[ln(v_i / <|V_i - v3|>); U < u_c] over the sampled pairs (v_i = 2u), each u_c."""
+    vals = np.log(2.0 * np.maximum(law.u, 1e-300)) - np.log(mean_relative_speed(law.dim,
+                                                                                law.V))
+    order = np.argsort(law.u)
+    cum = np.concatenate([[0.0], np.cumsum((law.weights * vals)[order])])
+    return cum[np.searchsorted(law.u[order], uc, side="left")]
+
+
+def _bound_term(D, law, bound_time, pb, log_v_over_V, log_v_over_g):
+    """<ln sigma|dtheta_bound/db|>_bound + P_bound ln(n sigma^D) for each bound_time."""
+    if bound_time == "paper":
+        return -c_tilde_constant(D) * pb + log_v_over_V
+    if bound_time == "log-mean":
+        return -(c_tilde_constant(D) + np.euler_gamma) * pb + log_v_over_V
+    if isinstance(law, VelocitySamples):
+        return -(math.log(dimer_cross_section(D)) + np.euler_gamma) * pb + log_v_over_g
+    return -kinetic_bound_constant(D) * pb + log_v_over_V
+
+
 def kse_coefficients(dim: int, eps, r_crit, model="minimal", measure: str = "paper",
                      velocity=None, *, c_eps: float = C_EPS_DERIVED, include_b: bool = True,
-                     quadrature: BQuadrature = FAST) -> KSECoefficients:
+                     quadrature: BQuadrature = FAST,
+                     bound_time: str = "paper") -> KSECoefficients:
     """A_D, B_D, P_bound, C_D, C~_D of h_KS/(N nu) = -A_D ln(n sigma^D) + B_D.
 
     Parameters
@@ -444,8 +573,18 @@ def kse_coefficients(dim: int, eps, r_crit, model="minimal", measure: str = "pap
     include_b : bool
         Compute B_D (needs :mod:`wetgas.models.orbits`); A_D alone is much faster.
     quadrature : BQuadrature
-        Resolution of the B_D averages: ``FAST`` (default; a 100 x 100 grid in < 2 s),
-        ``MEDIUM`` (~1.3x the orbit evaluations) or ``ACCURATE`` (~15x).
+        Resolution of the B_D averages: ``FAST`` (default; a 100 x 100 grid in < 1 s),
+        ``MEDIUM`` (~1.3x the orbit evaluations) or ``ACCURATE`` (~15x, 48 orbit nodes).
+    bound_time : {'paper', 'log-mean', 'kinetic'}
+        Treatment of the random bound time t3 in <ln sigma|dtheta_bound/db|>_bound, with
+        dtheta_bound/db = v t3 / sigma^2 (Eq. ThBoundApprox).  ``'paper'`` (default, the
+        published B_D): t3 replaced by its mean l'/V (Eqs. t3dist, 611, LT2).
+        ``'log-mean'``: t3 exponential with the paper's rate V/l', averaged exactly,
+        <ln t3> = ln(l'/V) - gamma_E: B_D shifts by -gamma_E P_bound / 2.  ``'kinetic'``:
+        t3 exponential with the kinetic rate k(V) = n S' <|V - v3|>
+        (:func:`bound_pair_collision_rate`), exact <ln t3>; C~_D becomes
+        :func:`kinetic_bound_constant` (Maxwell).  D = 2, 3 and Maxwell velocities or
+        samples only.  A_D is the same for all three.
 
     Returns
     -------
@@ -458,6 +597,14 @@ def kse_coefficients(dim: int, eps, r_crit, model="minimal", measure: str = "pap
     D = _validate(dim, eps, r_crit, measure)
     check_range("c_eps", c_eps, 0.0)
     law = resolve_velocity(velocity, D, measure)
+    if bound_time not in BOUND_TIMES:
+        raise ParameterError("bound_time", bound_time, "one of " + ", ".join(BOUND_TIMES))
+    kinetic = include_b and bound_time == "kinetic"
+    if kinetic:
+        _check_kinetic_dim(D)
+        if not isinstance(law, Maxwell | VelocitySamples):
+            raise ParameterError("velocity", type(law).__name__, "Maxwell (None) or "
+                                 "VelocitySamples with bound_time='kinetic'")
     build = _model_builder(model, r_crit)
     e, rc = np.broadcast_arrays(np.asarray(eps, dtype=float), np.asarray(r_crit, dtype=float))
     shape = e.shape
@@ -467,6 +614,7 @@ def kse_coefficients(dim: int, eps, r_crit, model="minimal", measure: str = "pap
     names = ("log_v_over_V_bound", "log_dtheta_db_scatt", "log_sin_scatt", "log_eps_scatt")
     terms = {k: np.empty(e.shape) for k in names}
     orbits = _orbits() if include_b else None
+    log_vg = np.empty(e.shape)  # E[ln(v_i / <|V_i - v3|>); bound] (kinetic, samples)
     if not isinstance(quadrature, BQuadrature):
         raise ParameterError("quadrature", quadrature, "a BQuadrature (e.g. kse.FAST)")
     bc, wbc = _b_rule_coarse(D, quadrature.b_nodes, quadrature.b_panels, quadrature.b_zero)
@@ -479,6 +627,8 @@ def kse_coefficients(dim: int, eps, r_crit, model="minimal", measure: str = "pap
         wc = _w_crit(m, bc)
         uc = _u_crit(e[sel], wc)
         terms["log_v_over_V_bound"][sel] = np.sum(law.expect_below_log_ratio(uc) * wbc, axis=-1)
+        if kinetic and isinstance(law, VelocitySamples):
+            log_vg[sel] = np.sum(_samples_log_v_over_g(law, uc) * wbc, axis=-1)
         if isinstance(law, VelocitySamples):
             sc = law.expect_above(uc, _scatt_direct(orbits, m, bc, e[sel]))
         else:
@@ -492,8 +642,9 @@ def kse_coefficients(dim: int, eps, r_crit, model="minimal", measure: str = "pap
     log_x = (-np.euler_gamma + law.mean_log_free_ratio) * np.ones_like(e)
     if include_b:
         terms["log_sin"] = terms["log_sin_scatt"] - math.log(2.0) * pb
-        B = 0.5 * (-cD + (D - 1) * log_x - ctD * pb + terms["log_v_over_V_bound"]
-                   + terms["log_dtheta_db_scatt"]
+        bound = _bound_term(D, law, bound_time, pb, terms["log_v_over_V_bound"], log_vg)
+        terms["log_dtheta_db_bound"] = bound
+        B = 0.5 * (-cD + (D - 1) * log_x + bound + terms["log_dtheta_db_scatt"]
                    + (D - 2) * (c_eps * terms["log_eps_scatt"] + terms["log_sin"]))
         B = B.reshape(shape)
         terms = {k: v.reshape(shape) for k, v in terms.items()}
@@ -502,7 +653,7 @@ def kse_coefficients(dim: int, eps, r_crit, model="minimal", measure: str = "pap
     terms["log_x"] = log_x.reshape(shape)
     mname = model.kind if isinstance(model, BridgeModel) else model
     return KSECoefficients(D, measure, mname, float(c_eps), A.reshape(shape), B,
-                           pb.reshape(shape), cD, ctD, terms)
+                           pb.reshape(shape), cD, ctD, terms, bound_time)
 
 
 def h_per_collision(dim: int, eps, r_crit, density, model="minimal", measure: str = "paper",
