@@ -458,11 +458,16 @@ def _w_crit(model, b):
 
 
 # -- numpy-level helpers ------------------------------------------------------------------------
+def _flat(*arrays):
+    """Broadcast, then flat contiguous writeable float copies (numba wants owned arrays)."""
+    arrs = np.broadcast_arrays(*(np.asarray(x, dtype=float) for x in arrays))
+    return arrs[0].shape, [np.array(a, dtype=float).ravel() for a in arrs]
+
+
 def _q(model, r, b2, iw2):
     """q(r) for broadcast arrays (r, b^2, 1/w^2)."""
-    r, b2, iw2 = np.broadcast_arrays(*(np.asarray(x, dtype=float) for x in (r, b2, iw2)))
-    out = _q_many(*_params(model), r.ravel(), b2.ravel(), iw2.ravel())
-    return out.reshape(r.shape)
+    shape, flat = _flat(r, b2, iw2)
+    return _q_many(*_params(model), *flat).reshape(shape)
 
 
 def _dq(model, r, b2, iw2):
@@ -471,22 +476,21 @@ def _dq(model, r, b2, iw2):
 
 
 def _d2q(model, r, b2, iw2):
-    r, b2, iw2 = np.broadcast_arrays(*(np.asarray(x, dtype=float) for x in (r, b2, iw2)))
-    return _d2q_many(*_params(model), r.ravel(), b2.ravel(), iw2.ravel()).reshape(r.shape)
+    """d^2q/dr^2 for broadcast arrays (r, b^2, 1/w^2)."""
+    shape, flat = _flat(r, b2, iw2)
+    return _d2q_many(*_params(model), *flat).reshape(shape)
 
 
 def _q_min(model, b2, iw2):
     """Location r_m and value q_m of the minimum of q over [1, r_c] (flat arrays)."""
-    return _q_min_many(*_params(model), np.ascontiguousarray(b2, dtype=float),
-                       np.ascontiguousarray(iw2, dtype=float))
+    _, flat = _flat(b2, iw2)
+    return _q_min_many(*_params(model), *flat)
 
 
 def _halves(model, b2, iw2, r0, q0, sign, length, n=_NGL):
     """(4, n) integrals (angle, d/db, d/dw, time) of mapped halves (see _half_k)."""
-    arrs = np.broadcast_arrays(*(np.asarray(x, dtype=float)
-                                 for x in (b2, iw2, r0, q0, sign, length)))
+    _, flat = _flat(b2, iw2, r0, q0, sign, length)
     tn, tw = _gauss(n)
-    flat = [np.ascontiguousarray(a.ravel()) for a in arrs]
     return _halves_many(*_params(model), *flat, tn, tw)
 
 
@@ -704,8 +708,8 @@ def dtheta_dw(model: BridgeModel, b, w):
 # -- bound orbits --------------------------------------------------------------------------
 def _turning_point(model, b2, iw2, rm, ngrid=65, iters=62):
     """Smallest root r_max > 1 of q on a bound orbit (q(r_m) < 0), by bracketed bisection."""
-    return _turning_many(*_params(model), np.ascontiguousarray(b2), np.ascontiguousarray(iw2),
-                         np.ascontiguousarray(rm), ngrid, iters)
+    _, flat = _flat(b2, iw2, rm)
+    return _turning_many(*_params(model), *flat, ngrid, iters)
 
 
 def _bound_flat(model, b, w, b2, iw2, n=_NGL):

@@ -42,6 +42,28 @@ transverse factor of det M' is eps_v^(D-2), i.e. (D-2) * 1 * <ln eps_v>: ``c_eps
 E_f/E_i = eps_v^2 (its verbal definition); with the formula of Eq. (ResKoeff) it counts
 the factor half.  ``c_eps`` is selectable.
 
+The bound time t3 (``bound_time``)
+---------------------------------
+For a bound pair the paper takes dtheta_bound/db = v t3 / sigma^2 (Eq. ThBoundApprox) with
+t3 exponential, rate k (Eq. t3dist), so <ln sigma|dtheta_bound/db|> = <ln(v t3 / sigma)>.
+
+* ``'paper'``: k = V/l' and t3 replaced by its mean 1/k before the logarithm (Eq. 611):
+  the bound term -(ln n sigma^D + C~_D) P_bound + <ln v/V>_bound of Eq. (LT2).
+* ``'log-mean'``: the same rate, but <ln t3 | k> = -ln k - gamma_E exactly (the logarithm
+  is not linear in t3): C~_D -> C~_D + gamma_E, i.e. B_D -> B_D - gamma_E P_bound / 2.
+* ``'kinetic'``: the rate of a third particle (mass m, Maxwell at T) hitting the pair,
+  k(V) = n S' g(|V|), g = <|V - v3|>_{v3} (finite at V = 0, where V/l' vanishes), S' the
+  orientation-averaged dimer cross-section.  Then <ln t3> = -ln n - ln S' - ln g(V) - gamma_E
+  and, V being independent of (v, b) under both measures (V ~ N(0, T/2m)),
+
+      <ln(v t3/sigma)>_bound = -(ln n sigma^D + C~_kin) P_bound + <ln v/V>_bound,
+      C~_kin = ln(S'/sigma^(D-1)) + <ln g(|V|)>_V + gamma_E - <ln |V|>_V
+
+  (velocities in sqrt(T/m)).  The ln(n sigma^D) part, hence A_D, is unchanged;
+  B_D -> B_D + (C~_D - C~_kin) P_bound / 2 (D = 2: -0.3929 P_bound, D = 3: -0.3098 P_bound).
+  For velocity samples the average uses each sampled pair's own V:
+  <ln(v/g(V))>_bound - (ln S' + gamma_E) P_bound.
+
 For bound pairs the accumulated angle is uniform, <ln|sin theta|> = -ln 2 there; for
 scattering pairs theta = theta_scatt(b, w) from :mod:`wetgas.models.orbits`.  Dry limit
 (eps = 0): <ln sigma |theta_b|>_scatt = 1 exactly, and B_2 = -0.5279 (paper: -0.52(8)).
@@ -590,9 +612,10 @@ def kse_coefficients(dim: int, eps, r_crit, model="minimal", measure: str = "pap
     -------
     KSECoefficients
         A to ~1e-12.  B, measured against ``ACCURATE`` on D = 2, 3, eps in {0, .01, .1, 1},
-        r_crit in {1, 1.1, 2}: ``FAST`` median error 1.4e-4, worst 2.1e-3; ``MEDIUM``
-        median 6e-5, worst 7e-4 (the worst cases: D = 3, r_crit = 1.1, where ln|sin theta|
-        has interior zeros).  ``ACCURATE`` gives the exact dry values to 1e-9.
+        r_crit in {1, 1.1, 2} (Minimal, Extended, square well): ``FAST`` median error
+        1.3e-4 to 1.6e-4, worst 1.2e-3; ``MEDIUM`` median 7e-5, worst 1.8e-3 (square
+        well; the worst cases: D = 3, r_crit = 1.1, where ln|sin theta| has interior
+        zeros).  ``ACCURATE`` gives the exact dry values to 3e-10.
     """
     D = _validate(dim, eps, r_crit, measure)
     check_range("c_eps", c_eps, 0.0)
