@@ -32,12 +32,22 @@ the bridge potential of a pair in staircase region s equal to the sum of the ste
 crossed outward (0 for the square well) and ``dissipated`` the energy lost in ruptures
 (E_loss each) and inelastic cores, minus what the thermostat put in.
 
-Thermostat (``thermostat=True``): at every synchronisation point (every ``chunk``
-collisions) all velocities are multiplied by one common factor so that T equals the
-target ``temperature`` exactly.  Momentum stays zero, the event sequence between
-thermostat kicks is the true NVE dynamics, the velocity distribution's *shape* is not
-touched (a wet gas's departure from Maxwell survives) and the energy put in is
-subtracted from ``dissipated`` so the ledger still closes.
+Thermostats act only at synchronisation points (every ``chunk`` collisions); between
+them the dynamics is the true NVE dynamics, and the energy they put in is subtracted
+from ``dissipated`` so the ledger still closes.
+
+``thermostat=True`` or ``'rescale'``
+    All velocities are multiplied by one common factor so that T equals the target
+    ``temperature`` exactly.  Momentum stays zero; the *shape* of the velocity
+    distribution is not touched, so a wet gas's departure from Maxwell survives (its
+    rupture losses deplete slow relative motion unevenly).
+``thermostat='andersen'``
+    Andersen-like: a random fraction ``andersen_fraction`` of the particles (drawn with
+    the run's generator, so restarts stay bitwise) get fresh Maxwell velocities at T0;
+    then the mean velocity is removed and all velocities are rescaled to T0 exactly.
+    This drives the distribution itself back to Maxwell (what a comparison with
+    Maxwell-ensemble theory needs) at the price of random kicks that also perturb
+    bridged pairs.
 
 Determinism and restarts: the run synchronises (all particles brought to the current
 time, times re-based to zero, neighbour lists and event queue rebuilt from the
@@ -158,8 +168,10 @@ class Simulation:
         Staircase steps K for continuous force laws (ignored by dry / square well).
     restitution : float
         Normal restitution of the hard core, 0 < e <= 1.
-    thermostat : bool
-        Rescale velocities to ``temperature`` at every synchronisation point.
+    thermostat : bool or {'rescale', 'andersen'}
+        Hold T at ``temperature`` at every synchronisation point (module docstring).
+    andersen_fraction : float
+        Fraction of particles re-drawn per synchronisation point (``'andersen'`` only).
     temperature : float, optional
         Thermostat target T0 (default: the initial temperature).
     seed : int, optional
@@ -174,10 +186,10 @@ class Simulation:
     """
 
     def __init__(self, state: SimState, model="dry", eloss: float = 0.0, rcrit: float = 1.0,
-                 steps: int = 1, restitution: float = 1.0, thermostat: bool = False,
+                 steps: int = 1, restitution: float = 1.0, thermostat=False,
                  temperature: float | None = None, seed: int | None = None,
                  delta: float | None = None, chunk: int | None = None,
-                 log_events: bool = False):
+                 log_events: bool = False, andersen_fraction: float = 0.1):
         if not isinstance(state, SimState):
             raise ParameterError("state", type(state).__name__, "a SimState")
         D, N = state.dim, state.n
@@ -232,7 +244,14 @@ class Simulation:
             raise ParameterError("chunk", chunk, "an integer >= 1 (collisions)")
         self.chunk = int(chunk)
         self.dim, self.n = D, N
-        self.thermostat = bool(thermostat)
+        if thermostat is True:
+            thermostat = "rescale"
+        if thermostat not in (False, None, "rescale", "andersen"):
+            raise ParameterError("thermostat", thermostat, "False, True, 'rescale' or "
+                                 "'andersen'")
+        self.thermostat = thermostat or False
+        check_range("andersen_fraction", andersen_fraction, 0.0, 1.0, lo_open=True)
+        self.andersen_fraction = float(andersen_fraction)
         T_init = state.temperature()
         if temperature is None:
             temperature = state.params.get("temperature", T_init) if thermostat else T_init
@@ -244,6 +263,7 @@ class Simulation:
             "eloss": float(eloss) if self.wet else 0.0, "rcrit": float(rcrit),
             "steps": int(steps), "restitution": float(restitution),
             "temperature": self.T0, "thermostat": self.thermostat,
+            "andersen_fraction": self.andersen_fraction,
             "seed": seed if seed is not None else self.params.get("seed"),
             "delta": delta, "chunk": self.chunk, "dim": D, "n": N,
         })
@@ -322,7 +342,8 @@ class Simulation:
         """
         p = state.params
         kw = {k: p[k] for k in ("eloss", "rcrit", "steps", "restitution", "thermostat",
-                                "temperature", "seed", "delta", "chunk") if k in p}
+                                "temperature", "seed", "delta", "chunk",
+                                "andersen_fraction") if k in p}
         if "model" in p and not str(p["model"]).startswith("bridge:"):
             kw["model"] = p["model"]
         kw.update(overrides)
@@ -444,10 +465,18 @@ class Simulation:
 
     def _thermostat_kick(self):
         D = self.dim
+        e0 = self.kinetic_energy()
+        if self.thermostat == "andersen":
+            m = max(1, int(round(self.andersen_fraction * self.n)))
+            pick = np.sort(self.rng.choice(self.n, size=m, replace=False))
+            slots = np.argsort(self.ids)[pick]  # particle ids -> internal slots
+            self.P[slots, 3:3 + D] = self.rng.normal(0.0, math.sqrt(self.T0), size=(m, D))
+            self.P[:, 3:3 + D] -= self.P[:, 3:3 + D].mean(axis=0)
+            self.acc[K.A_DISS] -= self.kinetic_energy() - e0
+            e0 = self.kinetic_energy()
         T = self._temperature_now()
         if T > 0:
             f = math.sqrt(self.T0 / T)
-            e0 = self.kinetic_energy()
             self.P[:, 3:3 + D] *= f
             self.acc[K.A_DISS] -= self.kinetic_energy() - e0
 
