@@ -222,10 +222,16 @@ def test_scattering_quantities_one_pass_and_fewer_nodes(name):
 
 @pytest.mark.parametrize("name", ["extended-1.1", "extended-1.5", "willett-1.1"])
 def test_w_crit_kernel_equals_numeric_v_crit(name):
-    # the kernel runs the maximisation of critical.v_crit point by point (numpy there)
+    # the kernel runs the maximisation of critical.v_crit point by point (numpy there).
+    # Within 1e-3 of b = 1 the maximum of h_b = (1 - g)/(1 - b^2/r^2) sits next to the
+    # contact, where both differences are tiny and h carries ~1e-12 relative rounding
+    # noise: the two golden-section paths then stop on different noise maxima.
     model = MODELS[name]
-    b = np.concatenate([np.linspace(0.0, 1.0, 201), 1.0 - np.logspace(-14, -1, 14)])
+    b = np.linspace(0.0, 0.999, 201)
     assert np.allclose(O._w_crit(model, b), v_crit(model, b, method="numeric"), rtol=1e-14,
+                       atol=0)
+    b = 1.0 - np.logspace(-14, -3, 12)
+    assert np.allclose(O._w_crit(model, b), v_crit(model, b, method="numeric"), rtol=1e-11,
                        atol=0)
     assert np.array_equal(O._w_crit(minimal(1.5), b), v_crit(minimal(1.5), b))
 

@@ -276,14 +276,19 @@ def _q_min_k(kind, rc, grid, gv, fv, b2, iw2, ngrid, iters):
                 k = i
         lo = min(max(1.0 + (k - 1) * step, 1.0), rc)
         hi = min(max(1.0 + (k + 1) * step, 1.0), rc)
-        for _ in range(iters):
-            x1 = hi - _GOLDEN * (hi - lo)
-            x2 = lo + _GOLDEN * (hi - lo)
-            if _q_k(kind, rc, grid, gv, fv, x1, b2, iw2) < _q_k(kind, rc, grid, gv, fv, x2,
-                                                                  b2, iw2):
-                hi = x2
+        x1 = hi - _GOLDEN * (hi - lo)
+        x2 = lo + _GOLDEN * (hi - lo)
+        f1 = _q_k(kind, rc, grid, gv, fv, x1, b2, iw2)
+        f2 = _q_k(kind, rc, grid, gv, fv, x2, b2, iw2)
+        for _ in range(iters):  # golden section, one new evaluation per step
+            if f1 < f2:
+                hi, x2, f2 = x2, x1, f1
+                x1 = hi - _GOLDEN * (hi - lo)
+                f1 = _q_k(kind, rc, grid, gv, fv, x1, b2, iw2)
             else:
-                lo = x1
+                lo, x1, f1 = x1, x2, f2
+                x2 = lo + _GOLDEN * (hi - lo)
+                f2 = _q_k(kind, rc, grid, gv, fv, x2, b2, iw2)
         rm = 0.5 * (lo + hi)
         qm = _q_k(kind, rc, grid, gv, fv, rm, b2, iw2)
     q_rc = (1.0 - b2 / (rc * rc)) - iw2
@@ -414,7 +419,8 @@ def _h_k(kind, rc, grid, gv, fv, r, b2, lim):
 @jit
 def _w_crit2_many(kind, rc, grid, gv, fv, b2, ngrid, iters):
     """w_crit(b)^2 = max over [1, r_c] of h_b: the algorithm of critical._max_h (grid
-    bracket, golden section, end points), one point at a time."""
+    bracket, golden section, end points), one point at a time (and one evaluation per
+    golden step where _max_h makes two: the same bracket up to rounding)."""
     lim = 0.5 * _force_k(kind, rc, grid, gv, fv, 1.0)
     out = np.empty(b2.size)
     step = (rc - 1.0) / (ngrid - 1)
@@ -429,14 +435,19 @@ def _w_crit2_many(kind, rc, grid, gv, fv, b2, ngrid, iters):
                 k = j
         lo = min(max(1.0 + (k - 1) * step, 1.0), rc)
         hi = min(max(1.0 + (k + 1) * step, 1.0), rc)
-        for _ in range(iters):
-            x1 = hi - _GOLDEN * (hi - lo)
-            x2 = lo + _GOLDEN * (hi - lo)
-            if _h_k(kind, rc, grid, gv, fv, x1, b2[i], lim) > _h_k(kind, rc, grid, gv, fv, x2,
-                                                                     b2[i], lim):
-                hi = x2
+        x1 = hi - _GOLDEN * (hi - lo)
+        x2 = lo + _GOLDEN * (hi - lo)
+        f1 = _h_k(kind, rc, grid, gv, fv, x1, b2[i], lim)
+        f2 = _h_k(kind, rc, grid, gv, fv, x2, b2[i], lim)
+        for _ in range(iters):  # golden section, one new evaluation per step
+            if f1 > f2:
+                hi, x2, f2 = x2, x1, f1
+                x1 = hi - _GOLDEN * (hi - lo)
+                f1 = _h_k(kind, rc, grid, gv, fv, x1, b2[i], lim)
             else:
-                lo = x1
+                lo, x1, f1 = x1, x2, f2
+                x2 = lo + _GOLDEN * (hi - lo)
+                f2 = _h_k(kind, rc, grid, gv, fv, x2, b2[i], lim)
         best = max(_h_k(kind, rc, grid, gv, fv, 0.5 * (lo + hi), b2[i], lim), vmax)
         ends = max(_h_k(kind, rc, grid, gv, fv, rc, b2[i], lim),
                    _h_k(kind, rc, grid, gv, fv, 1.0, b2[i], lim))
@@ -447,7 +458,8 @@ def _w_crit2_many(kind, rc, grid, gv, fv, b2, ngrid, iters):
 def _w_crit(model, b):
     """w_crit(b) = v_crit / v_loss of :func:`wetgas.models.critical.v_crit` (its closed form
     where that is exact, else its maximisation of h_b run in a kernel: same algorithm, same
-    value to rounding).  ``b``: array in [0, 1] (not validated)."""
+    value to 1e-14, to 1e-11 within 1e-3 of b = 1 where h_b carries rounding noise next to
+    the contact).  ``b``: array in [0, 1] (not validated)."""
     from wetgas.models.critical import v_crit
 
     b = np.asarray(b, dtype=float)

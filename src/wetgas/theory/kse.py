@@ -536,9 +536,11 @@ def _scatt_tabulated(orbits, model, law, b, wc, uc, eps, q: BQuadrature):
     F = _observables(orbits, model, bb, ww, q.orbit_nodes).reshape(3, ba.size, tau.size)
     # subtract the dry values at the same orbit resolution (their errors cancel at small
     # tau); the accurate dry values are added back with the scattering probability below
-    f_dry_q = (f_dry if q.orbit_nodes == _ORBIT_NODES_DEFAULT else
-               _observables(orbits, model, ba, np.full_like(ba, np.inf), q.orbit_nodes))
-    F = F - (f_dry_q if f_dry_q is not f_dry else f_dry[:, active])[:, :, None]
+    if q.orbit_nodes == _ORBIT_NODES_DEFAULT:
+        f_dry_q = f_dry[:, active]
+    else:
+        f_dry_q = _observables(orbits, model, ba, np.full_like(ba, np.inf), q.orbit_nodes)
+    F = F - f_dry_q[:, :, None]
     u = ucw[:, active][..., None] / np.sqrt(tau)  # (ne_wet, nb_act, ntau)
     K = wt * law.pdf(u) * ucw[:, active][..., None] / (2.0 * tau ** 1.5)
     p_scatt = 1.0 - law.cdf(ucw[:, active])
