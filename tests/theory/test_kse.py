@@ -383,6 +383,10 @@ def test_bound_time_shifts_and_a_unchanged():
             (kse.c_tilde_constant(D) - kse.kinetic_bound_constant(D)) * pb / 2, rel=1e-12)
         for bt in kse.BOUND_TIMES:
             assert r[bt].A == r["paper"].A
+        if D == 2:
+            r_min_kin = r["kinetic"]
+    h = kse.h_per_collision(2, 0.5, 1.1, 0.01, bound_time="kinetic")
+    assert h == pytest.approx(-r_min_kin.A * math.log(0.01) + r_min_kin.B, rel=1e-14)
     # dry: no bound pairs, nothing changes
     assert kse.kse_coefficients(2, 0.0, 1.2, bound_time="kinetic").B == (
         kse.kse_coefficients(2, 0.0, 1.2).B)

@@ -86,8 +86,8 @@ from wetgas.theory.pair import check_measure, dimer_cross_section_ratio, free_di
 from wetgas.theory.velocity import Maxwell, VelocityLaw, VelocitySamples, resolve_velocity
 
 C_EPS_DERIVED = 1.0
-_ORBIT_NODES_DEFAULT = 48
 C_EPS_PAPER = 0.5
+_ORBIT_NODES_DEFAULT = 48  # orbits' own default: ~1e-13 orbit integrals
 
 
 # -- constants ---------------------------------------------------------------------------
@@ -280,7 +280,7 @@ class BQuadrature:
     tau_log_width: float = 3.0
     tau_graded: int = 4
     tau_floor: float = 1e-5
-    orbit_nodes: int = 48
+    orbit_nodes: int = _ORBIT_NODES_DEFAULT
 
 
 FAST = BQuadrature(orbit_nodes=16)
@@ -447,7 +447,7 @@ def _orbits():
     return _orbit_mod
 
 
-def _observables(orbits, model, b, w, nodes=48):
+def _observables(orbits, model, b, w, nodes=_ORBIT_NODES_DEFAULT):
     """[ln|sigma theta_b|, ln|sin theta|, ln eps_v] at scattering (b, w), stacked first.
 
     theta and theta_b come from one orbit pass (:func:`orbits.scattering_quantities`).
@@ -682,7 +682,7 @@ def kse_coefficients(dim: int, eps, r_crit, model="minimal", measure: str = "pap
 
 
 def h_per_collision(dim: int, eps, r_crit, density, model="minimal", measure: str = "paper",
-                    velocity=None, *, c_eps: float = C_EPS_DERIVED):
+                    velocity=None, *, c_eps: float = C_EPS_DERIVED, bound_time: str = "paper"):
     """h_KS / (N nu) = -A_D ln(n sigma^D) + B_D, to O(n sigma^D).
 
     Parameters
@@ -697,7 +697,8 @@ def h_per_collision(dim: int, eps, r_crit, density, model="minimal", measure: st
         KS entropy per particle in units of the collision frequency per particle nu.
     """
     check_range("density", density, 0.0, lo_open=True)
-    res = kse_coefficients(dim, eps, r_crit, model, measure, velocity, c_eps=c_eps)
+    res = kse_coefficients(dim, eps, r_crit, model, measure, velocity, c_eps=c_eps,
+                           bound_time=bound_time)
     out = -res.A * np.log(np.asarray(density, dtype=float)) + res.B
     return out if np.ndim(out) else float(out)
 
