@@ -88,6 +88,8 @@ def test_pair_json():
         (("theory", "kse", "--dim", 2, "--eps", 0.1, "--rcrit", 1.0, "--density", 0),
          "density"),
         (("theory", "pair", "--dim", 0), "dim"),
+        (("theory", "kse", "--dim", 2, "--eps", 0.1, "--rcrit", 1.0, "--bound-time", "x"),
+         "bound_time"),
     ],
 )
 def test_theory_bad_input(args, name):
@@ -105,3 +107,14 @@ def test_paper_check_json():
     # the paper's small-eps constant is wrong; its dry B_2 is right
     assert by_name["small eps: constant C in A_2 = 1/2 + eps(C - ln(eps)/4)"]["agrees"] is False
     assert by_name["B_2, dry limit, this method"]["agrees"] is True
+
+
+def test_kse_bound_time_shifts_only_b():
+    base = json.loads(run("theory", "kse", "--dim", 3, "--eps", 1, "--rcrit", 1.1,
+                          "--json").stdout)
+    logm = json.loads(run("theory", "kse", "--dim", 3, "--eps", 1, "--rcrit", 1.1,
+                          "--bound-time", "log-mean", "--json").stdout)
+    assert logm["A"] == base["A"]
+    # <ln t3> of an exponential is ln<t3> - gamma_Euler: B shifts by -gamma_E P_bound / 2
+    assert logm["B"] - base["B"] == pytest.approx(-np.euler_gamma * base["P_bound"] / 2,
+                                                  rel=1e-9)

@@ -101,6 +101,8 @@ def theory_kse(
     model: str = typer.Option("minimal", help="minimal | extended | squarewell"),
     measure: str = typer.Option("paper", help="paper (Maxwell pairs) | flux (collision-weighted)"),
     density: float | None = typer.Option(None, help="reduced density n sigma^D (> 0)"),
+    bound_time: str = typer.Option("paper", help="bound-time average: paper | log-mean | "
+                                   "kinetic (see docs/paper-notes.md)"),
     as_json: bool = typer.Option(False, "--json", help="print JSON"),
 ):
     """Density-expansion coefficients of the KS entropy: h_KS/(N nu) = -A ln(n s^D) + B."""
@@ -114,11 +116,12 @@ def theory_kse(
         raise ParameterError("model", model, "one of minimal, extended, squarewell")
     if density is not None:
         check_range("density", density, 0.0, lo_open=True)
-    res = kse_coefficients(dim, eps, rcrit, model=model, measure=measure)
+    res = kse_coefficients(dim, eps, rcrit, model=model, measure=measure,
+                           bound_time=bound_time)
     a = float(res.A)
     b = None if res.B is None else float(res.B)
     result = {"dim": dim, "eps": eps, "r_crit": rcrit, "model": model, "measure": measure,
-              "A": a, "B": b, "P_bound": float(res.P_bound),
+              "bound_time": bound_time, "A": a, "B": b, "P_bound": float(res.P_bound),
               "C_D": float(res.C_D), "C_tilde_D": float(res.C_tilde_D)}
     if density is not None:
         result["density"] = density
