@@ -201,12 +201,14 @@ def test_capacities_grow_without_changing_the_run():
     kw = {"model": "minimal", "eloss": 2.0, "rcrit": 1.3, "chunk": 100000}
     a = Simulation(s.copy(), **kw)
     b = Simulation(s.copy(), **kw)
-    b.nl = b.nl[:, :2].copy()  # force neighbour-list growth
+    b.NL = b.NL[:, :3].copy()  # force neighbour-list, bond and cell growth
     b.buf = b.buf[:2].copy()
-    b.bp, b.bs, b.bf = (x[:, :1].copy() for x in (b.bp, b.bs, b.bf))
+    b.BP = b.BP[:, :2].copy()
+    b.bs, b.bf = (x[:, :1].copy() for x in (b.bs, b.bf))
+    b.CX = b.CX[:, :1].copy()
     a._build()
     b._build()
     a.run(collisions=5000)
     b.run(collisions=5000)
-    assert b.nl.shape[1] > 2 and b.bp.shape[1] > 1
+    assert b.nl.shape[1] > 2 and b.bp.shape[1] > 1 and b.cx.shape[1] > 1
     assert a.state().equal(b.state())

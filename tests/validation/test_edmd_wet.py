@@ -28,7 +28,7 @@ def first_arrivals(log, eps, rc, sync_times, bond_numbers):
     kinds, ii, jj, tt = log["kind"], log["i"], log["j"], log["time"]
     nbonds = {int(p): int(k) for p, k in enumerate(bond_numbers)}
     pending: dict[tuple, list] = {}
-    by_particle: dict[int, tuple] = {}
+    by_particle: dict[int, set] = {}
     out = []
     for k in range(len(kinds)):
         i, j = int(ii[k]), int(jj[k])
@@ -36,29 +36,23 @@ def first_arrivals(log, eps, rc, sync_times, bond_numbers):
         kind = kinds[k]
         if kind in ("rupture", "reflection") and key in pending:
             pred, clean, iso, t0 = pending.pop(key)
-            by_particle.pop(i, None)
-            by_particle.pop(j, None)
+            for p in key:
+                by_particle[p].discard(key)
             kicked = np.any((sync_times > t0) & (sync_times < tt[k]))
             out.append((pred, kind == "reflection", clean and not kicked, iso))
-        else:
-            for p in (i, j):  # any other event perturbs a pending first passage
-                other = by_particle.get(p)
-                if other is not None and other != key and other in pending:
+        for p in (i, j):  # any other event of either grain perturbs a pending passage
+            for other in by_particle.get(p, ()):
+                if other != key or kind != "capture":
                     pending[other][1] = False
-            if key in pending and kind != "capture":
-                pending[key][1] = False
         if kind == "capture":
             g = log["vj_before"][k] - log["vi_before"][k]
             gm = np.linalg.norm(g)
             b2 = max(0.0, 1.0 - (g @ log["normal"][k] / gm) ** 2)
             pred = gm < 2.0 * math.sqrt(eps) / math.sqrt(1.0 - b2 / rc**2)
             iso = nbonds.get(i, 0) == 0 and nbonds.get(j, 0) == 0
-            for p in (i, j):
-                other = by_particle.get(p)
-                if other is not None and other in pending:
-                    pending[other][1] = False
             pending[key] = [pred, True, iso, tt[k]]
-            by_particle[i] = by_particle[j] = key
+            for p in key:
+                by_particle.setdefault(p, set()).add(key)
             nbonds[i] = nbonds.get(i, 0) + 1
             nbonds[j] = nbonds.get(j, 0) + 1
         elif kind == "rupture":

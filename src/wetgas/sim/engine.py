@@ -38,7 +38,8 @@ from ``dissipated`` so the ledger still closes.
 
 ``thermostat=True`` or ``'rescale'``
     All velocities are multiplied by one common factor so that T equals the target
-    ``temperature`` exactly.  Momentum stays zero; the *shape* of the velocity
+    ``temperature`` exactly (after removing the round-off mean velocity, so momentum
+    stays zero to round-off even in a strongly dissipating gas); the *shape* of the velocity
     distribution is not touched, so a wet gas's departure from Maxwell survives (its
     rupture losses deplete slow relative motion unevenly).
 ``thermostat='andersen'``
@@ -283,9 +284,9 @@ class Simulation:
         self.P[:, :D] = np.where(self.P[:, :D] >= state.box, 0.0, self.P[:, :D])
         self.P[:, 3:3 + D] = state.vel
         self.ids = np.arange(N)  # internal slot -> particle id of the SimState
-        self.x0 = np.zeros((N, 3))
-        self.evt = np.zeros(N)
-        self.ev = np.zeros((N, 4), dtype=np.int64)
+        # second 64-byte record: sphere centre x0 (3), event time, event (kind, partner,
+        # partner's counter, bond slot) as int64 bits of the same memory
+        self.Q = np.zeros((N, 8))
         self.heap = np.zeros(N, dtype=np.int64)
         self.hkey = np.zeros(N)
         self.hidx = np.zeros(N, dtype=np.int64)
@@ -297,17 +298,14 @@ class Simulation:
         per_cell = N / nc  # capacities start near the need and grow on overflow
         ccap = int(min(N, max(4, math.ceil(per_cell + 3 * math.sqrt(per_cell) + 2))))
         self.cn = np.zeros(nc, dtype=np.int64)
-        self.cid = np.zeros((nc, ccap), dtype=np.int64)
-        self.cx = np.zeros((nc, ccap, 3))
+        self.CX = np.zeros((nc, ccap, 4))  # per cell entry: x0 (3) and id (int64 bits)
         self.cl = np.zeros((N, 2), dtype=np.int64)
         expect = n_density * unit_ball_volume(D) * width**D
         cap = int(min(N - 1, max(8, math.ceil(expect + 4.0 * math.sqrt(expect) + 4))))
-        self.nl = np.zeros((N, cap), dtype=np.int32)
-        self.nn = np.zeros(N, dtype=np.int32)
+        self.NL = np.zeros((N, cap + 1), dtype=np.int32)  # column 0: count
         self.buf = np.zeros(cap, dtype=np.int64)
         maxb = min(N - 1, kissing_bound(D, rcrit)) if self.wet else 1
-        self.nb = np.zeros(N, dtype=np.int32)
-        self.bp = np.zeros((N, maxb), dtype=np.int32)
+        self.BP = np.zeros((N, maxb + 1), dtype=np.int32)  # column 0: bridge count
         self.bs = np.zeros((N, maxb), dtype=np.int32)
         self.bf = np.zeros((N, maxb), dtype=np.int8)
         self._load_bonds(state)
@@ -367,10 +365,50 @@ class Simulation:
                 self.bp[a, k], self.bs[a, k], self.bf[a, k] = b, s, int(p)
                 self.nb[a] = k + 1
 
+    # views the kernels see: the records are packed so one event touches few cache lines
+    @property
+    def x0(self):
+        return self.Q[:, 0:3]
+
+    @property
+    def evt(self):
+        return self.Q[:, 3]
+
+    @property
+    def ev(self):
+        return self.Q.view(np.int64)[:, 4:8]
+
+    @property
+    def nn(self):
+        return self.NL[:, 0]
+
+    @property
+    def nl(self):
+        return self.NL[:, 1:]
+
+    @property
+    def nb(self):
+        return self.BP[:, 0]
+
+    @property
+    def bp(self):
+        return self.BP[:, 1:]
+
+    @property
+    def cx(self):
+        return self.CX
+
+    @property
+    def cid(self):
+        return self.CX.view(np.int64)[:, :, 3]
+
     def _grow_bonds(self, need=None):
         old = self.bp.shape[1]
         new = max(need or 0, 2 * old)
-        for name in ("bp", "bs", "bf"):
+        b = np.zeros((self.n, new + 1), dtype=self.BP.dtype)
+        b[:, :old + 1] = self.BP
+        self.BP = b
+        for name in ("bs", "bf"):
             a = getattr(self, name)
             b = np.zeros((self.n, new), dtype=a.dtype)
             b[:, :old] = a
@@ -379,19 +417,17 @@ class Simulation:
     def _grow_nl(self):
         old = self.nl.shape[1]
         new = min(self.n - 1, 2 * old) if old < self.n - 1 else old + 1
-        b = np.zeros((self.n, new), dtype=self.nl.dtype)
-        b[:, :old] = self.nl
-        self.nl = b
+        b = np.zeros((self.n, new + 1), dtype=self.NL.dtype)
+        b[:, :old + 1] = self.NL
+        self.NL = b
         self.buf = np.zeros(new, dtype=np.int64)
 
     def _grow_cells(self):
-        nc, old = self.cid.shape
+        nc, old, _ = self.CX.shape
         new = min(self.n, 2 * old)
-        cid = np.zeros((nc, new), dtype=np.int64)
-        cid[:, :old] = self.cid
-        cx = np.zeros((nc, new, 3))
-        cx[:, :old] = self.cx
-        self.cid, self.cx = cid, cx
+        cx = np.zeros((nc, new, 4))
+        cx[:, :old] = self.CX
+        self.CX = cx
 
     def _spatial_order(self):
         """Sort the internal slots along a Morton curve (memory locality of neighbours).
@@ -415,13 +451,12 @@ class Simulation:
         self.P = self.P[order]
         self.obs = self.obs[order]
         self.ids = self.ids[order]
-        self.nb = self.nb[order]
+        self.BP = self.BP[order]
         self.bs = self.bs[order]
         self.bf = self.bf[order]
-        bp = self.bp[order]
-        mask = np.arange(bp.shape[1])[None, :] < self.nb[:, None]
+        bp = self.BP[:, 1:]
+        mask = np.arange(bp.shape[1])[None, :] < self.BP[:, :1]
         bp[mask] = inv[bp[mask]]
-        self.bp = bp
 
     def _build(self):
         self._spatial_order()
@@ -471,9 +506,9 @@ class Simulation:
             pick = np.sort(self.rng.choice(self.n, size=m, replace=False))
             slots = np.argsort(self.ids)[pick]  # particle ids -> internal slots
             self.P[slots, 3:3 + D] = self.rng.normal(0.0, math.sqrt(self.T0), size=(m, D))
-            self.P[:, 3:3 + D] -= self.P[:, 3:3 + D].mean(axis=0)
-            self.acc[K.A_DISS] -= self.kinetic_energy() - e0
-            e0 = self.kinetic_energy()
+        # remove the mean velocity: the rescaling below would otherwise amplify the
+        # round-off momentum of a strongly dissipating gas chunk after chunk
+        self.P[:, 3:3 + D] -= self.P[:, 3:3 + D].mean(axis=0)
         T = self._temperature_now()
         if T > 0:
             f = math.sqrt(self.T0 / T)
@@ -531,8 +566,8 @@ class Simulation:
                 limit = min(target, boundary)
                 t_stop = t_end - self.tbase
                 st = K.run_events(self.P, self.x0, self.evt, self.ev, self.heap, self.hkey,
-                                  self.hidx, self.nl, self.nn, self.cn, self.cid, self.cx, self.cl,
-                                  self.ncell, self.nb, self.bp, self.bs,
+                                  self.hidx, self.nl, self.nn, self.cn, self.cid, self.cx,
+                                  self.cl, self.ncell, self.nb, self.bp, self.bs,
                                   self.bf, self.fp, self.R, self.dE, self.wet, self.obs,
                                   self.cnt, self.acc, self.clock, limit, t_stop, 2_000_000,
                                   self.logi, self.logf, self.log_events, self.buf)
