@@ -7,6 +7,8 @@ Usage::
     python benchmarks/bench_edmd.py wet --n 32000 --phi 0.25      # eps = 0.1, r_crit = 1.07
     python benchmarks/bench_edmd.py memory --n 1000000 --phi 0.25
     python benchmarks/bench_edmd.py compile                       # cold numba compile time
+    python benchmarks/bench_edmd.py bonds     # paper's bond-number figure: P(k), P(2)/P(1)
+    python benchmarks/bench_edmd.py bound     # bound fraction of new bridges vs theory
 
 Every line printed is one JSON record with N, phi, the machine load (``uptime``) and the
 result.  One core: run with NUMBA_NUM_THREADS=1 (the kernels are serial anyway).
@@ -125,9 +127,52 @@ def bench_compile():
     print(json.dumps({"bench": "compile", **out, "load": _load(), "machine": _machine()}))
 
 
+def bench_bonds(n, seed, ratios=(10.0, 5.0, 2.0, 1.0), rcrit=1.07):
+    """3-D, n sigma^3 = 0.074, thermostatted square-well gas: time-averaged P(k)."""
+    import numpy as np
+
+    from wetgas.sim import observables as ob
+    from wetgas.sim.engine import Simulation
+    from wetgas.sim.initial import random_state
+
+    phi = ob.packing_fraction(3, 0.074)
+    for t_over_e in ratios:
+        st = random_state(3, n, phi, temperature=1.0, seed=seed, rcrit=rcrit)
+        sim = Simulation(st, model="minimal", eloss=1.0 / t_over_e, rcrit=rcrit,
+                         thermostat=True, temperature=1.0, chunk=n)
+        sim.run(collisions=50 * n)
+        hist, clusters = [], []
+        for _ in range(100):
+            sim.run(collisions=n)
+            hist.append(ob.bond_histogram(sim.bond_numbers(), kmax=13))
+            clusters.append(ob.cluster_sizes(sim.state().bonds, n).max())
+        p = np.mean(hist, axis=0)
+        err = np.std(hist, axis=0) / np.sqrt(len(hist))
+        print(json.dumps({"bench": "bonds", "n": n, "n_sigma3": 0.074, "rcrit": rcrit,
+                          "T_over_Eloss": t_over_e, "P_k": p[:6].round(6).tolist(),
+                          "P_k_err": err[:6].round(6).tolist(),
+                          "P2_over_P1": float(p[2] / p[1]) if p[1] else None,
+                          "largest_cluster_mean": float(np.mean(clusters)),
+                          "load": _load()}), flush=True)
+
+
+def bench_bound(seed):
+    """Bound fraction of new bridges (thermostatted, dilute) against the two measures."""
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[1] / "tests" / "validation" / "test_edmd_wet.py"
+    spec = importlib.util.spec_from_file_location("test_edmd_wet", path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    for eps in (0.1, 0.3, 1.0, 3.0):
+        r = mod.check_bound_fraction(eps, collisions=150_000, seed=seed)
+        print(json.dumps({"bench": "bound", "rcrit": 1.05, "phi": 0.005, **r}), flush=True)
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("what", choices=("dry", "wet", "memory", "compile"))
+    ap.add_argument("what", choices=("dry", "wet", "memory", "compile", "bonds", "bound"))
     ap.add_argument("--n", type=int, default=32000)
     ap.add_argument("--phi", type=float, default=0.25)
     ap.add_argument("--dim", type=int, default=3)
@@ -141,6 +186,10 @@ def main(argv=None):
         bench_run(a.what, a.n, a.phi, a.collisions, a.delta, a.seed, a.dim, a.warmup, a.repeat)
     elif a.what == "memory":
         bench_memory(a.n, a.phi, a.seed, a.dim)
+    elif a.what == "bonds":
+        bench_bonds(min(a.n, 4000), a.seed)
+    elif a.what == "bound":
+        bench_bound(a.seed)
     else:
         bench_compile()
 

@@ -38,7 +38,7 @@ def first_arrivals(log, eps, rc, sync_times, bond_numbers):
             pred, clean, iso, t0 = pending.pop(key)
             for p in key:
                 by_particle[p].discard(key)
-            kicked = np.any((sync_times > t0) & (sync_times < tt[k]))
+            kicked = np.any((sync_times >= t0) & (sync_times < tt[k]))
             out.append((pred, kind == "reflection", clean and not kicked, iso))
         for p in (i, j):  # any other event of either grain perturbs a pending passage
             for other in by_particle.get(p, ()):
@@ -63,8 +63,10 @@ def first_arrivals(log, eps, rc, sync_times, bond_numbers):
 
 def thermostatted_gas(eps, rc=1.05, phi=0.005, n=1000, collisions=40_000, seed=3):
     s = random_state(3, n, phi, temperature=1.0, seed=seed, rcrit=rc)
-    sim = Simulation(s, model="minimal", eloss=eps, rcrit=rc, thermostat=True,
-                     temperature=1.0, chunk=1000, log_events=True)
+    # Andersen-like thermostat: keeps the velocity distribution itself Maxwellian (a
+    # rescaling thermostat would keep the slow-particle excess that bridges build up)
+    sim = Simulation(s, model="minimal", eloss=eps, rcrit=rc, thermostat="andersen",
+                     andersen_fraction=0.1, temperature=1.0, chunk=100, log_events=True)
     sim.run(collisions=10_000)
     sim.event_log()
     sim.mark()
@@ -81,11 +83,11 @@ def check_bound_fraction(eps, rc=1.05, **kw):
     # 1. the engine's outcome IS the two-body rule for every unperturbed first passage
     assert clean.sum() > 100
     assert np.array_equal(pred[clean], bound[clean])
-    # 2. isolated captures of the thermostatted gas are flux-weighted Maxwell collisions
-    p_log = pred[iso].mean()
-    err = math.sqrt(p_log * (1 - p_log) / iso.sum())
+    # 2. the captures of the thermostatted gas are flux-weighted Maxwell collisions
+    p_log = pred.mean()
+    err = math.sqrt(p_log * (1 - p_log) / len(pred))
     flux = ob.bound_fraction(eps, rc, 3, "flux")
-    assert p_log == pytest.approx(flux, abs=4 * err + 1e-3)
+    assert p_log == pytest.approx(flux, abs=4 * err)
     # 3. the raw fraction of all new bridges differs from it only through many-body
     #    perturbations of the first passage (third-body hits, bridges on bridged grains)
     s = sim.summary()
@@ -93,7 +95,8 @@ def check_bound_fraction(eps, rc=1.05, **kw):
     e_all = math.sqrt(p_all * (1 - p_all) / len(fa))
     assert abs(p_all - flux) <= 4 * e_all + (~clean).mean()
     return {"eps": eps, "measured_all": p_all, "measured_all_err": e_all,
-            "isolated_two_body": p_log, "isolated_err": err, "flux": flux,
+            "two_body_of_logged_collisions": p_log, "two_body_err": err, "flux": flux,
+            "isolated_fraction": float(iso.mean()),
             "maxwell": ob.bound_fraction(eps, rc, 3, "maxwell"),
             "perturbed_fraction": float((~clean).mean())}
 
