@@ -739,3 +739,24 @@ def sync_all(t, P, fp, obs):
     for i in range(P.shape[0]):
         _advance(i, t, P, fp)
         _path(i, t, P, obs)
+
+
+@jit
+def scale_velocities(f, t, P, fp, obs, evt, hkey):
+    """Multiply every velocity by f at time t, keeping the event queue valid.
+
+    Positions are brought to t first; a trajectory with velocity f v reaches any event
+    surface after (t_e - t) / f, so every pending time maps to t + (t_e - t) / f, which
+    is monotone and keeps the heap order.
+    """
+    for i in range(P.shape[0]):
+        _advance(i, t, P, fp)
+        _path(i, t, P, obs)
+        P[i, 3] *= f
+        P[i, 4] *= f
+        P[i, 5] *= f
+    g = 1.0 / f
+    for i in range(evt.shape[0]):
+        evt[i] = t + (evt[i] - t) * g
+    for k in range(hkey.shape[0]):
+        hkey[k] = t + (hkey[k] - t) * g

@@ -32,19 +32,24 @@ the bridge potential of a pair in staircase region s equal to the sum of the ste
 crossed outward (0 for the square well) and ``dissipated`` the energy lost in ruptures
 (E_loss each) and inelastic cores, minus what the thermostat put in.
 
-Thermostats act only at synchronisation points (every ``chunk`` collisions); between
-them the dynamics is the true NVE dynamics, and the energy they put in is subtracted
-from ``dissipated`` so the ledger still closes.
+Thermostats act at fixed collision counts; between their kicks the dynamics is the
+true NVE dynamics, and the energy they put in is subtracted from ``dissipated`` so the
+ledger still closes.
 
 ``thermostat=True`` or ``'rescale'``
-    All velocities are multiplied by one common factor so that T equals the target
-    ``temperature`` exactly (after removing the round-off mean velocity, so momentum
-    stays zero to round-off even in a strongly dissipating gas); the *shape* of the velocity
-    distribution is not touched, so a wet gas's departure from Maxwell survives (its
-    rupture losses deplete slow relative motion unevenly).
+    Every ``thermostat_every`` collisions (default N) all velocities are multiplied by
+    one common factor so that T equals the target ``temperature`` exactly.  Between
+    synchronisation points this costs O(N) and no re-prediction: scaling every velocity
+    by f maps the pending event times t_e to t + (t_e - t) / f, which keeps the queue
+    order.  At synchronisation points the kick comes before the rebuild and also
+    removes the round-off mean velocity (momentum stays zero to round-off even in a
+    strongly dissipating gas).  The *shape* of the velocity distribution is not
+    touched, so a wet gas's departure from Maxwell survives (bridges hold on to slow
+    grains, ruptures deplete slow relative motion unevenly).
 ``thermostat='andersen'``
-    Andersen-like: a random fraction ``andersen_fraction`` of the particles (drawn with
-    the run's generator, so restarts stay bitwise) get fresh Maxwell velocities at T0;
+    At every synchronisation point (``chunk`` collisions, default N) a random
+    fraction ``andersen_fraction`` of the particles (drawn with the run's generator,
+    so restarts stay bitwise) get fresh Maxwell velocities at T0;
     then the mean velocity is removed and all velocities are rescaled to T0 exactly.
     This drives the distribution itself back to Maxwell (what a comparison with
     Maxwell-ensemble theory needs) at the price of random kicks that also perturb
@@ -173,6 +178,8 @@ class Simulation:
         Hold T at ``temperature`` at every synchronisation point (module docstring).
     andersen_fraction : float
         Fraction of particles re-drawn per synchronisation point (``'andersen'`` only).
+    thermostat_every : int, optional
+        Collisions between rescaling kicks (``'rescale'`` only; default N).
     temperature : float, optional
         Thermostat target T0 (default: the initial temperature).
     seed : int, optional
@@ -190,7 +197,8 @@ class Simulation:
                  steps: int = 1, restitution: float = 1.0, thermostat=False,
                  temperature: float | None = None, seed: int | None = None,
                  delta: float | None = None, chunk: int | None = None,
-                 log_events: bool = False, andersen_fraction: float = 0.1):
+                 log_events: bool = False, andersen_fraction: float = 0.1,
+                 thermostat_every: int | None = None):
         if not isinstance(state, SimState):
             raise ParameterError("state", type(state).__name__, "a SimState")
         D, N = state.dim, state.n
@@ -240,7 +248,7 @@ class Simulation:
         check_range("delta", delta, 0.0, lo_open=True)
         delta = float(min(delta, dmax))
         if chunk is None:
-            chunk = N if thermostat else max(10 * N, 10000)
+            chunk = N if thermostat == "andersen" else max(10 * N, 10000)
         if isinstance(chunk, bool) or int(chunk) != chunk or chunk < 1:
             raise ParameterError("chunk", chunk, "an integer >= 1 (collisions)")
         self.chunk = int(chunk)
@@ -253,6 +261,12 @@ class Simulation:
         self.thermostat = thermostat or False
         check_range("andersen_fraction", andersen_fraction, 0.0, 1.0, lo_open=True)
         self.andersen_fraction = float(andersen_fraction)
+        if thermostat_every is None:
+            thermostat_every = N
+        if (isinstance(thermostat_every, bool) or int(thermostat_every) != thermostat_every
+                or thermostat_every < 1):
+            raise ParameterError("thermostat_every", thermostat_every, "an integer >= 1")
+        self.thermostat_every = int(thermostat_every)
         T_init = state.temperature()
         if temperature is None:
             temperature = state.params.get("temperature", T_init) if thermostat else T_init
@@ -265,6 +279,7 @@ class Simulation:
             "steps": int(steps), "restitution": float(restitution),
             "temperature": self.T0, "thermostat": self.thermostat,
             "andersen_fraction": self.andersen_fraction,
+            "thermostat_every": self.thermostat_every,
             "seed": seed if seed is not None else self.params.get("seed"),
             "delta": delta, "chunk": self.chunk, "dim": D, "n": N,
         })
@@ -341,7 +356,7 @@ class Simulation:
         p = state.params
         kw = {k: p[k] for k in ("eloss", "rcrit", "steps", "restitution", "thermostat",
                                 "temperature", "seed", "delta", "chunk",
-                                "andersen_fraction") if k in p}
+                                "andersen_fraction", "thermostat_every") if k in p}
         if "model" in p and not str(p["model"]).startswith("bridge:"):
             kw["model"] = p["model"]
         kw.update(overrides)
@@ -515,6 +530,15 @@ class Simulation:
             self.P[:, 3:3 + D] *= f
             self.acc[K.A_DISS] -= self.kinetic_energy() - e0
 
+    def _fast_kick(self, t_rel: float):
+        """Rescale to T0 between synchronisation points: no re-prediction needed."""
+        T = self._temperature_now()
+        if T > 0:
+            e0 = self.kinetic_energy()
+            K.scale_velocities(math.sqrt(self.T0 / T), t_rel, self.P, self.fp, self.obs,
+                               self.evt, self.hkey)
+            self.acc[K.A_DISS] -= self.kinetic_energy() - e0
+
     # -- running -------------------------------------------------------------------------
     def run(self, collisions: int | None = None, time: float | None = None, progress=None,
             chunk: int | None = None, max_wall: float | None = None,
@@ -564,6 +588,11 @@ class Simulation:
             while reason is None:
                 boundary = (self.cnt[K.C_COLL] // self.chunk + 1) * self.chunk
                 limit = min(target, boundary)
+                kick = None
+                if self.thermostat == "rescale":
+                    every = self.thermostat_every
+                    kick = (self.cnt[K.C_COLL] // every + 1) * every
+                    limit = min(limit, kick)
                 t_stop = t_end - self.tbase
                 st = K.run_events(self.P, self.x0, self.evt, self.ev, self.heap, self.hkey,
                                   self.hidx, self.nl, self.nn, self.cn, self.cid, self.cx,
@@ -591,9 +620,14 @@ class Simulation:
                 elif st == K.ST_NO_EVENT:
                     self._sync(float(self.clock[0]))
                     reason = "no_events"
-                else:  # ST_COLLISIONS: a boundary, the target, or both
-                    self._sync(float(self.clock[0]))
+                else:  # ST_COLLISIONS: a kick, a boundary, the target, or several
                     at_boundary = self.cnt[K.C_COLL] == boundary
+                    if self.cnt[K.C_COLL] == kick and not at_boundary:
+                        self._fast_kick(float(self.clock[0]))
+                        if self.cnt[K.C_COLL] < target:
+                            continue
+                        kick = None
+                    self._sync(float(self.clock[0]))
                     if at_boundary and self.thermostat:
                         self._thermostat_kick()
                     if self.cnt[K.C_COLL] >= target:
