@@ -40,6 +40,28 @@ def kse_table(dim: int, model: str, measure: str, eps, r_crits) -> str:
     return "\n".join(lines) + "\n"
 
 
+def simulation_figures(out: Path, *, quick: bool, progress=None) -> list[Path]:
+    """Run the simulation experiments, store their data (JSON) and draw their figures."""
+    from wetgas.figures import simulation as fsim
+    from wetgas.figures.base import save
+    from wetgas.sim import experiments
+
+    if quick:
+        bond = experiments.bond_numbers(progress=progress)
+        cool = experiments.free_cooling(progress=progress)
+    else:
+        bond = experiments.bond_numbers(t_over_e=(20.0, 10.0, 5.0, 2.0), n=8000,
+                                        warmup=400_000, samples=80, every=20_000,
+                                        blocks=8, progress=progress)
+        cool = experiments.free_cooling(n=4000, seeds=tuple(range(5, 13)), points=20,
+                                        progress=progress)
+    written = [write_text(out / "data" / "bond_numbers.json", dumps(bond) + "\n"),
+               write_text(out / "data" / "free_cooling.json", dumps(cool) + "\n")]
+    written += save(fsim.bond_numbers(bond), out / "figures", "fig_bond_numbers")
+    written += save(fsim.free_cooling(cool), out / "figures", "fig_free_cooling")
+    return written
+
+
 def reproduce(out, *, quick: bool = True, progress=None) -> list[Path]:
     """Run the main job into ``out``; return the files written."""
     from wetgas.figures import render
@@ -67,6 +89,8 @@ def reproduce(out, *, quick: bool = True, progress=None) -> list[Path]:
                 name = f"kse_D{dim}_{model}_{measure}.csv"
                 written.append(write_text(out / "tables" / name,
                                           kse_table(dim, model, measure, eps, r_crits)))
+
+    written += simulation_figures(out, quick=quick, progress=say)
 
     manifest = {"wetgas": wetgas.__version__, "quick": quick,
                 "wall_s": round(time.perf_counter() - t0, 2),
