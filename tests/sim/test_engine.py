@@ -212,3 +212,21 @@ def test_capacities_grow_without_changing_the_run():
     b.run(collisions=5000)
     assert b.nl.shape[1] > 2 and b.bp.shape[1] > 1 and b.cx.shape[1] > 1
     assert a.state().equal(b.state())
+
+
+def test_run_simulation_summary_and_output(tmp_path):
+    from wetgas.sim.engine import run_simulation
+
+    kw = {"dim": 3, "n": 120, "phi": 0.1, "model": "minimal", "eloss": 0.2, "rcrit": 1.1,
+          "temperature": 1.5, "warmup_collisions": 500, "collisions": 2000, "seed": 4}
+    a = run_simulation(**kw, out=tmp_path)
+    b = run_simulation(**kw)
+    assert tuple(a) == SUMMARY_KEYS and a["collisions"] == 2000  # warm-up excluded
+    assert {k: v for k, v in a.items() if "wall" not in k and "per_s" not in k} == \
+        {k: v for k, v in b.items() if "wall" not in k and "per_s" not in k}
+    assert (tmp_path / "summary.json").exists()
+    st = SimState.from_arrays(dict(np.load(tmp_path / "final_state.npz")))
+    assert st.n == 120 and st.counter("collisions") == 2500
+    assert sum(a["bond_histogram"]) == pytest.approx(1.0)
+    t = run_simulation(**{**kw, "collisions": None}, time=1.0)
+    assert t["collisions"] > 0

@@ -850,13 +850,15 @@ def run_simulation(dim: int = 3, n: int = 1000, phi: float = 0.05, model: str = 
                    steps: int = 8, eloss: float = 0.0, rcrit: float = 1.0,
                    temperature: float = 1.0, restitution: float = 1.0,
                    thermostat: bool = False, warmup_collisions: int = 0,
-                   collisions: int = 10000, seed: int = 0, out=None, progress=None,
-                   state: SimState | None = None, **extra) -> dict:
+                   collisions: int | None = 10000, seed: int = 0, out=None, progress=None,
+                   state: SimState | None = None, time: float | None = None,
+                   **extra) -> dict:
     """Build a random initial state, run warm-up and measurement, return the summary.
 
     This is what ``wetgas simulate --dim D --n N --phi PHI ... --json`` calls; the
     summary (keys :data:`SUMMARY_KEYS`) covers only the measured part after the
-    ``warmup_collisions``.  ``out`` (a directory) receives ``summary.json`` and
+    ``warmup_collisions``; it runs ``collisions`` collisions, or for ``time`` if that is
+    given instead.  ``out`` (a directory) receives ``summary.json`` and
     ``final_state.npz`` (the :meth:`SimState.as_arrays` dict) if given; richer output
     (H5MD, checkpoints) belongs to :mod:`wetgas.io`.  Extra keyword arguments go to
     :class:`Simulation` (``delta``, ``chunk``).
@@ -877,7 +879,10 @@ def run_simulation(dim: int = 3, n: int = 1000, phi: float = 0.05, model: str = 
     if warmup_collisions:
         sim.run(collisions=warmup_collisions, progress=progress)
     sim.mark()
-    sim.run(collisions=collisions, progress=progress)
+    if time is not None:
+        sim.run(time=time, progress=progress)
+    else:
+        sim.run(collisions=collisions, progress=progress)
     summary = sim.summary()
     if out is not None:
         outdir = Path(out)
