@@ -205,7 +205,7 @@ def test_capacities_grow_without_changing_the_run():
     b.buf = b.buf[:2].copy()
     b.BP = b.BP[:, :2].copy()
     b.bs, b.bf = (x[:, :1].copy() for x in (b.bs, b.bf))
-    b.CX = b.CX[:, :1].copy()
+    b.CX = b.CX[:, :2].copy()
     a._build()
     b._build()
     a.run(collisions=5000)

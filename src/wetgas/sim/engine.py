@@ -312,8 +312,9 @@ class Simulation:
         nc = int(np.prod(ncell))
         per_cell = N / nc  # capacities start near the need and grow on overflow
         ccap = int(min(N, max(4, math.ceil(per_cell + 3 * math.sqrt(per_cell) + 2))))
-        self.cn = np.zeros(nc, dtype=np.int64)
-        self.CX = np.zeros((nc, ccap, 4))  # per cell entry: x0 (3) and id (int64 bits)
+        # per cell: slot 0 holds the count (int64 bits), slots 1.. the entries, each the
+        # sphere centre (3) and the id (int64 bits): one contiguous block per cell
+        self.CX = np.zeros((nc, ccap + 1, 4))
         self.cl = np.zeros((N, 2), dtype=np.int64)
         expect = n_density * unit_ball_volume(D) * width**D
         cap = int(min(N - 1, max(8, math.ceil(expect + 4.0 * math.sqrt(expect) + 4))))
@@ -410,12 +411,16 @@ class Simulation:
         return self.BP[:, 1:]
 
     @property
+    def cn(self):
+        return self.CX.view(np.int64)[:, 0, 0]
+
+    @property
     def cx(self):
-        return self.CX
+        return self.CX[:, 1:, :]
 
     @property
     def cid(self):
-        return self.CX.view(np.int64)[:, :, 3]
+        return self.CX.view(np.int64)[:, 1:, 3]
 
     def _grow_bonds(self, need=None):
         old = self.bp.shape[1]
@@ -439,9 +444,10 @@ class Simulation:
 
     def _grow_cells(self):
         nc, old, _ = self.CX.shape
+        old -= 1
         new = min(self.n, 2 * old)
-        cx = np.zeros((nc, new, 4))
-        cx[:, :old] = self.CX
+        cx = np.zeros((nc, new + 1, 4))
+        cx[:, :old + 1] = self.CX
         self.CX = cx
 
     def _spatial_order(self):
