@@ -230,3 +230,43 @@ def test_run_simulation_summary_and_output(tmp_path):
     assert sum(a["bond_histogram"]) == pytest.approx(1.0)
     t = run_simulation(**{**kw, "collisions": None}, time=1.0)
     assert t["collisions"] > 0
+
+
+def test_streamed_free_flight_moments():
+    s = random_state(2, 400, 0.05, seed=6)
+    sim = Simulation(s)
+    sim.run(collisions=20000)
+    sim.mark()
+    t0 = sim.time
+    sim.run(collisions=60000)
+    ff = sim.free_flight()
+    nu = 2 * 60000 / (400 * (sim.time - t0))
+    # per-particle free times average to 1/nu; paths to <|v|>/nu (time averages)
+    assert ff["mean_free_time"] == pytest.approx(1 / nu, rel=0.02)
+    speed = np.sqrt(np.pi / 2)  # <|v|> of the 2-D Maxwell distribution at T = 1
+    assert ff["mean_free_path"] == pytest.approx(speed / nu, rel=0.03)
+    assert ff["n_free"] >= 2 * 60000 - 2 * 400
+    # the pair quantities: common free time <= either free time, x_i = |g| t_free > 0
+    assert 0 < ff["mean_pair_free_time"] < ff["mean_free_time"]
+    assert ff["mean_xi"] > 0 and ff["mean_xi_sq"] > ff["mean_xi"] ** 2
+
+
+def test_keyboard_interrupt_stops_cleanly_and_progress_is_reported():
+    s = random_state(3, 100, 0.1, seed=2, rcrit=1.1)
+    sim = Simulation(s, model="minimal", eloss=0.2, rcrit=1.1, chunk=300)
+    e0 = sim.ledger()
+    seen = []
+
+    def progress(info):
+        seen.append(info["collisions"])
+        if len(seen) == 3:
+            raise KeyboardInterrupt
+
+    assert sim.run(collisions=10_000, progress=progress) == "interrupted"
+    assert seen == [300, 600, 900] and sim.counters()["collisions"] == 900
+    assert sim.ledger() == pytest.approx(e0, rel=1e-12)
+    assert sim.summary()["max_overlap"] < 1e-9
+    assert sim.run(collisions=100) == "collisions"  # and it can go on
+    with pytest.raises(KeyboardInterrupt):
+        sim.run(collisions=10_000, progress=lambda i: (_ for _ in ()).throw(KeyboardInterrupt),
+                on_interrupt="raise")

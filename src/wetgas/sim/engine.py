@@ -656,7 +656,7 @@ class Simulation:
                 raise
         finally:
             self.wall += _time.perf_counter() - w0
-        if progress is not None and reason != "callback":
+        if progress is not None and reason not in ("callback", "interrupted"):
             progress(self._info(target, t_end, w0))
         return reason
 
