@@ -270,3 +270,18 @@ def test_keyboard_interrupt_stops_cleanly_and_progress_is_reported():
     with pytest.raises(KeyboardInterrupt):
         sim.run(collisions=10_000, progress=lambda i: (_ for _ in ()).throw(KeyboardInterrupt),
                 on_interrupt="raise")
+
+
+def test_absolute_time_does_not_touch_precision():
+    # kernel times are re-based at every synchronisation point: a run at t = 1e12 is
+    # bitwise the run at t = 0
+    s = random_state(3, 100, 0.2, seed=3, rcrit=1.1)
+    late = s.copy()
+    late.time = 1e12
+    a = Simulation(s, model="minimal", eloss=0.3, rcrit=1.1)
+    b = Simulation(late, model="minimal", eloss=0.3, rcrit=1.1)
+    a.run(collisions=3000)
+    b.run(collisions=3000)
+    sa, sb = a.state(), b.state()
+    assert sa.pos.tobytes() == sb.pos.tobytes() and sa.vel.tobytes() == sb.vel.tobytes()
+    assert sb.time - 1e12 == pytest.approx(sa.time, rel=1e-3)
