@@ -809,7 +809,15 @@ class Simulation:
         self._mark_scale = max(self.kinetic_energy(), 1e-300)
 
     def summary(self) -> dict:
-        """The measured part since :meth:`mark`, with exactly :data:`SUMMARY_KEYS`."""
+        """The measured part since :meth:`mark`, with exactly :data:`SUMMARY_KEYS`.
+
+        ``collisions`` counts every hard-core collision, the re-collisions of bridged
+        pairs inside their bridge included, so in a wet gas ``collision_frequency``
+        (2 collisions / (N time)) exceeds ``enskog_collision_frequency`` (the dry
+        Enskog value at the current T and density); captures count bridge formations.
+        ``energy_ledger_error`` is |ledger change| / max(kinetic energy, |ledger|) at
+        the mark.
+        """
         from wetgas.sim.observables import bond_histogram, enskog_collision_frequency
 
         c = self.cnt - self._mark_cnt
