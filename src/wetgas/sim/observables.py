@@ -19,7 +19,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy import integrate, special
 
 from wetgas.errors import ParameterError, check_dimension, check_range
 
@@ -169,28 +168,14 @@ def bound_fraction(eps, rcrit: float, dim: int, measure: str = "flux"):
     dim : int
     measure : {'flux', 'maxwell'}
     """
-    dim = check_dimension(dim)
-    check_range("eps", eps, 0.0)
-    check_range("rcrit", rcrit, 1.0)
+    from wetgas.theory.kse import bound_probability
+
     if measure not in ("flux", "maxwell"):
         raise ParameterError("measure", measure, "'flux' or 'maxwell'")
-    a = (dim + 1) / 2.0 if measure == "flux" else dim / 2.0
-    rc2 = float(rcrit) ** 2
-
-    def one(e):
-        if e == 0.0:
-            return 0.0
-        def f(b):
-            den = 1.0 - b * b / rc2
-            w = (dim - 1) * b ** (dim - 2)
-            return w if den <= 0.0 else w * special.gammainc(a, e / den)
-
-        val, _ = integrate.quad(f, 0.0, 1.0, epsabs=1e-13, epsrel=1e-11, limit=200)
-        return val
-
-    e = np.asarray(eps, dtype=float)
-    out = np.vectorize(one, otypes=[float])(e)
-    return float(out) if out.ndim == 0 else out
+    # the theory's P_bound of the square well is exactly this b-average
+    p = bound_probability(dim, eps, rcrit, model="squarewell",
+                          measure="flux" if measure == "flux" else "paper")
+    return float(p) if np.ndim(p) == 0 else np.asarray(p)
 
 
 def free_cooling_temperature(t, T0: float, nu1: float, eloss: float, dim: int,
