@@ -49,30 +49,32 @@ def force_laws(r_crit: float = 1.5):
 
 
 def effective_potential(r_crit: float = 2.0, w: float = 1.12):
-    """Fig. 2: effective potentials of the Extended model at one speed, three impact
-    parameters (critical, bound above it, scattering below), inset: the v_crit(b) plane."""
-    model = extended(r_crit)
-    bc = float(b_crit(model, w))
+    """Fig. 2: effective potentials of the Extended and the Minimal model at one speed for
+    three impact parameters (critical, bound above it, scattering below); inset: the
+    critical-velocity plane v_crit(b) of both models (the paper's r_crit = 2 sigma)."""
     r = np.linspace(1.0, r_crit + 1.0, 800)
-    g = model.depth(np.minimum(r, r_crit))
+    energy = w * w - 1.0
     with style():
-        fig, ax = plt.subplots(figsize=(3.6, 3.0))
-        energy = w * w - 1.0
-        for b, ls, label in ((bc - 0.12, (0, (1, 2)), "scatters"),
-                             (bc, "-", r"critical $b=b_{\rm crit}$"),
-                             (min(bc + 0.12, 1.0), (0, (1, 0.7)), "bound")):
-            phi = w * w * b * b / r**2 - np.where(r < r_crit, g, 0.0)
-            ax.plot(r, phi, ls=ls, label=rf"{label} ($b={b:.2f}\sigma$)")
-        ax.axhline(energy, color="0.3", lw=0.8, ls="--")
-        ax.text(1.53, energy + 0.1, r"$m v_i^2/4-E_{\rm loss}$", ha="left", fontsize=7)
-        ax.axvline(1.0, color="0.6", lw=0.6)
-        ax.set_xlabel(r"$r/\sigma$")
-        ax.set_ylabel(r"$\phi_{\rm eff}(r)/E_{\rm loss}$")
-        ax.set_ylim(-1.05, 1.3)
-        ax.legend(loc="lower right", fontsize=6.5)
-        ax.set_title(rf"Extended model, $r_{{\rm crit}}={r_crit:g}\sigma$, "
-                     rf"$v_i={w:g}v_{{\rm loss}}$")
-        ins = ax.inset_axes([0.14, 0.62, 0.30, 0.30])
+        fig, axes = plt.subplots(1, 2, figsize=(6.6, 3.0), sharey=True)
+        for ax, model, name in ((axes[0], extended(r_crit), "Extended"),
+                                (axes[1], minimal(r_crit), "Minimal")):
+            bc = float(b_crit(model, w))
+            g = model.depth(np.minimum(r, r_crit))
+            for b, ls, label in ((bc - 0.12, (0, (1, 2)), "scatters"),
+                                 (bc, "-", r"critical"),
+                                 (min(bc + 0.12, 1.0), (0, (1, 0.7)), "bound")):
+                phi = w * w * b * b / r**2 - np.where(r < r_crit, g, 0.0)
+                ax.plot(r, phi, ls=ls, label=rf"{label}, $b={b:.2f}\sigma$")
+            ax.axhline(energy, color="0.3", lw=0.8, ls="--")
+            ax.text(2.95, energy + 0.06, r"$m v_i^2/4-E_{\rm loss}$", fontsize=7, ha="right")
+            ax.axvline(1.0, color="0.6", lw=0.6)
+            ax.set_xlabel(r"$r/\sigma$")
+            ax.set_ylim(-1.05, 1.3)
+            ax.legend(loc="lower right", fontsize=6.5)
+            ax.set_title(rf"{name} model, $r_{{\rm crit}}={r_crit:g}\sigma$, "
+                         rf"$v_i={w:g}v_{{\rm loss}}$")
+        axes[0].set_ylabel(r"$\phi_{\rm eff}(r)/E_{\rm loss}$")
+        ins = axes[0].inset_axes([0.2, 0.06, 0.28, 0.26])
         bb = np.linspace(0.0, 0.999, 300)
         for mod, label in ((extended(r_crit), "Ext."), (minimal(r_crit), "Min.")):
             ins.plot(bb, v_crit(mod, bb), label=label, lw=1.0)
