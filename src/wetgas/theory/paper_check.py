@@ -248,7 +248,11 @@ def orbit_rows() -> list[dict]:
 def misc_rows() -> list[dict]:
     phi = math.pi / 6 * 0.074
     return [_row("volume fraction of n sigma^3 = 0.074", 0.039, phi, _close(0.039, phi, 5e-4),
-                 "phi = pi n sigma^3 / 6")]
+                 "phi = pi n sigma^3 / 6"),
+            _row("P(2 bridges) suppressed by > 3 orders of magnitude (bond-number figure)",
+                 "> 1e3", None, None,
+                 "a simulation claim: `wetgas reproduce` measures it (data/bond_numbers.json);"
+                 " at r_crit = 1.07 sigma, T = 10 E_loss, P(1)/P(2) = 32 (paper-notes 21)")]
 
 
 def paper_check() -> list[dict]:
