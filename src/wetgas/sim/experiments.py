@@ -22,7 +22,8 @@ def bond_numbers(t_over_e=(10.0, 5.0, 2.0), *, n: int = 2000, n_sigma3: float = 
 
     The paper's figure: 3-D, volume fraction 3.9 % (n sigma^3 = 0.074), several T/E_loss.
     The Minimal model runs as the hysteretic square well with r_crit = 1.07 sigma; the
-    Andersen-like thermostat holds T.  P(k) is the fraction of particles with k bridges,
+    rescaling thermostat holds T (every N collisions one common factor; the shape of the
+    velocity distribution is the gas's own).  P(k) is the fraction of particles with k bridges,
     sampled every ``every`` collisions after ``warmup``; the error is the standard error
     of ``blocks`` block means (consecutive samples are correlated).
 
@@ -59,7 +60,7 @@ def bond_numbers(t_over_e=(10.0, 5.0, 2.0), *, n: int = 2000, n_sigma3: float = 
             "p": np.array(p_mean).tolist(), "p_err": np.array(p_err).tolist(),
             "ratio_21": ratio, "ratio_21_err": ratio_err,
             "params": {"dim": 3, "n": n, "n_sigma3": n_sigma3, "phi": phi, "rcrit": rcrit,
-                       "model": "minimal (square well)", "thermostat": "andersen-like",
+                       "model": "minimal (square well)", "thermostat": "rescale",
                        "warmup": warmup, "samples": samples, "every": every,
                        "blocks": blocks, "seed": seed}}
 
