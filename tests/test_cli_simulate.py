@@ -10,6 +10,7 @@ import pytest
 from typer.testing import CliRunner
 
 from wetgas.cli import simulate as sim_cli
+from wetgas.cli.errors import EXIT_INTERRUPTED
 from wetgas.cli.main import app
 from wetgas.cli.simulate import ProgressLine
 from wetgas.io.h5md import read_h5md
@@ -110,7 +111,7 @@ def test_interrupted_run_resumed_from_the_command_line_is_bitwise(tmp_path, monk
     monkeypatch.setattr(sim_cli, "_run", interrupted)
     res = run(*args, "--json")
     monkeypatch.undo()
-    assert res.exit_code == sim_cli.EXIT_INTERRUPTED
+    assert res.exit_code == EXIT_INTERRUPTED
     assert "--resume" in res.stderr and "checkpoint written" in res.stderr
     assert res.stdout == ""
     res = run("--out", out, "--resume", "--json")

@@ -6,16 +6,16 @@ table otherwise.  Bad input exits with status 2 and a message naming the paramet
 
 from __future__ import annotations
 
-import functools
 import math
 import sys
 from pathlib import Path
 
 import typer
 
+from wetgas.cli.errors import handle_errors
 from wetgas.cli.output import dumps, key_values, table
 from wetgas.cli.simulate import simulate
-from wetgas.errors import ParameterError, WetgasError, check_dimension, check_range
+from wetgas.errors import ParameterError, check_dimension, check_range
 
 app = typer.Typer(add_completion=False, no_args_is_help=True,
                   help="Physics of dilute wet granular gases (Capillary Model).")
@@ -25,20 +25,6 @@ app.add_typer(theory_app, name="theory")
 app.command("simulate")(simulate)
 
 MEASURES = ("paper", "flux")
-
-
-def handle_errors(fn):
-    """Turn wetgas errors into a one-line message on stderr and exit status 2."""
-
-    @functools.wraps(fn)
-    def wrapper(*args, **kwargs):
-        try:
-            return fn(*args, **kwargs)
-        except WetgasError as exc:
-            typer.echo(f"error: {exc}", err=True)
-            raise typer.Exit(code=2) from None
-
-    return wrapper
 
 
 def _emit(result, as_json: bool, render):

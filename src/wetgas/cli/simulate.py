@@ -10,7 +10,6 @@ parameter; Ctrl-C writes a checkpoint, says how to resume and exits with status 
 
 from __future__ import annotations
 
-import functools
 import math
 import os
 import sys
@@ -20,37 +19,10 @@ from pathlib import Path
 
 import typer
 
+from wetgas.cli.errors import handle_errors
 from wetgas.cli.output import dumps, key_values
-from wetgas.errors import WetgasError
 
 __all__ = ["simulate", "ProgressLine", "build_config"]
-
-#: Exit status after Ctrl-C (128 + SIGINT), as shells report it.
-EXIT_INTERRUPTED = 130
-
-
-def _errors_to_exit(fn):
-    """WetgasError -> one line on stderr, status 2; RunInterrupted -> its message, 130.
-
-    (The same contract as ``wetgas.cli.main.handle_errors``; not imported from there
-    because ``main`` imports this module.)
-    """
-
-    @functools.wraps(fn)
-    def wrapper(*args, **kwargs):
-        from wetgas.sim.driver import RunInterrupted
-
-        try:
-            return fn(*args, **kwargs)
-        except WetgasError as exc:
-            typer.echo(f"error: {exc}", err=True)
-            raise typer.Exit(code=2) from None
-        except RunInterrupted as exc:
-            typer.echo(f"wetgas: {exc}", err=True)
-            raise typer.Exit(code=EXIT_INTERRUPTED) from None
-
-    return wrapper
-
 
 class ProgressLine:
     """A one-line progress bar with ETA, redrawn in place with carriage returns.
@@ -192,7 +164,7 @@ def build_config(config_file: Path | None, overrides: dict, output: dict):
         raise
 
 
-@_errors_to_exit
+@handle_errors
 def simulate(
     config_file: Path | None = typer.Argument(
         None, metavar="CONFIG.toml", exists=True, dir_okay=False,
