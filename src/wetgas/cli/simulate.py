@@ -14,7 +14,6 @@ import math
 import os
 import sys
 import time
-import tomllib
 from pathlib import Path
 
 import typer
@@ -130,20 +129,9 @@ def build_config(config_file: Path | None, overrides: dict, output: dict):
     ConfigError
         Naming the key (and the file, if there is one).
     """
-    from wetgas.sim.config import ConfigError, RunConfig
+    from wetgas.sim.config import ConfigError, RunConfig, read_toml
 
-    data: dict = {}
-    if config_file is not None:
-        try:
-            text = Path(config_file).read_bytes().decode("utf-8")
-        except UnicodeDecodeError:
-            raise ConfigError("toml", os.fspath(config_file), "a UTF-8 encoded TOML file") \
-                from None
-        try:
-            data = tomllib.loads(text)
-        except tomllib.TOMLDecodeError as exc:
-            raise ConfigError("toml", f"{config_file}: {exc}", "a valid TOML document") \
-                from None
+    data: dict = {} if config_file is None else read_toml(config_file)
     given = {k: v for k, v in overrides.items() if v is not None}
     if "phi" in given:
         data.pop("density", None)

@@ -548,6 +548,21 @@ def parse_config(text: str) -> RunConfig:
     return RunConfig.from_dict(data)
 
 
+def read_toml(path: str | os.PathLike) -> dict:
+    """The table of a UTF-8 TOML file; ConfigError (named ``toml``) if it is not one."""
+    with open(path, "rb") as fh:
+        raw = fh.read()
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError:
+        raise ConfigError("toml", os.fspath(path), "a UTF-8 encoded TOML file") from None
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError("toml", f"{os.fspath(path)}: {exc}", "a valid TOML document") \
+            from None
+
+
 def load_config(path: str | os.PathLike) -> RunConfig:
     """Read and validate a TOML run configuration file.
 
@@ -567,14 +582,8 @@ def load_config(path: str | os.PathLike) -> RunConfig:
     FileNotFoundError
         If the file does not exist.
     """
-    with open(path, "rb") as fh:
-        raw = fh.read()
     try:
-        text = raw.decode("utf-8")
-    except UnicodeDecodeError:
-        raise ConfigError("toml", os.fspath(path), "a UTF-8 encoded TOML file") from None
-    try:
-        return parse_config(text)
+        return RunConfig.from_dict(read_toml(path))
     except ConfigError as exc:
         exc.args = (f"{exc.args[0]} [in {os.fspath(path)}]",)
         raise
