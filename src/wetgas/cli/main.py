@@ -24,6 +24,20 @@ theory_app = typer.Typer(no_args_is_help=True,
 app.add_typer(theory_app, name="theory")
 app.command("simulate")(simulate)
 
+
+def _version(value: bool):
+    if value:
+        import wetgas
+
+        typer.echo(f"wetgas {wetgas.__version__}")
+        raise typer.Exit()
+
+
+@app.callback()
+def _root(version: bool = typer.Option(False, "--version", callback=_version, is_eager=True,
+                                       help="print the version and exit")):
+    """Physics of dilute wet granular gases (Capillary Model)."""
+
 MEASURES = ("paper", "flux")
 
 
@@ -144,7 +158,7 @@ def reproduce(
     quick: bool = typer.Option(False, "--quick", help="the fast subset (minutes on a laptop)"),
     out: Path = typer.Option(Path("out"), help="output directory"),
 ):
-    """The main job: figures, the paper check and the theory tables, into OUT."""
+    """The main job: figures, paper check, theory tables and two small simulations, into OUT."""
     from wetgas.reproduce import reproduce as run
 
     for path in run(out, quick=quick, progress=lambda m: typer.echo(m, err=True)):
