@@ -4,6 +4,7 @@ Usage::
 
     python benchmarks/bench_edmd.py dry --n 32000 --phi 0.25 --collisions 2000000
     python benchmarks/bench_edmd.py dry --n 32000 --phi 0.05 --delta 0.5 1.0 1.5
+    python benchmarks/bench_edmd.py dry --n 32000 --phi 0.05 --ahead 0 0.5 0.9
     python benchmarks/bench_edmd.py wet --n 32000 --phi 0.25      # eps = 0.1, r_crit = 1.07
     python benchmarks/bench_edmd.py memory --n 1000000 --phi 0.25
     python benchmarks/bench_edmd.py compile                       # cold numba compile time
@@ -51,11 +52,12 @@ def _state(n, phi, seed, dim=3):
     return random_state(dim, n, phi, temperature=1.0, seed=seed)
 
 
-def bench_run(kind, n, phi, collisions, deltas, seed, dim, warmup, repeat):
+def bench_run(kind, n, phi, collisions, deltas, seed, dim, warmup, repeat, aheads=(None,)):
+    from wetgas.sim import _kernels as K
     from wetgas.sim.engine import Simulation
 
     st = _state(n, phi, seed, dim)
-    for delta in deltas:
+    for delta, ahead in [(d, a) for d in deltas for a in aheads]:
         for _ in range(repeat):
             kw = {} if delta is None else {"delta": delta}
             if kind == "wet":
@@ -64,12 +66,16 @@ def bench_run(kind, n, phi, collisions, deltas, seed, dim, warmup, repeat):
                                  temperature=1.0, **kw)
             else:
                 sim = Simulation(st, model="dry", **kw)
+            if ahead is not None:  # sphere placement (kernels' SPHERE_AHEAD by default)
+                sim.fp[K.P_AHEAD] = ahead
+                sim._build()
             sim.run(collisions=warmup)
             sim.mark()
             load0 = _load()
             sim.run(collisions=collisions)
             s = sim.summary()
             rec = {"bench": kind, "dim": dim, "n": n, "phi": phi, "delta": sim.params["delta"],
+                   "ahead": float(sim.fp[K.P_AHEAD]),
                    "collisions": s["collisions"], "events": s["events"], "wall_s": s["wall_s"],
                    "collisions_per_s": s["collisions_per_s"], "events_per_s": s["events_per_s"],
                    "us_per_collision": 1e6 * s["wall_s"] / max(s["collisions"], 1),
@@ -179,11 +185,14 @@ def main(argv=None):
     ap.add_argument("--collisions", type=int, default=2_000_000)
     ap.add_argument("--warmup", type=int, default=200_000)
     ap.add_argument("--delta", type=float, nargs="*", default=[None])
+    ap.add_argument("--ahead", type=float, nargs="*", default=[None],
+                    help="sphere centre placed ahead by this fraction of delta")
     ap.add_argument("--repeat", type=int, default=1)
     ap.add_argument("--seed", type=int, default=1)
     a = ap.parse_args(argv)
     if a.what in ("dry", "wet"):
-        bench_run(a.what, a.n, a.phi, a.collisions, a.delta, a.seed, a.dim, a.warmup, a.repeat)
+        bench_run(a.what, a.n, a.phi, a.collisions, a.delta, a.seed, a.dim, a.warmup, a.repeat,
+                  a.ahead)
     elif a.what == "memory":
         bench_memory(a.n, a.phi, a.seed, a.dim)
     elif a.what == "bonds":

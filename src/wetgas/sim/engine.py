@@ -294,6 +294,7 @@ class Simulation:
         self.fp[K.P_LX:K.P_LZ + 1] = box3
         self.fp[K.P_DELTA] = delta
         self.fp[K.P_REST] = restitution
+        self.fp[K.P_AHEAD] = K.SPHERE_AHEAD
         self.P = np.zeros((N, 8))  # x y z vx vy vz t_local count (kernel record)
         self.P[:, :D] = np.mod(state.pos, state.box)
         self.P[:, :D] = np.where(self.P[:, :D] >= state.box, 0.0, self.P[:, :D])
@@ -732,7 +733,10 @@ class Simulation:
             return 0.0
         ucum = np.concatenate([[0.0], np.cumsum(self.dE)])
         mask = np.arange(self.bp.shape[1])[None, :] < self.nb[:, None]
-        return 0.5 * float(ucum[self.bs[mask]].sum())
+        # pairs per region (exact integers) times the region's energy: independent of the
+        # order of the bond slots, which is not part of the state (bitwise restarts)
+        per_region = np.bincount(self.bs[mask], minlength=len(ucum)).astype(float)
+        return 0.5 * float(per_region @ ucum)
 
     @property
     def dissipated(self) -> float:
