@@ -1,0 +1,145 @@
+"""Numba kernels of the tangent-space dynamics (arrays and scalars only; they trust input).
+
+Conventions (equal masses m = 1, so a tangent vector's momentum part is dv):
+
+* ``x (N, D)``, ``v (N, D)``: replayed positions and velocities, particle i stored at its
+  local time ``tl[i]`` (lazy streaming, as in the engine).
+* ``dq (k, N, D)``, ``dv (k, N, D)``: k tangent vectors, stored at the same local times;
+  free flight is dq += dv (t - tl).
+* A pair event of i and j at separation s with unit normal n (i -> j), relative velocity
+  u = v_j - v_i and radial speed v_r = u . n changes v_r into F(v_r); linearised
+
+      dtau  = -(dr . n) / v_r                        dr = dq_j - dq_i, du = dv_j - dv_i
+      dn    = (dr + u dtau) / s
+      dv_r  = du . n + u . dn ;      dv_r' = F'(v_r) dv_r
+      d(Du) = (dv_r' - dv_r) n + (v_r' - v_r) dn
+      dv_i -= d(Du)/2,  dv_j += d(Du)/2
+      dq_i -= Dv_i dtau, dq_j -= Dv_j dtau           Dv_j = -Dv_i = (v_r' - v_r) n / 2
+
+  F'(v_r) = v_r'/v_r for a core (F = -e v_r) and v_r/v_r' for every rule that changes
+  the radial kinetic energy by a fixed amount (F^2 = v_r^2 + c: rupture, step crossings,
+  reflection c = 0), both read off the logged velocities.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from wetgas._jit import jit
+
+# kernel event codes (the engine's LOG_* codes, see wetgas.sim._kernels)
+T_CORE, T_CAPTURE, T_STEP_IN, T_STEP_OUT, T_RUPTURE, T_REFLECT = 1, 2, 3, 4, 5, 6
+# diagnostics slots
+G_VEL, G_NORMAL, G_RADIUS = 0, 1, 2
+
+
+@jit
+def _mi(d, L):
+    """Minimum image of a coordinate difference."""
+    return d - L * np.round(d / L)
+
+
+@jit
+def advance(i, t, x, v, tl, dq, dv):
+    """Bring particle i (and its tangent components) to time t by free flight."""
+    dt = t - tl[i]
+    if dt != 0.0:
+        D = x.shape[1]
+        for d in range(D):
+            x[i, d] += v[i, d] * dt
+        for a in range(dq.shape[0]):
+            for d in range(D):
+                dq[a, i, d] += dv[a, i, d] * dt
+        tl[i] = t
+
+
+@jit
+def sync_all(t, x, v, tl, dq, dv):
+    """Bring every particle to time t."""
+    for i in range(x.shape[0]):
+        advance(i, t, x, v, tl, dq, dv)
+
+
+@jit
+def event_map(i, j, s, n, u, vr, vr2, fprime, dq, dv):
+    """Apply the linearised pair map to all k tangent vectors (see the module docstring)."""
+    D = n.shape[0]
+    jump = vr2 - vr
+    for a in range(dq.shape[0]):
+        drn = 0.0
+        for d in range(D):
+            drn += (dq[a, j, d] - dq[a, i, d]) * n[d]
+        dtau = -drn / vr
+        dvr = 0.0
+        for d in range(D):
+            dnd = (dq[a, j, d] - dq[a, i, d] + u[d] * dtau) / s
+            dvr += (dv[a, j, d] - dv[a, i, d]) * n[d] + u[d] * dnd
+        dvr2 = fprime * dvr
+        for d in range(D):
+            dnd = (dq[a, j, d] - dq[a, i, d] + u[d] * dtau) / s
+            ddu = (dvr2 - dvr) * n[d] + jump * dnd
+            dv[a, i, d] -= 0.5 * ddu
+            dv[a, j, d] += 0.5 * ddu
+            dq[a, i, d] += 0.5 * jump * n[d] * dtau
+            dq[a, j, d] -= 0.5 * jump * n[d] * dtau
+
+
+@jit
+def replay(kind, times, ii, jj, normal, vib, vjb, via, vja, radius, x, v, tl, box,
+           dq, dv, diag):
+    """Replay logged events in order, carrying positions and k tangent vectors along.
+
+    Parameters
+    ----------
+    kind, ii, jj : int64 arrays (M,)
+        Event codes ``T_*`` and the pair (i, j), normal pointing i -> j.
+    times : float array (M,)
+        Event times, on the same clock as ``tl``.
+    normal, vib, vjb, via, vja : float arrays (M, D)
+        Logged unit normal and the velocities of i and j before and after.
+    radius : float array (M,)
+        Nominal event radius in sigma (1 for cores, R_k for steps, r_crit for ruptures).
+    x, v, tl : replay state (updated in place); ``box`` (D,) the periodic box.
+    dq, dv : (k, N, D) tangent vectors (updated in place).
+    diag : float array (3,)
+        Running maxima of |v_replay - v_logged|, |n_replay - n_logged| and
+        | |r_replay| - radius | (the replay check).
+    """
+    D = x.shape[1]
+    n = np.empty(D)
+    u = np.empty(D)
+    for e in range(times.shape[0]):
+        i = ii[e]
+        j = jj[e]
+        t = times[e]
+        advance(i, t, x, v, tl, dq, dv)
+        advance(j, t, x, v, tl, dq, dv)
+        r2 = 0.0
+        for d in range(D):
+            diag[G_VEL] = max(diag[G_VEL], abs(v[i, d] - vib[e, d]),
+                              abs(v[j, d] - vjb[e, d]))
+            rd = _mi(x[j, d] - x[i, d], box[d])
+            n[d] = rd
+            r2 += rd * rd
+        s = np.sqrt(r2)
+        diag[G_RADIUS] = max(diag[G_RADIUS], abs(s - radius[e]))
+        vr = 0.0
+        vr2 = 0.0
+        for d in range(D):
+            n[d] /= s
+            diag[G_NORMAL] = max(diag[G_NORMAL], abs(n[d] - normal[e, d]))
+            n[d] = normal[e, d]
+            u[d] = vjb[e, d] - vib[e, d]
+            vr += u[d] * n[d]
+            vr2 += (vja[e, d] - via[e, d]) * n[d]
+        changed = vr2 != vr
+        if changed and vr != 0.0 and vr2 != 0.0:
+            k = kind[e]
+            if k == T_CORE or k == T_CAPTURE:
+                fprime = vr2 / vr
+            else:
+                fprime = vr / vr2
+            event_map(i, j, radius[e], n, u, vr, vr2, fprime, dq, dv)
+        for d in range(D):
+            v[i, d] = via[e, d]
+            v[j, d] = vja[e, d]
