@@ -212,7 +212,8 @@ class LyapunovResult:
         the captures only (the cores of a bridged pair belong to one bound orbit, which
         the dilute theory counts as one collision).
     h_per_encounter, h_per_encounter_error : float
-        h_KS / (N nu_enc) and its block error: the normalisation of the dilute theory.
+        h_KS / (N nu_enc) and its block error: the normalisation of the dilute theory
+        (inf where no, or some block has no, encounter).
     time : float
         Measured time (after the transient).
     collisions : int
@@ -417,14 +418,17 @@ def lyapunov_spectrum(state: SimState, model="dry", eloss: float = 0.0, rcrit: f
     bnu = 2.0 * bcoll / (N * btime)
     bhn = bh / (N * bnu)
     nue = 2.0 * float(benc.sum()) / (N * ttot)
-    with np.errstate(divide="ignore", invalid="ignore"):
+    if np.all(benc > 0):
         bhe = bh / (N * 2.0 * benc / (N * btime))
+        hee = float(bhe.std(ddof=1) / math.sqrt(blocks))
+    else:  # a block without any encounter (a gas frozen into clusters)
+        hee = math.inf
     return LyapunovResult(
         exponents=lam, errors=err, block_exponents=blam, ks_entropy=h, ks_error=herr,
         collision_frequency=nu, h_per_collision=h / (N * nu),
         h_per_collision_error=float(bhn.std(ddof=1) / math.sqrt(blocks)),
         encounter_frequency=nue, h_per_encounter=h / (N * nue) if nue > 0 else math.inf,
-        h_per_encounter_error=float(bhe.std(ddof=1) / math.sqrt(blocks)), time=ttot,
+        h_per_encounter_error=hee, time=ttot,
         collisions=coll, events=nev, temperature=(float(T_start), float(T_end)),
         replay_mismatch=tuple(float(d) for d in diag), n=N, dim=D,
         density=N / state.volume, counts=counts)
