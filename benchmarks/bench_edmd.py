@@ -72,13 +72,16 @@ def bench_run(kind, n, phi, collisions, deltas, seed, dim, warmup, repeat, ahead
             sim.run(collisions=warmup)
             sim.mark()
             load0 = _load()
+            cpu0 = time.process_time()
             sim.run(collisions=collisions)
+            cpu = time.process_time() - cpu0  # excludes time the process was descheduled
             s = sim.summary()
             rec = {"bench": kind, "dim": dim, "n": n, "phi": phi, "delta": sim.params["delta"],
                    "ahead": float(sim.fp[K.P_AHEAD]),
                    "collisions": s["collisions"], "events": s["events"], "wall_s": s["wall_s"],
                    "collisions_per_s": s["collisions_per_s"], "events_per_s": s["events_per_s"],
                    "us_per_collision": 1e6 * s["wall_s"] / max(s["collisions"], 1),
+                   "cpu_s": cpu, "collisions_per_cpu_s": s["collisions"] / max(cpu, 1e-300),
                    "counters": {k: v for k, v in sim.counters().items()},
                    "ledger_error": s["energy_ledger_error"], "load_before": load0,
                    "load_after": _load(), "machine": _machine()}

@@ -30,6 +30,10 @@ Algorithm (see :mod:`wetgas.sim.engine` for the public side and the docs):
   is the rupture) and for s >= 1 a STEP_IN event at R[s] (gains dE[s-1]).
 
 Status codes returned by :func:`run_events` are the module constants ``ST_*``.
+
+Every kernel is compiled with ``_nrt=False``: none allocates an array (scratch space is
+passed in), and without numba's runtime no helper call increfs and decrefs its array
+arguments with atomic instructions (those were 23 % of the run time, ``perf``).
 """
 
 from __future__ import annotations
@@ -67,7 +71,7 @@ SPHERE_AHEAD = 0.9
 O_TLAST, O_TVC, O_PATH = 0, 1, 2
 
 
-@jit
+@jit(_nrt=False)
 def _mi(d, L):
     """Minimum image of a coordinate difference with |d| < 1.5 L.
 
@@ -83,7 +87,7 @@ def _mi(d, L):
     return d
 
 
-@jit
+@jit(_nrt=False)
 def _wrap(x, L):
     """Wrap x into [0, L) for -L <= x < 2 L."""
     if x < 0.0:
@@ -93,7 +97,7 @@ def _wrap(x, L):
     return x
 
 
-@jit
+@jit(_nrt=False)
 def _advance(i, t, P, fp):
     """Bring particle i to time t (lazy streaming)."""
     dt = t - P[i, 6]
@@ -107,7 +111,7 @@ def _advance(i, t, P, fp):
 # -- indexed 4-ary min-heap over particles ------------------------------------------------
 # heap[k]: particle at heap slot k, hkey[k]: its event time (stored beside it so a sift
 # reads one contiguous cache line of four children), hidx[i]: slot of particle i.
-@jit
+@jit(_nrt=False)
 def _sift_up(k, t, p, heap, hkey, hidx):
     while k > 0:
         parent = (k - 1) >> 2
@@ -123,7 +127,7 @@ def _sift_up(k, t, p, heap, hkey, hidx):
     hidx[p] = k
 
 
-@jit
+@jit(_nrt=False)
 def _sift_down(k, t, p, heap, hkey, hidx, n):
     while True:
         c = 4 * k + 1
@@ -148,7 +152,7 @@ def _sift_down(k, t, p, heap, hkey, hidx, n):
     hidx[p] = k
 
 
-@jit
+@jit(_nrt=False)
 def _heap_fix(i, heap, hkey, hidx, evt):
     """Move particle i to its place after its key changed to evt[i]."""
     k = hidx[i]
@@ -159,7 +163,7 @@ def _heap_fix(i, heap, hkey, hidx, evt):
         _sift_down(k, t, i, heap, hkey, hidx, heap.shape[0])
 
 
-@jit
+@jit(_nrt=False)
 def _heapify(heap, hkey, hidx, evt):
     n = heap.shape[0]
     for k in range(n):
@@ -171,7 +175,7 @@ def _heapify(heap, hkey, hidx, evt):
 
 
 # -- event prediction --------------------------------------------------------------------
-@jit
+@jit(_nrt=False)
 def _predict(i, t, P, x0, evt, ev, nl, nn, nb, bp, bs, fp, R):
     """Earliest event of particle i (up to date at t); writes evt[i], ev[i]."""
     Lx, Ly, Lz = fp[P_LX], fp[P_LY], fp[P_LZ]
@@ -210,21 +214,16 @@ def _predict(i, t, P, x0, evt, ev, nl, nn, nb, bp, bs, fp, R):
         dx = _mi(P[j, 0] + P[j, 3] * dtj - xi, Lx)
         dy = _mi(P[j, 1] + P[j, 4] * dtj - yi, Ly)
         dz = _mi(P[j, 2] + P[j, 5] * dtj - zi, Lz)
+        # branch-free up to the (rarely taken) final test, so that the loads of the
+        # next neighbours' records are not thrown away by mispredicted branches
         b = dx * dvx + dy * dvy + dz * dvz
-        if b >= 0.0:
-            continue
         c = dx * dx + dy * dy + dz * dz - 1.0
-        if c <= 0.0:
-            s = 0.0  # overlapping and approaching means now
-        else:
-            if c > -2.0 * b * (best - t):  # s >= c / (-2 b): cannot beat the best
-                continue
-            dv2 = dvx * dvx + dvy * dvy + dvz * dvz
-            disc = b * b - dv2 * c
-            if disc < 0.0:
-                continue
-            s = c / (-b + np.sqrt(disc))
-        if t + s < best:
+        dv2 = dvx * dvx + dvy * dvy + dvz * dvz
+        disc = b * b - dv2 * c
+        s = c / (-b + np.sqrt(max(disc, 0.0)))
+        s = s if c > 0.0 else 0.0  # overlapping and approaching means now
+        hit = (b < 0.0) & (disc >= 0.0)
+        if hit & (t + s < best):
             best = t + s
             kind = EV_CORE
             partner = j
@@ -287,7 +286,7 @@ def _predict(i, t, P, x0, evt, ev, nl, nn, nb, bp, bs, fp, R):
 
 
 # -- cells and neighbour spheres ---------------------------------------------------------
-@jit
+@jit(_nrt=False)
 def _centre(i, P, fp):
     """Centre of a new neighbour sphere for particle i: ahead of it along its velocity.
 
@@ -311,7 +310,7 @@ def _centre(i, P, fp):
 
 # Cells hold contiguous copies of the sphere centres: cn[c] particles, ids cid[c, :cn[c]],
 # centres cx[c, k, :]; particle i sits in cell cl[i, 0] at slot cl[i, 1].
-@jit
+@jit(_nrt=False)
 def _cell_of(x, y, z, ncell, fp):
     cx = int(x / fp[P_LX] * ncell[0])
     cy = int(y / fp[P_LY] * ncell[1])
@@ -325,7 +324,7 @@ def _cell_of(x, y, z, ncell, fp):
     return (cz * ncell[1] + cy) * ncell[0] + cx
 
 
-@jit
+@jit(_nrt=False)
 def _cell_insert(i, c, x0, cn, cid, cx, cl):
     """Append i to cell c (the caller checked the capacity)."""
     k = cn[c]
@@ -338,7 +337,7 @@ def _cell_insert(i, c, x0, cn, cid, cx, cl):
     cn[c] = k + 1
 
 
-@jit
+@jit(_nrt=False)
 def _cell_remove(i, cn, cid, cx, cl):
     """Remove i from its cell; the cell's last entry takes its slot."""
     c, k = cl[i, 0], cl[i, 1]
@@ -353,7 +352,7 @@ def _cell_remove(i, cn, cid, cx, cl):
     cn[c] = last
 
 
-@jit
+@jit(_nrt=False)
 def _offsets(n):
     """Distinct cell offsets along one axis with n cells: (first offset, count)."""
     if n >= 3:
@@ -363,12 +362,12 @@ def _offsets(n):
     return 0, 1
 
 
-@jit
+@jit(_nrt=False)
 def _gather(i, x, y, z, c, cn, cid, cx, ncell, fp, buf):
     """Particles j != i with sphere centre within 1 + 2 delta of (x, y, z), into buf.
 
-    c is the cell of (x, y, z).  Returns the count (it may exceed buf's length: then
-    only the count is meaningful).
+    c is the cell of (x, y, z).  Returns the count (it may exceed buf's length - 1:
+    then only the count is meaningful; the last slot of buf is scratch).
     """
     Lx, Ly, Lz = fp[P_LX], fp[P_LY], fp[P_LZ]
     rn = 1.0 + 2.0 * fp[P_DELTA]
@@ -381,7 +380,7 @@ def _gather(i, x, y, z, c, cn, cid, cx, ncell, fp, buf):
     ox, mx = _offsets(nx)
     oy, my = _offsets(ny)
     oz, mz = _offsets(nz)
-    cap = buf.shape[0]
+    cap = buf.shape[0] - 1
     m = 0
     for a in range(mz):
         kz = kz0 + oz + a  # wrapped without integer division (offsets are -1, 0, +1)
@@ -407,16 +406,14 @@ def _gather(i, x, y, z, c, cn, cid, cx, ncell, fp, buf):
                     dx = _mi(cx[q, k, 0] - x, Lx)
                     dy = _mi(cx[q, k, 1] - y, Ly)
                     dz = _mi(cx[q, k, 2] - z, Lz)
-                    if dx * dx + dy * dy + dz * dz < rn2:
-                        j = cid[q, k]
-                        if j != i:
-                            if m < cap:
-                                buf[m] = j
-                            m += 1
+                    j = cid[q, k]
+                    # branch-free append: write always, advance only for a neighbour
+                    buf[m if m < cap else cap] = j
+                    m += (dx * dx + dy * dy + dz * dz < rn2) & (j != i)
     return m
 
 
-@jit
+@jit(_nrt=False)
 def _nl_remove(j, i, nl, nn):
     """Remove i from j's list (swap with the last entry)."""
     m = nn[j]
@@ -427,7 +424,7 @@ def _nl_remove(j, i, nl, nn):
             return
 
 
-@jit
+@jit(_nrt=False)
 def _nl_has(j, i, nl, nn):
     for k in range(nn[j]):
         if nl[j, k] == i:
@@ -435,7 +432,7 @@ def _nl_has(j, i, nl, nn):
     return False
 
 
-@jit
+@jit(_nrt=False)
 def _rebuild_one(i, P, x0, cn, cid, cx, cl, ncell, nl, nn, fp, buf):
     """Move i's sphere to its current position (see :func:`_centre`) and update both
     ends of its pairs.
@@ -473,7 +470,7 @@ def _rebuild_one(i, P, x0, cn, cid, cx, cl, ncell, nl, nn, fp, buf):
     return 0
 
 
-@jit
+@jit(_nrt=False)
 def build_all(P, x0, evt, ev, heap, hkey, hidx, nl, nn, cn, cid, cx, cl, ncell,
               nb, bp, bs, fp, R, buf):
     """Rebuild cells, neighbour lists, every event and the heap from synced positions.
@@ -514,7 +511,7 @@ def build_all(P, x0, evt, ev, heap, hkey, hidx, nl, nn, cn, cid, cx, cl, ncell,
 
 
 # -- bonds -------------------------------------------------------------------------------
-@jit
+@jit(_nrt=False)
 def _bond_slot(i, j, nb, bp):
     for k in range(nb[i]):
         if bp[i, k] == j:
@@ -522,7 +519,7 @@ def _bond_slot(i, j, nb, bp):
     return -1
 
 
-@jit
+@jit(_nrt=False)
 def _bond_add(i, j, nb, bp, bs, bf):
     k = nb[i]
     bp[i, k] = j
@@ -531,7 +528,7 @@ def _bond_add(i, j, nb, bp, bs, bf):
     nb[i] = k + 1
 
 
-@jit
+@jit(_nrt=False)
 def _bond_del(i, k, nb, bp, bs, bf):
     m = nb[i] - 1
     bp[i, k] = bp[i, m]
@@ -541,7 +538,7 @@ def _bond_del(i, k, nb, bp, bs, bf):
 
 
 # -- the event loop ----------------------------------------------------------------------
-@jit
+@jit(_nrt=False)
 def _impulse(i, j, nx, ny, nz, dvr, P):
     """Change the radial relative velocity (v_j - v_i) . n by dvr, equal masses."""
     h = 0.5 * dvr
@@ -553,19 +550,19 @@ def _impulse(i, j, nx, ny, nz, dvr, P):
     P[j, 5] += h * nz
 
 
-@jit
+@jit(_nrt=False)
 def _speed(i, P):
     return np.sqrt(P[i, 3] ** 2 + P[i, 4] ** 2 + P[i, 5] ** 2)
 
 
-@jit
+@jit(_nrt=False)
 def _path(i, t, P, obs):
     """Add the flight since the last velocity change to i's path (before a kick)."""
     obs[i, O_PATH] += _speed(i, P) * (t - obs[i, O_TVC])
     obs[i, O_TVC] = t
 
 
-@jit
+@jit(_nrt=False)
 def run_events(P, x0, evt, ev, heap, hkey, hidx, nl, nn, cn, cid, cx, cl, ncell,
                nb, bp, bs, bf, fp, R, dE, wet, obs, cnt, acc, clock,
                max_coll, t_stop, max_events, logi, logf, log_on, buf):
@@ -761,7 +758,7 @@ def run_events(P, x0, evt, ev, heap, hkey, hidx, nl, nn, cn, cid, cx, cl, ncell,
         _heap_fix(j, heap, hkey, hidx, evt)
 
 
-@jit
+@jit(_nrt=False)
 def sync_all(t, P, fp, obs):
     """Bring every particle to time t (positions and streamed path lengths)."""
     for i in range(P.shape[0]):
@@ -769,7 +766,7 @@ def sync_all(t, P, fp, obs):
         _path(i, t, P, obs)
 
 
-@jit
+@jit(_nrt=False)
 def scale_velocities(f, t, P, fp, obs, evt, hkey):
     """Multiply every velocity by f at time t, keeping the event queue valid.
 

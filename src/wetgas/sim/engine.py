@@ -320,7 +320,7 @@ class Simulation:
         expect = n_density * unit_ball_volume(D) * width**D
         cap = int(min(N - 1, max(8, math.ceil(expect + 4.0 * math.sqrt(expect) + 4))))
         self.NL = np.zeros((N, cap + 1), dtype=np.int32)  # column 0: count
-        self.buf = np.zeros(cap, dtype=np.int64)
+        self.buf = np.zeros(cap + 1, dtype=np.int64)  # last slot: scratch of _gather
         maxb = min(N - 1, kissing_bound(D, rcrit)) if self.wet else 1
         self.BP = np.zeros((N, maxb + 1), dtype=np.int32)  # column 0: bridge count
         self.bs = np.zeros((N, maxb), dtype=np.int32)
@@ -441,7 +441,7 @@ class Simulation:
         b = np.zeros((self.n, new + 1), dtype=self.NL.dtype)
         b[:, :old + 1] = self.NL
         self.NL = b
-        self.buf = np.zeros(new, dtype=np.int64)
+        self.buf = np.zeros(new + 1, dtype=np.int64)
 
     def _grow_cells(self):
         nc, old, _ = self.CX.shape
