@@ -855,13 +855,15 @@ class Simulation:
 def default_delta(dim: int, n_density: float) -> float:
     """Neighbour-sphere radius that balances list size against rebuild events.
 
-    Tuned on the benchmarks (docs/performance.md): the shell grows as the gas thins,
-    delta ~ c (n sigma^D)^(-1/D), clipped to [0.1, 2].
+    Tuned on the benchmarks (docs/performance.md, spheres placed ahead of the particle):
+    the shell grows as the gas thins, delta ~ c (n sigma^D)^(-1/2), clipped to [0.1, 2]
+    (3-D, N = 32 000: best near 0.3 at phi = 0.25, flat within 3 % over 0.28 - 0.36, and
+    0.6 - 0.7 at phi = 0.05).
     """
     if n_density <= 0:
         return 0.5
     c = 0.22 if dim == 3 else 0.25
-    return float(np.clip(c * n_density ** (-1.0 / dim), 0.1, 2.0))
+    return float(np.clip(c * n_density ** -0.5, 0.1, 2.0))
 
 
 def run_simulation(dim: int = 3, n: int = 1000, phi: float = 0.05, model: str = "dry",
