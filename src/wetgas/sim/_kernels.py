@@ -108,13 +108,18 @@ def _advance(i, t, P, fp):
         P[i, 6] = t
 
 
-# -- indexed 4-ary min-heap over particles ------------------------------------------------
+# -- indexed 8-ary min-heap over particles ------------------------------------------------
 # heap[k]: particle at heap slot k, hkey[k]: its event time (stored beside it so a sift
-# reads one contiguous cache line of four children), hidx[i]: slot of particle i.
+# reads one cache line of eight children: the engine aligns hkey so that hkey[8 k + 1]
+# starts a 64-byte line), hidx[i]: slot of particle i.  Eight children halve the depth of
+# a 4-ary heap's sift-down (5 levels at N = 32 000 instead of 7.5), at one line each.
+HEAP_SHIFT = 3  # log2 of the arity
+
+
 @jit(_nrt=False)
 def _sift_up(k, t, p, heap, hkey, hidx):
     while k > 0:
-        parent = (k - 1) >> 2
+        parent = (k - 1) >> HEAP_SHIFT
         if hkey[parent] <= t:
             break
         q = heap[parent]
@@ -130,12 +135,14 @@ def _sift_up(k, t, p, heap, hkey, hidx):
 @jit(_nrt=False)
 def _sift_down(k, t, p, heap, hkey, hidx, n):
     while True:
-        c = 4 * k + 1
+        c = (k << HEAP_SHIFT) + 1
         if c >= n:
             break
         m = c
         tm = hkey[c]
-        e = c + 4 if c + 4 <= n else n
+        e = c + (1 << HEAP_SHIFT)
+        if e > n:
+            e = n
         for cc in range(c + 1, e):
             if hkey[cc] < tm:
                 tm = hkey[cc]
@@ -157,7 +164,7 @@ def _heap_fix(i, heap, hkey, hidx, evt):
     """Move particle i to its place after its key changed to evt[i]."""
     k = hidx[i]
     t = evt[i]
-    if k > 0 and hkey[(k - 1) >> 2] > t:
+    if k > 0 and hkey[(k - 1) >> HEAP_SHIFT] > t:
         _sift_up(k, t, i, heap, hkey, hidx)
     else:
         _sift_down(k, t, i, heap, hkey, hidx, heap.shape[0])
@@ -170,7 +177,7 @@ def _heapify(heap, hkey, hidx, evt):
         heap[k] = k
         hkey[k] = evt[k]
         hidx[k] = k
-    for k in range((n - 2) // 4, -1, -1):
+    for k in range((n - 2) >> HEAP_SHIFT, -1, -1):
         _sift_down(k, hkey[k], heap[k], heap, hkey, hidx, n)
 
 

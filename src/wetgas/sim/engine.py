@@ -304,7 +304,7 @@ class Simulation:
         # partner's counter, bond slot) as int64 bits of the same memory
         self.Q = np.zeros((N, 8))
         self.heap = np.zeros(N, dtype=np.int64)
-        self.hkey = np.zeros(N)
+        self.hkey = _aligned_keys(N)
         self.hidx = np.zeros(N, dtype=np.int64)
         width = 1.0 + 2.0 * delta
         ncell = np.ones(3, dtype=np.int64)
@@ -850,6 +850,17 @@ class Simulation:
         }
         assert tuple(out) == SUMMARY_KEYS
         return out
+
+
+def _aligned_keys(n: int) -> np.ndarray:
+    """Zeroed float64 array of length n whose element 1 starts a 64-byte cache line.
+
+    The kernels' 8-ary heap keeps the eight children of slot k at 8 k + 1 ... 8 k + 8;
+    with this alignment every sibling group is exactly one cache line.
+    """
+    buf = np.zeros(n + 8)
+    off = ((56 - buf.ctypes.data) % 64) // 8  # (address of element off) % 64 == 56
+    return buf[off:off + n]
 
 
 def default_delta(dim: int, n_density: float) -> float:
