@@ -370,32 +370,58 @@ def _offsets(n):
 
 
 @jit(_nrt=False)
+def _gap(k, n, f, w):
+    """Squared distance from a point at f in [0, w) of its cell to the cell at offset k.
+
+    Offsets -1, 0, +1 along an axis with n >= 3 cells; 0 for fewer cells (no trimming).
+    """
+    if n < 3 or k == 0:
+        return 0.0
+    g = f if k < 0 else w - f
+    if g < 0.0:
+        g = 0.0
+    return g * g
+
+
+@jit(_nrt=False)
 def _gather(i, x, y, z, c, cn, cid, cx, ncell, fp, buf):
     """Particles j != i with sphere centre within 1 + 2 delta of (x, y, z), into buf.
 
-    c is the cell of (x, y, z).  Returns the count (it may exceed buf's length - 1:
-    then only the count is meaningful; the last slot of buf is scratch).
+    c is the cell of (x, y, z).  Of the 27 surrounding cells only those whose box comes
+    closer than 1 + 2 delta to the point are scanned (about 21 of 27 on average: the
+    Steiner volume of a cube dilated by a ball of radius = cell width).  Returns the
+    count (it may exceed buf's length - 1: then only the count is meaningful; the last
+    slot of buf is scratch).
     """
     Lx, Ly, Lz = fp[P_LX], fp[P_LY], fp[P_LZ]
     rn = 1.0 + 2.0 * fp[P_DELTA]
     rn2 = rn * rn
+    lim = (rn + 1e-9) * (rn + 1e-9)  # cells are skipped conservatively (round-off)
     nx, ny, nz = ncell[0], ncell[1], ncell[2]
     kz0 = c // (nx * ny)
     r = c - kz0 * (nx * ny)
     ky0 = r // nx
     kx0 = r - ky0 * nx
+    wx, wy, wz = Lx / nx, Ly / ny, Lz / nz
+    fx, fy, fz = x - kx0 * wx, y - ky0 * wy, z - kz0 * wz
     ox, mx = _offsets(nx)
     oy, my = _offsets(ny)
     oz, mz = _offsets(nz)
     cap = buf.shape[0] - 1
     m = 0
     for a in range(mz):
+        gz2 = _gap(oz + a, nz, fz, wz)
+        if gz2 >= lim:
+            continue
         kz = kz0 + oz + a  # wrapped without integer division (offsets are -1, 0, +1)
         if kz < 0:
             kz += nz
         elif kz >= nz:
             kz -= nz
         for bb in range(my):
+            gyz2 = gz2 + _gap(oy + bb, ny, fy, wy)
+            if gyz2 >= lim:
+                continue
             ky = ky0 + oy + bb
             if ky < 0:
                 ky += ny
@@ -403,6 +429,8 @@ def _gather(i, x, y, z, c, cn, cid, cx, ncell, fp, buf):
                 ky -= ny
             row = (kz * ny + ky) * nx
             for cc in range(mx):
+                if gyz2 + _gap(ox + cc, nx, fx, wx) >= lim:
+                    continue
                 kx = kx0 + ox + cc
                 if kx < 0:
                     kx += nx
