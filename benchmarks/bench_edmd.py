@@ -77,7 +77,8 @@ def bench_run(kind, n, phi, collisions, deltas, seed, dim, warmup, repeat, ahead
             cpu = time.process_time() - cpu0  # excludes time the process was descheduled
             s = sim.summary()
             rec = {"bench": kind, "dim": dim, "n": n, "phi": phi, "delta": sim.params["delta"],
-                   "ahead": float(sim.fp[K.P_AHEAD]),
+                   # (engines before the ahead placement had centred spheres)
+                   "ahead": float(sim.fp[K.P_AHEAD]) if hasattr(K, "P_AHEAD") else 0.0,
                    "collisions": s["collisions"], "events": s["events"], "wall_s": s["wall_s"],
                    "collisions_per_s": s["collisions_per_s"], "events_per_s": s["events_per_s"],
                    "us_per_collision": 1e6 * s["wall_s"] / max(s["collisions"], 1),
