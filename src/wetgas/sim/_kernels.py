@@ -481,7 +481,7 @@ def _rebuild_one(i, P, x0, cn, cid, cx, cl, ncell, nl, nn, fp, buf):
         return ST_CELL_FULL
     cap = nl.shape[1]
     m = _gather(i, x, y, z, nc, cn, cid, cx, ncell, fp, buf)
-    if m > cap:
+    if m > cap or m >= buf.shape[0]:  # (buf holds m entries + scratch)
         return ST_NL_FULL
     for k in range(m):
         j = buf[k]
@@ -528,7 +528,7 @@ def build_all(P, x0, evt, ev, heap, hkey, hidx, nl, nn, cn, cid, cx, cl, ncell,
         nn[i] = 0
     for i in range(N):
         m = _gather(i, x0[i, 0], x0[i, 1], x0[i, 2], cl[i, 0], cn, cid, cx, ncell, fp, buf)
-        if m > cap:
+        if m > cap or m >= buf.shape[0]:  # (buf holds m entries + scratch)
             return ST_NL_FULL
         for k in range(m):
             j = buf[k]
