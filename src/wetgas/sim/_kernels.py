@@ -315,8 +315,8 @@ def _centre(i, P, fp):
 
 
 
-# Cells hold contiguous copies of the sphere centres: cn[c] particles, ids cid[c, :cn[c]],
-# centres cx[c, k, :]; particle i sits in cell cl[i, 0] at slot cl[i, 1].
+# Cells hold contiguous float32 copies of the sphere centres: cn[c] particles, ids
+# cid[c, :cn[c]], centres cx[c, k, :]; particle i sits in cell cl[i, 0] at slot cl[i, 1].
 @jit(_nrt=False)
 def _cell_of(x, y, z, ncell, fp):
     cx = int(x / fp[P_LX] * ncell[0])
@@ -394,7 +394,10 @@ def _gather(i, x, y, z, c, cn, cid, cx, ncell, fp, buf):
     slot of buf is scratch).
     """
     Lx, Ly, Lz = fp[P_LX], fp[P_LY], fp[P_LZ]
-    rn = 1.0 + 2.0 * fp[P_DELTA]
+    # the cells store float32 centres: each coordinate is off by at most half a float32
+    # ulp, 6e-8 L, so the distance by at most 1.04e-7 L; the test is widened by twice
+    # that, which keeps the lists a superset of the exact ones (extra pairs are harmless)
+    rn = 1.0 + 2.0 * fp[P_DELTA] + 2.1e-7 * max(Lx, Ly, Lz)
     rn2 = rn * rn
     lim = (rn + 1e-9) * (rn + 1e-9)  # cells are skipped conservatively (round-off)
     nx, ny, nz = ncell[0], ncell[1], ncell[2]

@@ -313,9 +313,10 @@ class Simulation:
         nc = int(np.prod(ncell))
         per_cell = N / nc  # capacities start near the need and grow on overflow
         ccap = int(min(N, max(4, math.ceil(per_cell + 3 * math.sqrt(per_cell) + 2))))
-        # per cell: slot 0 holds the count (int64 bits), slots 1.. the entries, each the
-        # sphere centre (3) and the id (int64 bits): one contiguous block per cell
-        self.CX = np.zeros((nc, ccap + 1, 4))
+        # per cell: slot 0 holds the count (int32 bits), slots 1.. the entries, each the
+        # sphere centre (3, float32: the gather widens its test by the rounding) and the
+        # id (int32 bits): one contiguous block per cell, four entries per cache line
+        self.CX = np.zeros((nc, ccap + 1, 4), dtype=np.float32)
         self.cl = np.zeros((N, 2), dtype=np.int64)
         expect = n_density * unit_ball_volume(D) * width**D
         cap = int(min(N - 1, max(8, math.ceil(expect + 4.0 * math.sqrt(expect) + 4))))
@@ -413,7 +414,7 @@ class Simulation:
 
     @property
     def cn(self):
-        return self.CX.view(np.int64)[:, 0, 0]
+        return self.CX.view(np.int32)[:, 0, 0]
 
     @property
     def cx(self):
@@ -421,7 +422,7 @@ class Simulation:
 
     @property
     def cid(self):
-        return self.CX.view(np.int64)[:, 1:, 3]
+        return self.CX.view(np.int32)[:, 1:, 3]
 
     def _grow_bonds(self, need=None):
         old = self.bp.shape[1]
@@ -447,7 +448,7 @@ class Simulation:
         nc, old, _ = self.CX.shape
         old -= 1
         new = min(self.n, 2 * old)
-        cx = np.zeros((nc, new + 1, 4))
+        cx = np.zeros((nc, new + 1, 4), dtype=self.CX.dtype)
         cx[:, :old + 1] = self.CX
         self.CX = cx
 
