@@ -285,3 +285,24 @@ def test_absolute_time_does_not_touch_precision():
     sa, sb = a.state(), b.state()
     assert sa.pos.tobytes() == sb.pos.tobytes() and sa.vel.tobytes() == sb.vel.tobytes()
     assert sb.time - 1e12 == pytest.approx(sa.time, rel=1e-3)
+
+
+def test_measurement_origin_survives_a_restart():
+    """A run restarted from its state and measurement origin reports the same summary."""
+    state = random_state(2, 64, 0.05, temperature=1.0, seed=11, rcrit=1.1)
+    sim = Simulation(state, model="minimal", eloss=0.3, rcrit=1.1, chunk=500)
+    sim.run(collisions=1000)
+    sim.mark()
+    sim.run(collisions=1000)
+    origin, saved = sim.measurement_origin(), sim.state()
+    sim.run(collisions=1000)
+    whole = sim.summary()
+
+    resumed = Simulation.from_state(saved)
+    resumed.restore_measurement_origin(origin)
+    resumed.run(collisions=1000)
+    part = resumed.summary()
+    for key in ("collisions", "events", "captures", "ruptures", "reflections",
+                "temperature", "energy_ledger_error", "new_bridges_bound"):
+        assert part[key] == whole[key], key
+    assert whole["collisions"] == 2000

@@ -62,10 +62,10 @@ Notes
   statistically, not bitwise, although :meth:`RunConfig.config_hash
   <wetgas.sim.config.RunConfig.config_hash>` leaves the ``[output]`` table out.
 * The measurement origin of :meth:`Simulation.mark <wetgas.sim.engine.Simulation.mark>`
-  has no public accessor yet; the driver saves and restores the attributes
-  :meth:`~wetgas.sim.engine.Simulation.summary` reads (``_mark_cnt``, ``_mark_time``,
-  ``_mark_ledger``, ``_mark_scale``, ``_mark_wall``) in the checkpoint's
-  ``params['driver']``.
+  (:meth:`~wetgas.sim.engine.Simulation.measurement_origin`) is saved in the checkpoint's
+  ``params['driver']`` and put back with
+  :meth:`~wetgas.sim.engine.Simulation.restore_measurement_origin`, so a resumed run's
+  summary covers the whole measured part.
 """
 
 from __future__ import annotations
@@ -87,7 +87,6 @@ from wetgas.errors import ParameterError
 from wetgas.io.atomic import atomic_write
 from wetgas.io.checkpoint import read_checkpoint, write_checkpoint
 from wetgas.io.h5md import H5MDWriter, read_h5md_frame
-from wetgas.sim._kernels import COUNTER_SLOTS
 from wetgas.sim.config import RunConfig
 from wetgas.sim.engine import Simulation
 from wetgas.sim.initial import random_state
@@ -302,33 +301,6 @@ def _engine_kwargs(config: RunConfig) -> dict:
             "temperature": config.temperature, "seed": config.seed}
 
 
-def _mark_of(sim: Simulation) -> dict:
-    """The measurement origin :meth:`Simulation.summary` counts from (just after mark()).
-
-    Simulation has no public accessor for it (see the module Notes); only what the
-    summary uses is kept: the counters a SimState carries, the time, the ledger.
-    """
-    return {"counters": sim.counters(), "time": sim._mark_time,
-            "ledger": sim._mark_ledger, "scale": sim._mark_scale}
-
-
-def _restore_mark(sim: Simulation, mark: dict, measured_wall: float) -> None:
-    """Put the measurement origin of the checkpointed run back into a rebuilt simulation.
-
-    Counters a SimState does not carry (free-flight sample sizes) and the free-flight
-    accumulators keep the origin the constructor gave them: :meth:`Simulation.free_flight`
-    of a resumed run covers the part after the restart.
-    """
-    cnt = sim._mark_cnt.copy()
-    for name, value in mark["counters"].items():
-        cnt[COUNTER_SLOTS[name]] = value
-    sim._mark_cnt = cnt
-    sim._mark_time = float(mark["time"])
-    sim._mark_ledger = float(mark["ledger"])
-    sim._mark_scale = float(mark["scale"])
-    sim._mark_wall = sim.wall - float(measured_wall)
-
-
 def _collisions(sim: Simulation) -> int:
     return int(sim.counters()["collisions"])
 
@@ -427,7 +399,7 @@ class _Driver:
         st = self.sim.state()
         info = dict(self.info)
         if info["phase"] != "warmup":
-            info["measured_wall_s"] = self.sim.wall - self.sim._mark_wall
+            info["measured_wall_s"] = self.sim.measurement_origin()["wall_s"]
         st.params["driver"] = info
         write_checkpoint(self.files.checkpoint, st, config=self.config)
 
@@ -518,14 +490,15 @@ class _Driver:
                 break
         sim.mark()
         self.info["phase"] = "measure"
-        self.info["mark"] = _mark_of(sim)
+        self.info["mark"] = sim.measurement_origin()
         self.info["mark_collisions"] = _collisions(sim)
         self._open_trajectory(fresh=True)
         if self._frame_due(_collisions(sim)):
             self._frame()
 
     def resume_measure(self):
-        _restore_mark(self.sim, self.info["mark"], self.info.get("measured_wall_s", 0.0))
+        self.sim.restore_measurement_origin(
+            {**self.info["mark"], "wall_s": self.info.get("measured_wall_s", 0.0)})
         self._open_trajectory(fresh=False)
         c = _collisions(self.sim)
         if self._frame_due(c, final=self.info["phase"] == "done"):

@@ -813,6 +813,34 @@ class Simulation:
         self._mark_ledger = self.ledger()
         self._mark_scale = max(self.kinetic_energy(), 1e-300)
 
+    def measurement_origin(self) -> dict:
+        """Where :meth:`summary` counts from (set by :meth:`mark`), as JSON-ready numbers.
+
+        ``counters`` (at the mark), ``time``, ``ledger``, ``scale`` (the ledger's
+        normalisation) and ``wall_s`` (wall seconds measured since the mark).  A checkpoint
+        stores it so that a resumed run's summary covers the whole measurement.
+        """
+        return {"counters": {key: int(self._mark_cnt[slot])
+                             for key, slot in K.COUNTER_SLOTS.items()},
+                "time": float(self._mark_time), "ledger": float(self._mark_ledger),
+                "scale": float(self._mark_scale), "wall_s": float(self.wall - self._mark_wall)}
+
+    def restore_measurement_origin(self, origin: dict) -> None:
+        """Continue a measurement whose :meth:`measurement_origin` was saved.
+
+        Counters a :class:`SimState` does not carry (free-flight sample sizes) and the
+        free-flight accumulators keep the origin of this object: :meth:`free_flight` of a
+        resumed run covers the part after the restart.
+        """
+        cnt = self._mark_cnt.copy()
+        for key, value in origin["counters"].items():
+            cnt[K.COUNTER_SLOTS[key]] = value
+        self._mark_cnt = cnt
+        self._mark_time = float(origin["time"])
+        self._mark_ledger = float(origin["ledger"])
+        self._mark_scale = float(origin["scale"])
+        self._mark_wall = self.wall - float(origin.get("wall_s", 0.0))
+
     def summary(self) -> dict:
         """The measured part since :meth:`mark`, with exactly :data:`SUMMARY_KEYS`.
 
