@@ -205,12 +205,13 @@ def test_capacities_grow_without_changing_the_run():
     b.buf = b.buf[:2].copy()
     b.BP = b.BP[:, :2].copy()
     b.bs, b.bf = (x[:, :1].copy() for x in (b.bs, b.bf))
-    b.CX = b.CX[:, :2].copy()
+    b.CX = b.CX[:, :2].copy()  # (a count slot and one entry per cell)
+    b.ncell[3] = 2
     a._build()
     b._build()
     a.run(collisions=5000)
     b.run(collisions=5000)
-    assert b.nl.shape[1] > 2 and b.bp.shape[1] > 1 and b.cx.shape[1] > 1
+    assert b.nl.shape[1] > 2 and b.bp.shape[1] > 1 and b.CX.shape[1] > 2
     assert a.state().equal(b.state())
 
 

@@ -315,8 +315,10 @@ def _centre(i, P, fp):
 
 
 
-# Cells hold contiguous float32 copies of the sphere centres: cn[c] particles, ids
-# cid[c, :cn[c]], centres cx[c, k, :]; particle i sits in cell cl[i, 0] at slot cl[i, 1].
+# Cells: one flat float32 table cf[c * S + k, :] of S slots per cell (S = ncell[3]),
+# read as int32 through ci (same memory).  Slot 0 of cell c holds its count in
+# ci[c * S, 0]; slots 1 .. count hold the float32 sphere centres cf[., 0:3] and ids
+# ci[., 3] of its particles; particle i sits in cell cl[i, 0] at entry cl[i, 1].
 @jit(_nrt=False)
 def _cell_of(x, y, z, ncell, fp):
     cx = int(x / fp[P_LX] * ncell[0])
@@ -332,66 +334,67 @@ def _cell_of(x, y, z, ncell, fp):
 
 
 @jit(_nrt=False)
-def _cell_insert(i, c, x0, cn, cid, cx, cl):
-    """Append i to cell c (the caller checked the capacity)."""
-    k = cn[c]
-    cid[c, k] = i
-    cx[c, k, 0] = x0[i, 0]
-    cx[c, k, 1] = x0[i, 1]
-    cx[c, k, 2] = x0[i, 2]
+def _cell_count(c, ci, ncell):
+    return ci[c * ncell[3], 0]
+
+
+@jit(_nrt=False)
+def _cell_insert(i, c, x0, cf, ci, ncell, cl):
+    """Append i to cell c (the caller checked the capacity, S - 1 entries)."""
+    b = c * ncell[3]
+    k = ci[b, 0]
+    e = b + 1 + k
+    cf[e, 0] = x0[i, 0]
+    cf[e, 1] = x0[i, 1]
+    cf[e, 2] = x0[i, 2]
+    ci[e, 3] = i
     cl[i, 0] = c
     cl[i, 1] = k
-    cn[c] = k + 1
+    ci[b, 0] = k + 1
 
 
 @jit(_nrt=False)
-def _cell_remove(i, cn, cid, cx, cl):
+def _cell_remove(i, cf, ci, ncell, cl):
     """Remove i from its cell; the cell's last entry takes its slot."""
     c, k = cl[i, 0], cl[i, 1]
-    last = cn[c] - 1
+    b = c * ncell[3]
+    last = ci[b, 0] - 1
     if k != last:
-        j = cid[c, last]
-        cid[c, k] = j
-        cx[c, k, 0] = cx[c, last, 0]
-        cx[c, k, 1] = cx[c, last, 1]
-        cx[c, k, 2] = cx[c, last, 2]
+        e = b + 1 + k
+        el = b + 1 + last
+        j = ci[el, 3]
+        cf[e, 0] = cf[el, 0]
+        cf[e, 1] = cf[el, 1]
+        cf[e, 2] = cf[el, 2]
+        ci[e, 3] = j
         cl[j, 1] = k
-    cn[c] = last
+    ci[b, 0] = last
 
 
 @jit(_nrt=False)
-def _offsets(n):
-    """Distinct cell offsets along one axis with n cells: (first offset, count)."""
-    if n >= 3:
-        return -1, 3
-    if n == 2:
-        return 0, 2
-    return 0, 1
+def _axis_gaps(f, w, n):
+    """Squared gaps from a point at f in [0, w) of its cell to the cells -1 and +1.
 
-
-@jit(_nrt=False)
-def _gap(k, n, f, w):
-    """Squared distance from a point at f in [0, w) of its cell to the cell at offset k.
-
-    Offsets -1, 0, +1 along an axis with n >= 3 cells; 0 for fewer cells (no trimming).
+    inf marks a cell not to scan: with fewer than 3 cells along the axis the -1 cell is
+    the +1 cell (n = 2) or the point's own (n = 1); those have gap 0 (no trimming).
     """
-    if n < 3 or k == 0:
-        return 0.0
-    g = f if k < 0 else w - f
-    if g < 0.0:
-        g = 0.0
-    return g * g
+    if n >= 3:
+        return f * f, (w - f) * (w - f)
+    if n == 2:
+        return np.inf, 0.0
+    return np.inf, np.inf
 
 
 @jit(_nrt=False)
-def _gather(i, x, y, z, c, cn, cid, cx, ncell, fp, buf):
+def _gather(i, x, y, z, c, cf, ci, ncell, fp, buf):
     """Particles j != i with sphere centre within 1 + 2 delta of (x, y, z), into buf.
 
     c is the cell of (x, y, z).  Of the 27 surrounding cells only those whose box comes
     closer than 1 + 2 delta to the point are scanned (about 21 of 27 on average: the
-    Steiner volume of a cube dilated by a ball of radius = cell width).  Returns the
-    count (it may exceed buf's length - 1: then only the count is meaningful; the last
-    slot of buf is scratch).
+    Steiner volume of a cube dilated by a ball of radius = cell width).  The nine
+    offsets are unrolled into explicit branches, so no helper call or integer division
+    sits in the cell loop.  Returns the count (it may exceed buf's length - 1: then only
+    the count is meaningful; the last slot of buf is scratch).
     """
     Lx, Ly, Lz = fp[P_LX], fp[P_LY], fp[P_LZ]
     # the cells store float32 centres: each coordinate is off by at most half a float32
@@ -400,51 +403,63 @@ def _gather(i, x, y, z, c, cn, cid, cx, ncell, fp, buf):
     rn = 1.0 + 2.0 * fp[P_DELTA] + 2.1e-7 * max(Lx, Ly, Lz)
     rn2 = rn * rn
     lim = (rn + 1e-9) * (rn + 1e-9)  # cells are skipped conservatively (round-off)
-    nx, ny, nz = ncell[0], ncell[1], ncell[2]
+    nx, ny, nz, S = ncell[0], ncell[1], ncell[2], ncell[3]
     kz0 = c // (nx * ny)
     r = c - kz0 * (nx * ny)
     ky0 = r // nx
     kx0 = r - ky0 * nx
     wx, wy, wz = Lx / nx, Ly / ny, Lz / nz
-    fx, fy, fz = x - kx0 * wx, y - ky0 * wy, z - kz0 * wz
-    ox, mx = _offsets(nx)
-    oy, my = _offsets(ny)
-    oz, mz = _offsets(nz)
+    gxm, gxp = _axis_gaps(x - kx0 * wx, wx, nx)
+    gym, gyp = _axis_gaps(y - ky0 * wy, wy, ny)
+    gzm, gzp = _axis_gaps(z - kz0 * wz, wz, nz)
     cap = buf.shape[0] - 1
     m = 0
-    for a in range(mz):
-        gz2 = _gap(oz + a, nz, fz, wz)
-        if gz2 >= lim:
-            continue
-        kz = kz0 + oz + a  # wrapped without integer division (offsets are -1, 0, +1)
-        if kz < 0:
-            kz += nz
-        elif kz >= nz:
-            kz -= nz
-        for bb in range(my):
-            gyz2 = gz2 + _gap(oy + bb, ny, fy, wy)
-            if gyz2 >= lim:
+    for a in range(3):
+        if a == 0:
+            if gzm >= lim:
                 continue
-            ky = ky0 + oy + bb
-            if ky < 0:
-                ky += ny
-            elif ky >= ny:
-                ky -= ny
+            gz2 = gzm
+            kz = kz0 - 1 if kz0 > 0 else nz - 1
+        elif a == 1:
+            gz2 = 0.0
+            kz = kz0
+        else:
+            if gzp >= lim:
+                continue
+            gz2 = gzp
+            kz = kz0 + 1 if kz0 + 1 < nz else 0
+        for bb in range(3):
+            if bb == 0:
+                gy2 = gz2 + gym
+                ky = ky0 - 1 if ky0 > 0 else ny - 1
+            elif bb == 1:
+                gy2 = gz2
+                ky = ky0
+            else:
+                gy2 = gz2 + gyp
+                ky = ky0 + 1 if ky0 + 1 < ny else 0
+            if gy2 >= lim:
+                continue
             row = (kz * ny + ky) * nx
-            for cc in range(mx):
-                if gyz2 + _gap(ox + cc, nx, fx, wx) >= lim:
-                    continue
-                kx = kx0 + ox + cc
-                if kx < 0:
-                    kx += nx
-                elif kx >= nx:
-                    kx -= nx
-                q = row + kx
-                for k in range(cn[q]):
-                    dx = _mi(cx[q, k, 0] - x, Lx)
-                    dy = _mi(cx[q, k, 1] - y, Ly)
-                    dz = _mi(cx[q, k, 2] - z, Lz)
-                    j = cid[q, k]
+            for cc in range(3):
+                if cc == 0:
+                    if gy2 + gxm >= lim:
+                        continue
+                    kx = kx0 - 1 if kx0 > 0 else nx - 1
+                elif cc == 1:
+                    kx = kx0
+                else:
+                    if gy2 + gxp >= lim:
+                        continue
+                    kx = kx0 + 1 if kx0 + 1 < nx else 0
+                # unsigned slot index: numba then emits no negative-index wraparound
+                b = np.uint64((row + kx) * S)
+                for k in range(ci[b, 0]):
+                    e = b + np.uint64(1 + k)
+                    dx = _mi(cf[e, 0] - x, Lx)
+                    dy = _mi(cf[e, 1] - y, Ly)
+                    dz = _mi(cf[e, 2] - z, Lz)
+                    j = ci[e, 3]
                     # branch-free append: write always, advance only for a neighbour
                     buf[m if m < cap else cap] = j
                     m += (dx * dx + dy * dy + dz * dz < rn2) & (j != i)
@@ -471,7 +486,7 @@ def _nl_has(j, i, nl, nn):
 
 
 @jit(_nrt=False)
-def _rebuild_one(i, P, x0, cn, cid, cx, cl, ncell, nl, nn, fp, buf):
+def _rebuild_one(i, P, x0, cf, ci, cl, ncell, nl, nn, fp, buf):
     """Move i's sphere to its current position (see :func:`_centre`) and update both
     ends of its pairs.
 
@@ -480,10 +495,10 @@ def _rebuild_one(i, P, x0, cn, cid, cx, cl, ncell, nl, nn, fp, buf):
     x, y, z = _centre(i, P, fp)
     oc = cl[i, 0]
     nc = _cell_of(x, y, z, ncell, fp)
-    if nc != oc and cn[nc] >= cid.shape[1]:
+    if nc != oc and _cell_count(nc, ci, ncell) >= ncell[3] - 1:
         return ST_CELL_FULL
     cap = nl.shape[1]
-    m = _gather(i, x, y, z, nc, cn, cid, cx, ncell, fp, buf)
+    m = _gather(i, x, y, z, nc, cf, ci, ncell, fp, buf)
     if m > cap or m >= buf.shape[0]:  # (buf holds m entries + scratch)
         return ST_NL_FULL
     for k in range(m):
@@ -492,11 +507,11 @@ def _rebuild_one(i, P, x0, cn, cid, cx, cl, ncell, nl, nn, fp, buf):
             return ST_NL_FULL
     x0[i, 0], x0[i, 1], x0[i, 2] = x, y, z
     if nc != oc:
-        _cell_remove(i, cn, cid, cx, cl)
-        _cell_insert(i, nc, x0, cn, cid, cx, cl)
+        _cell_remove(i, cf, ci, ncell, cl)
+        _cell_insert(i, nc, x0, cf, ci, ncell, cl)
     else:
-        k = cl[i, 1]
-        cx[oc, k, 0], cx[oc, k, 1], cx[oc, k, 2] = x, y, z
+        e = oc * ncell[3] + 1 + cl[i, 1]
+        cf[e, 0], cf[e, 1], cf[e, 2] = x, y, z
     for k in range(nn[i]):
         _nl_remove(nl[i, k], i, nl, nn)
     for k in range(m):
@@ -509,7 +524,7 @@ def _rebuild_one(i, P, x0, cn, cid, cx, cl, ncell, nl, nn, fp, buf):
 
 
 @jit(_nrt=False)
-def build_all(P, x0, evt, ev, heap, hkey, hidx, nl, nn, cn, cid, cx, cl, ncell,
+def build_all(P, x0, evt, ev, heap, hkey, hidx, nl, nn, cf, ci, cl, ncell,
               nb, bp, bs, fp, R, buf):
     """Rebuild cells, neighbour lists, every event and the heap from synced positions.
 
@@ -517,20 +532,20 @@ def build_all(P, x0, evt, ev, heap, hkey, hidx, nl, nn, cn, cid, cx, cl, ncell,
     an array is too small (the caller enlarges it and calls again), else 0.
     """
     N = P.shape[0]
-    for c in range(cn.shape[0]):
-        cn[c] = 0
-    ccap = cid.shape[1]
+    S = ncell[3]
+    for e in range(0, cf.shape[0], S):
+        ci[e, 0] = 0
     for i in range(N):
         x0[i, 0], x0[i, 1], x0[i, 2] = _centre(i, P, fp)
         c = _cell_of(x0[i, 0], x0[i, 1], x0[i, 2], ncell, fp)
-        if cn[c] >= ccap:
+        if _cell_count(c, ci, ncell) >= S - 1:
             return ST_CELL_FULL
-        _cell_insert(i, c, x0, cn, cid, cx, cl)
+        _cell_insert(i, c, x0, cf, ci, ncell, cl)
     cap = nl.shape[1]
     for i in range(N):
         nn[i] = 0
     for i in range(N):
-        m = _gather(i, x0[i, 0], x0[i, 1], x0[i, 2], cl[i, 0], cn, cid, cx, ncell, fp, buf)
+        m = _gather(i, x0[i, 0], x0[i, 1], x0[i, 2], cl[i, 0], cf, ci, ncell, fp, buf)
         if m > cap or m >= buf.shape[0]:  # (buf holds m entries + scratch)
             return ST_NL_FULL
         for k in range(m):
@@ -601,7 +616,7 @@ def _path(i, t, P, obs):
 
 
 @jit(_nrt=False)
-def run_events(P, x0, evt, ev, heap, hkey, hidx, nl, nn, cn, cid, cx, cl, ncell,
+def run_events(P, x0, evt, ev, heap, hkey, hidx, nl, nn, cf, ci, cl, ncell,
                nb, bp, bs, bf, fp, R, dE, wet, obs, cnt, acc, clock,
                max_coll, t_stop, max_events, logi, logf, log_on, buf):
     """Process events in time order until a limit or a capacity is reached.
@@ -643,7 +658,7 @@ def run_events(P, x0, evt, ev, heap, hkey, hidx, nl, nn, cn, cid, cx, cl, ncell,
             continue
         if kind == EV_REBUILD:
             _advance(i, t, P, fp)
-            code = _rebuild_one(i, P, x0, cn, cid, cx, cl, ncell, nl, nn, fp, buf)
+            code = _rebuild_one(i, P, x0, cf, ci, cl, ncell, nl, nn, fp, buf)
             if code != 0:
                 return code
             clock[0] = t

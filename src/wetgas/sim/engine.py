@@ -307,16 +307,16 @@ class Simulation:
         self.hkey = _aligned_keys(N)
         self.hidx = np.zeros(N, dtype=np.int64)
         width = 1.0 + 2.0 * delta
-        ncell = np.ones(3, dtype=np.int64)
+        ncell = np.ones(4, dtype=np.int64)  # cells along x, y, z; slots per cell
         ncell[:D] = np.maximum(1, np.floor(state.box / width)).astype(np.int64)
         self.ncell = ncell
-        nc = int(np.prod(ncell))
+        nc = int(np.prod(ncell[:3]))
         per_cell = N / nc  # capacities start near the need and grow on overflow
         ccap = int(min(N, max(4, math.ceil(per_cell + 3 * math.sqrt(per_cell) + 2))))
         # per cell: slot 0 holds the count (int32 bits), slots 1.. the entries, each the
         # sphere centre (3, float32: the gather widens its test by the rounding) and the
-        # id (int32 bits): one contiguous block per cell, four entries per cache line
-        self.CX = np.zeros((nc, ccap + 1, 4), dtype=np.float32)
+        # id (int32 bits): one contiguous block of whole cache lines per cell
+        self._set_cells(nc, ccap)
         self.cl = np.zeros((N, 2), dtype=np.int64)
         expect = n_density * unit_ball_volume(D) * width**D
         cap = int(min(N - 1, max(8, math.ceil(expect + 4.0 * math.sqrt(expect) + 4))))
@@ -412,17 +412,18 @@ class Simulation:
     def bp(self):
         return self.BP[:, 1:]
 
-    @property
-    def cn(self):
-        return self.CX.view(np.int32)[:, 0, 0]
+    def _set_cells(self, ncells, capacity):
+        """Allocate empty cells with room for at least ``capacity`` entries each."""
+        self.CX = _cell_table(ncells, capacity)
+        self.ncell[3] = self.CX.shape[1]
 
     @property
-    def cx(self):
-        return self.CX[:, 1:, :]
+    def cf(self):
+        return self.CX.reshape(-1, 4)
 
     @property
-    def cid(self):
-        return self.CX.view(np.int32)[:, 1:, 3]
+    def ci(self):
+        return self.CX.reshape(-1, 4).view(np.int32)
 
     def _grow_bonds(self, need=None):
         old = self.bp.shape[1]
@@ -445,12 +446,11 @@ class Simulation:
         self.buf = np.zeros(new + 1, dtype=np.int64)
 
     def _grow_cells(self):
-        nc, old, _ = self.CX.shape
-        old -= 1
-        new = min(self.n, 2 * old)
-        cx = np.zeros((nc, new + 1, 4), dtype=self.CX.dtype)
-        cx[:, :old + 1] = self.CX
-        self.CX = cx
+        """Double the cell capacity, keeping every cell's count and entries."""
+        nc, old = self.CX.shape[:2]
+        table = self.CX
+        self._set_cells(nc, 2 * old)
+        self.CX[:, :old] = table
 
     def _spatial_order(self):
         """Sort the internal slots along a Morton curve (memory locality of neighbours).
@@ -485,7 +485,7 @@ class Simulation:
         self._spatial_order()
         while True:
             st = K.build_all(self.P, self.x0, self.evt, self.ev, self.heap, self.hkey, self.hidx,
-                             self.nl, self.nn, self.cn, self.cid, self.cx, self.cl,
+                             self.nl, self.nn, self.cf, self.ci, self.cl,
                              self.ncell, self.nb, self.bp, self.bs, self.fp, self.R, self.buf)
             if st == 0:
                 return
@@ -603,7 +603,7 @@ class Simulation:
                     limit = min(limit, kick)
                 t_stop = t_end - self.tbase
                 st = K.run_events(self.P, self.x0, self.evt, self.ev, self.heap, self.hkey,
-                                  self.hidx, self.nl, self.nn, self.cn, self.cid, self.cx,
+                                  self.hidx, self.nl, self.nn, self.cf, self.ci,
                                   self.cl, self.ncell, self.nb, self.bp, self.bs,
                                   self.bf, self.fp, self.R, self.dE, self.wet, self.obs,
                                   self.cnt, self.acc, self.clock, limit, t_stop, 2_000_000,
@@ -879,6 +879,19 @@ class Simulation:
         }
         assert tuple(out) == SUMMARY_KEYS
         return out
+
+
+def _cell_table(ncells: int, capacity: int) -> np.ndarray:
+    """Zeroed cell table of shape (ncells, slots, 4), float32 (see the kernels' cells).
+
+    Per cell a count slot and at least ``capacity`` entry slots of 16 bytes, rounded up
+    to a multiple of four (whole cache lines); the table starts on a 64-byte boundary.
+    """
+    slots = 4 * ((capacity + 1 + 3) // 4)
+    size = ncells * slots * 4
+    buf = np.zeros(size + 16, dtype=np.float32)
+    off = (-buf.ctypes.data % 64) // 4
+    return buf[off:off + size].reshape(ncells, slots, 4)
 
 
 def _aligned_keys(n: int) -> np.ndarray:
