@@ -15,6 +15,7 @@ from wetgas.io.checkpoint import (
     CheckpointCorruptError,
     CheckpointMismatchError,
     read_checkpoint,
+    write_checkpoint,
 )
 from wetgas.io.h5md import H5MDWriter, read_h5md
 from wetgas.models.bridge import BridgeModel
@@ -289,12 +290,17 @@ def test_start_from_a_trajectory_frame_or_a_checkpoint(tmp_path):
     c = read_h5md(tmp_path / "c" / "trajectory.h5md")
     assert c.position[0].tobytes() == a_state.pos.tobytes()
     assert np.array_equal(c.bonds[0], a_state.bonds)
-    # a checkpoint also carries the pending first-arrival flags (a trajectory does not)
-    s = load_initial(tmp_path / "a" / "checkpoint.ckpt.npz", c_cfg)
-    assert np.array_equal(s.bond_pending, a_state.bond_pending) and s.bond_pending.any()
+    # a checkpoint also carries the pending first-arrival flags (a trajectory does not);
+    # one bridge is marked pending so that the flag's round trip is seen whatever the run
+    p_state = read_checkpoint(RunFiles(tmp_path / "a").checkpoint)
+    p_state.bond_pending[0] = not p_state.bond_pending[0]
+    write_checkpoint(tmp_path / "p.ckpt.npz", p_state)
+    s = load_initial(tmp_path / "p.ckpt.npz", c_cfg)
+    assert np.array_equal(s.bond_pending, p_state.bond_pending)
+    assert not np.array_equal(s.bond_pending, a_state.bond_pending)
     # on resume the initial state must be the one the run started from
     with pytest.raises(ParameterError) as e:
-        run_config(b_cfg, resume=True, initial=tmp_path / "a" / "checkpoint.ckpt.npz")
+        run_config(b_cfg, resume=True, initial=tmp_path / "p.ckpt.npz")
     assert e.value.name == "initial"
     # dry: the bridges of the file are dropped
     d = load_initial(tmp_path / "a" / "trajectory.h5md", make(**{**over, "model": "dry"}))
