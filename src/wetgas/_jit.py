@@ -11,6 +11,7 @@ from __future__ import annotations
 import os
 
 import numba
+import numba.extending
 
 CACHE = os.environ.get("WETGAS_NUMBA_CACHE", "1") != "0"
 
@@ -22,3 +23,44 @@ def jit(fn=None, **options):
     if fn is None:
         return lambda f: numba.njit(**opts)(f)
     return numba.njit(**opts)(fn)
+
+
+@numba.extending.intrinsic
+def prefetch_row(typingctx, arr, row):
+    """Hint the processor to fetch the cache line of ``arr[row, 0]`` (a 2-D array).
+
+    Only a hint (``llvm.prefetch``, read, high locality): it changes no value, so the
+    kernels' results do not depend on it.  Used where a kernel knows a few scattered
+    lines it will read next, so that their memory latencies overlap.
+    """
+    from llvmlite import ir
+    from numba.core import cgutils
+
+    sig = numba.types.void(arr, row)
+
+    def codegen(context, builder, signature, args):
+        aryty = signature.args[0]
+        ary = context.make_array(aryty)(context, builder, args[0])
+        zero = context.get_constant(numba.types.intp, 0)
+        ptr = cgutils.get_item_pointer(context, builder, aryty, ary, [args[1], zero],
+                                       wraparound=False, boundscheck=False)
+        i8p = ir.IntType(8).as_pointer()
+        i32 = ir.IntType(32)
+        fnty = ir.FunctionType(ir.VoidType(), [i8p, i32, i32, i32])
+        fn = cgutils.get_or_insert_function(builder.module, fnty, _PREFETCH)
+        builder.call(fn, [builder.bitcast(ptr, i8p), ir.Constant(i32, 0),
+                          ir.Constant(i32, 3), ir.Constant(i32, 1)])
+        return context.get_dummy_value()
+
+    return sig, codegen
+
+
+def _prefetch_name() -> str:
+    # LLVM >= 15 has opaque pointers: the intrinsic is mangled on "p0", before on "p0i8"
+    import llvmlite.binding
+
+    return "llvm.prefetch.p0" if llvmlite.binding.llvm_version_info[0] >= 15 else \
+        "llvm.prefetch.p0i8"
+
+
+_PREFETCH = _prefetch_name()

@@ -40,7 +40,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from wetgas._jit import jit
+from wetgas._jit import jit, prefetch_row
 
 # event kinds (scheduled)
 EV_NONE, EV_CORE, EV_STEP_IN, EV_STEP_OUT, EV_REBUILD = 0, 1, 2, 3, 4
@@ -386,34 +386,27 @@ def _axis_gaps(f, w, n):
 
 
 @jit(_nrt=False)
-def _gather(i, x, y, z, c, cf, ci, ncell, fp, buf):
-    """Particles j != i with sphere centre within 1 + 2 delta of (x, y, z), into buf.
+def _stencil(x, y, z, c, ci, ncell, fp, lim, sc):
+    """Cells around c that come closer than sqrt(lim) to (x, y, z): writes the indices
+    of their count slots to sc (z, y, x order) and returns how many.
 
-    c is the cell of (x, y, z).  Of the 27 surrounding cells only those whose box comes
-    closer than 1 + 2 delta to the point are scanned (about 21 of 27 on average: the
-    Steiner volume of a cube dilated by a ball of radius = cell width).  The nine
-    offsets are unrolled into explicit branches, so no helper call or integer division
-    sits in the cell loop.  Returns the count (it may exceed buf's length - 1: then only
-    the count is meaningful; the last slot of buf is scratch).
+    Of the 27 surrounding cells only those whose box comes that close are kept (about
+    21 of 27 on average: the Steiner volume of a cube dilated by a ball of radius = cell
+    width).  The offsets are unrolled into explicit branches (no helper call or integer
+    division in the loop).  Each kept cell's first cache line is prefetched, so that the
+    scattered misses of the scan that follows overlap instead of queueing (20 % of the
+    dilute gas's run time, docs/performance.md).
     """
-    Lx, Ly, Lz = fp[P_LX], fp[P_LY], fp[P_LZ]
-    # the cells store float32 centres: each coordinate is off by at most half a float32
-    # ulp, 6e-8 L, so the distance by at most 1.04e-7 L; the test is widened by twice
-    # that, which keeps the lists a superset of the exact ones (extra pairs are harmless)
-    rn = 1.0 + 2.0 * fp[P_DELTA] + 2.1e-7 * max(Lx, Ly, Lz)
-    rn2 = rn * rn
-    lim = (rn + 1e-9) * (rn + 1e-9)  # cells are skipped conservatively (round-off)
     nx, ny, nz, S = ncell[0], ncell[1], ncell[2], ncell[3]
     kz0 = c // (nx * ny)
     r = c - kz0 * (nx * ny)
     ky0 = r // nx
     kx0 = r - ky0 * nx
-    wx, wy, wz = Lx / nx, Ly / ny, Lz / nz
+    wx, wy, wz = fp[P_LX] / nx, fp[P_LY] / ny, fp[P_LZ] / nz
     gxm, gxp = _axis_gaps(x - kx0 * wx, wx, nx)
     gym, gyp = _axis_gaps(y - ky0 * wy, wy, ny)
     gzm, gzp = _axis_gaps(z - kz0 * wz, wz, nz)
-    cap = buf.shape[0] - 1
-    m = 0
+    n = 0
     for a in range(3):
         if a == 0:
             if gzm >= lim:
@@ -452,17 +445,43 @@ def _gather(i, x, y, z, c, cf, ci, ncell, fp, buf):
                     if gy2 + gxp >= lim:
                         continue
                     kx = kx0 + 1 if kx0 + 1 < nx else 0
-                # unsigned slot index: numba then emits no negative-index wraparound
-                b = np.uint64((row + kx) * S)
-                for k in range(ci[b, 0]):
-                    e = b + np.uint64(1 + k)
-                    dx = _mi(cf[e, 0] - x, Lx)
-                    dy = _mi(cf[e, 1] - y, Ly)
-                    dz = _mi(cf[e, 2] - z, Lz)
-                    j = ci[e, 3]
-                    # branch-free append: write always, advance only for a neighbour
-                    buf[m if m < cap else cap] = j
-                    m += (dx * dx + dy * dy + dz * dz < rn2) & (j != i)
+                q = (row + kx) * S
+                prefetch_row(ci, np.uint64(q))
+                sc[n] = q
+                n += 1
+    return n
+
+
+@jit(_nrt=False)
+def _gather(i, x, y, z, c, cf, ci, ncell, fp, buf, sc):
+    """Particles j != i with sphere centre within 1 + 2 delta of (x, y, z), into buf.
+
+    c is the cell of (x, y, z); sc is scratch for the 27 cells (see :func:`_stencil`).
+    Returns the count (it may exceed buf's length - 1: then only the count is
+    meaningful; the last slot of buf is scratch).
+    """
+    Lx, Ly, Lz = fp[P_LX], fp[P_LY], fp[P_LZ]
+    # the cells store float32 centres: each coordinate is off by at most half a float32
+    # ulp, 6e-8 L, so the distance by at most 1.04e-7 L; the test is widened by twice
+    # that, which keeps the lists a superset of the exact ones (extra pairs are harmless)
+    rn = 1.0 + 2.0 * fp[P_DELTA] + 2.1e-7 * max(Lx, Ly, Lz)
+    rn2 = rn * rn
+    lim = (rn + 1e-9) * (rn + 1e-9)  # cells are skipped conservatively (round-off)
+    ncells = _stencil(x, y, z, c, ci, ncell, fp, lim, sc)
+    cap = buf.shape[0] - 1
+    m = 0
+    for a in range(ncells):
+        # unsigned slot index: numba then emits no negative-index wraparound
+        b = np.uint64(sc[a])
+        for k in range(ci[b, 0]):
+            e = b + np.uint64(1 + k)
+            dx = _mi(cf[e, 0] - x, Lx)
+            dy = _mi(cf[e, 1] - y, Ly)
+            dz = _mi(cf[e, 2] - z, Lz)
+            j = ci[e, 3]
+            # branch-free append: write always, advance only for a neighbour
+            buf[m if m < cap else cap] = j
+            m += (dx * dx + dy * dy + dz * dz < rn2) & (j != i)
     return m
 
 
@@ -486,7 +505,7 @@ def _nl_has(j, i, nl, nn):
 
 
 @jit(_nrt=False)
-def _rebuild_one(i, P, x0, cf, ci, cl, ncell, nl, nn, fp, buf):
+def _rebuild_one(i, P, x0, cf, ci, cl, ncell, nl, nn, fp, buf, sc):
     """Move i's sphere to its current position (see :func:`_centre`) and update both
     ends of its pairs.
 
@@ -498,7 +517,7 @@ def _rebuild_one(i, P, x0, cf, ci, cl, ncell, nl, nn, fp, buf):
     if nc != oc and _cell_count(nc, ci, ncell) >= ncell[3] - 1:
         return ST_CELL_FULL
     cap = nl.shape[1]
-    m = _gather(i, x, y, z, nc, cf, ci, ncell, fp, buf)
+    m = _gather(i, x, y, z, nc, cf, ci, ncell, fp, buf, sc)
     if m > cap or m >= buf.shape[0]:  # (buf holds m entries + scratch)
         return ST_NL_FULL
     for k in range(m):
@@ -525,7 +544,7 @@ def _rebuild_one(i, P, x0, cf, ci, cl, ncell, nl, nn, fp, buf):
 
 @jit(_nrt=False)
 def build_all(P, x0, evt, ev, heap, hkey, hidx, nl, nn, cf, ci, cl, ncell,
-              nb, bp, bs, fp, R, buf):
+              nb, bp, bs, fp, R, buf, sc):
     """Rebuild cells, neighbour lists, every event and the heap from synced positions.
 
     All particles must be at the same local time.  Returns ST_NL_FULL / ST_CELL_FULL if
@@ -545,7 +564,7 @@ def build_all(P, x0, evt, ev, heap, hkey, hidx, nl, nn, cf, ci, cl, ncell,
     for i in range(N):
         nn[i] = 0
     for i in range(N):
-        m = _gather(i, x0[i, 0], x0[i, 1], x0[i, 2], cl[i, 0], cf, ci, ncell, fp, buf)
+        m = _gather(i, x0[i, 0], x0[i, 1], x0[i, 2], cl[i, 0], cf, ci, ncell, fp, buf, sc)
         if m > cap or m >= buf.shape[0]:  # (buf holds m entries + scratch)
             return ST_NL_FULL
         for k in range(m):
@@ -618,7 +637,7 @@ def _path(i, t, P, obs):
 @jit(_nrt=False)
 def run_events(P, x0, evt, ev, heap, hkey, hidx, nl, nn, cf, ci, cl, ncell,
                nb, bp, bs, bf, fp, R, dE, wet, obs, cnt, acc, clock,
-               max_coll, t_stop, max_events, logi, logf, log_on, buf):
+               max_coll, t_stop, max_events, logi, logf, log_on, buf, sc):
     """Process events in time order until a limit or a capacity is reached.
 
     Stops *before* the next event if the collision counter has reached ``max_coll``,
@@ -658,7 +677,7 @@ def run_events(P, x0, evt, ev, heap, hkey, hidx, nl, nn, cf, ci, cl, ncell,
             continue
         if kind == EV_REBUILD:
             _advance(i, t, P, fp)
-            code = _rebuild_one(i, P, x0, cf, ci, cl, ncell, nl, nn, fp, buf)
+            code = _rebuild_one(i, P, x0, cf, ci, cl, ncell, nl, nn, fp, buf, sc)
             if code != 0:
                 return code
             clock[0] = t

@@ -322,6 +322,7 @@ class Simulation:
         cap = int(min(N - 1, max(8, math.ceil(expect + 4.0 * math.sqrt(expect) + 4))))
         self.NL = np.zeros((N, cap + 1), dtype=np.int32)  # column 0: count
         self.buf = np.zeros(cap + 1, dtype=np.int64)  # last slot: scratch of _gather
+        self.sc = np.zeros(27, dtype=np.int64)  # scratch: the cells a gather scans
         maxb = min(N - 1, kissing_bound(D, rcrit)) if self.wet else 1
         self.BP = np.zeros((N, maxb + 1), dtype=np.int32)  # column 0: bridge count
         self.bs = np.zeros((N, maxb), dtype=np.int32)
@@ -486,7 +487,8 @@ class Simulation:
         while True:
             st = K.build_all(self.P, self.x0, self.evt, self.ev, self.heap, self.hkey, self.hidx,
                              self.nl, self.nn, self.cf, self.ci, self.cl,
-                             self.ncell, self.nb, self.bp, self.bs, self.fp, self.R, self.buf)
+                             self.ncell, self.nb, self.bp, self.bs, self.fp, self.R, self.buf,
+                             self.sc)
             if st == 0:
                 return
             if st == K.ST_CELL_FULL:
@@ -607,7 +609,8 @@ class Simulation:
                                   self.cl, self.ncell, self.nb, self.bp, self.bs,
                                   self.bf, self.fp, self.R, self.dE, self.wet, self.obs,
                                   self.cnt, self.acc, self.clock, limit, t_stop, 2_000_000,
-                                  self.logi, self.logf, self.log_events, self.buf)
+                                  self.logi, self.logf, self.log_events, self.buf,
+                                  self.sc)
                 if st == K.ST_EVENTS:
                     continue
                 if st == K.ST_LOG_FULL:
