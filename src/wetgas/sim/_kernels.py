@@ -517,9 +517,15 @@ def _rebuild_one(i, P, x0, cf, ci, cl, ncell, nl, nn, fp, buf, sc):
     if nc != oc and _cell_count(nc, ci, ncell) >= ncell[3] - 1:
         return ST_CELL_FULL
     cap = nl.shape[1]
+    # the rows of the old neighbours' lists are edited below: ask for them now
+    for k in range(nn[i]):
+        prefetch_row(nl, np.uint64(nl[i, k]))
     m = _gather(i, x, y, z, nc, cf, ci, ncell, fp, buf, sc)
     if m > cap or m >= buf.shape[0]:  # (buf holds m entries + scratch)
         return ST_NL_FULL
+    for k in range(m):  # the new neighbours' lists and records (read by the prediction)
+        prefetch_row(nl, np.uint64(buf[k]))
+        prefetch_row(P, np.uint64(buf[k]))
     for k in range(m):
         j = buf[k]
         if nn[j] >= cap and not _nl_has(j, i, nl, nn):
