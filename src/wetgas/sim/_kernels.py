@@ -693,7 +693,13 @@ def run_events(P, x0, evt, ev, heap, hkey, hidx, nl, nn, cf, ci, cl, ncell,
             cnt[C_EVENTS] += 1
             nproc += 1
             continue
-        # a pair event: check capacities before touching anything
+        # a pair event: both particles are predicted again at its end; ask for their
+        # neighbours' records now, so those misses overlap with the event's work
+        for k in range(nn[i]):
+            prefetch_row(P, np.uint64(nl[i, k]))
+        for k in range(nn[j]):
+            prefetch_row(P, np.uint64(nl[j, k]))
+        # check capacities before touching anything
         capture = False
         sj = -1
         si = -1
