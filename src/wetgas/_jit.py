@@ -55,12 +55,6 @@ def prefetch_row(typingctx, arr, row):
     return sig, codegen
 
 
-def _prefetch_name() -> str:
-    # LLVM >= 15 has opaque pointers: the intrinsic is mangled on "p0", before on "p0i8"
-    import llvmlite.binding
-
-    return "llvm.prefetch.p0" if llvmlite.binding.llvm_version_info[0] >= 15 else \
-        "llvm.prefetch.p0i8"
-
-
-_PREFETCH = _prefetch_name()
+# the intrinsic's typed-pointer name: LLVM before 15 requires it, and later versions
+# (opaque pointers, where it is "llvm.prefetch.p0") upgrade it on reading
+_PREFETCH = "llvm.prefetch.p0i8"

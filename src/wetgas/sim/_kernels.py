@@ -18,7 +18,7 @@ Algorithm (see :mod:`wetgas.sim.engine` for the public side and the docs):
   sphere centres live in a cell list of width >= 1 + 2 delta (changed only on REBUILD,
   so there are no cell-crossing events at all).
 * One scheduled event per particle (the earliest of its core collisions, its bridge
-  step events and its REBUILD), in an indexed 4-ary min-heap; an event involving a
+  step events and its REBUILD), in an indexed 8-ary min-heap; an event involving a
   partner is invalid if the partner's collision counter changed since scheduling.
 * Stable roots: "overlapping and approaching means now"; no jitter.  Bridged pairs
   carry their staircase region, and a boundary event is scheduled only in the
