@@ -44,6 +44,21 @@ def test_event_sequence_matches_brute_force_reference(dim, phi, model, kw):
     assert sim.ledger() == pytest.approx(ref.energy(), rel=1e-9)
 
 
+@pytest.mark.parametrize(("dim", "n", "phi", "ncells"), [(3, 30, 0.2, 2), (3, 60, 0.1, 3)])
+def test_gather_stencils_match_brute_force(dim, n, phi, ncells):
+    # two cells per axis (the -1 and +1 neighbours are the same cell) and three
+    s = random_state(dim, n, phi, seed=5)
+    sim = Simulation(s, model="dry", log_events=True)
+    assert list(sim.ncell[:dim]) == [ncells] * dim
+    ref = ReferenceEngine(s, None, None)
+    ref.run(100)
+    sim.run(collisions=sum(r[0] == "core" for r in ref.log))
+    log = sim.event_log()
+    for k in range(60):
+        kind, t, i, j = ref.log[k]
+        assert log["kind"][k] == kind and {int(log["i"][k]), int(log["j"][k])} == {i, j}, k
+
+
 @pytest.mark.parametrize(("dim", "model", "kw"), [
     (3, "minimal", {"eloss": 0.3, "rcrit": 1.1}),
     (2, "extended", {"eloss": 0.5, "rcrit": 1.25, "steps": 5}),
