@@ -192,6 +192,9 @@ def _predict(i, t, P, x0, evt, ev, nl, nn, nb, bp, bs, fp, R):
     kind = EV_NONE
     partner = -1
     slot = -1
+    if bp.shape[1] > 1:  # wet: the bond rows are read after the neighbours; ask now
+        prefetch_row(bp, np.uint64(i))
+        prefetch_row(bs, np.uint64(i))
     # leaving the neighbour sphere: larger root of |p + u s| = delta
     u2 = ux * ux + uy * uy + uz * uz
     if u2 > 0.0:
