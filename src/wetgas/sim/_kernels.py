@@ -183,6 +183,17 @@ def _heapify(heap, hkey, hidx, evt):
 
 # -- event prediction --------------------------------------------------------------------
 @jit(_nrt=False)
+def _relative(j, t, xi, yi, zi, ux, uy, uz, P, fp):
+    """Position (minimum image) and velocity of particle j relative to a particle at
+    (xi, yi, zi) with velocity (ux, uy, uz), at time t (j extrapolated lazily)."""
+    dtj = t - P[j, 6]
+    dx = _mi(P[j, 0] + P[j, 3] * dtj - xi, fp[P_LX])
+    dy = _mi(P[j, 1] + P[j, 4] * dtj - yi, fp[P_LY])
+    dz = _mi(P[j, 2] + P[j, 5] * dtj - zi, fp[P_LZ])
+    return dx, dy, dz, P[j, 3] - ux, P[j, 4] - uy, P[j, 5] - uz
+
+
+@jit(_nrt=False)
 def _predict(i, t, P, x0, evt, ev, nl, nn, nb, bp, bs, fp, R):
     """Earliest event of particle i (up to date at t); writes evt[i], ev[i]."""
     Lx, Ly, Lz = fp[P_LX], fp[P_LY], fp[P_LZ]
@@ -217,13 +228,7 @@ def _predict(i, t, P, x0, evt, ev, nl, nn, nb, bp, bs, fp, R):
     # core collisions with neighbours (bridged or not: the core is the same)
     for k in range(nn[i]):
         j = nl[i, k]
-        dtj = t - P[j, 6]
-        dvx = P[j, 3] - ux
-        dvy = P[j, 4] - uy
-        dvz = P[j, 5] - uz
-        dx = _mi(P[j, 0] + P[j, 3] * dtj - xi, Lx)
-        dy = _mi(P[j, 1] + P[j, 4] * dtj - yi, Ly)
-        dz = _mi(P[j, 2] + P[j, 5] * dtj - zi, Lz)
+        dx, dy, dz, dvx, dvy, dvz = _relative(j, t, xi, yi, zi, ux, uy, uz, P, fp)
         # branch-free up to the (rarely taken) final test, so that the loads of the
         # next neighbours' records are not thrown away by mispredicted branches
         b = dx * dvx + dy * dvy + dz * dvz
@@ -242,13 +247,7 @@ def _predict(i, t, P, x0, evt, ev, nl, nn, nb, bp, bs, fp, R):
     for k in range(nb[i]):
         j = bp[i, k]
         st = bs[i, k]
-        dtj = t - P[j, 6]
-        dvx = P[j, 3] - ux
-        dvy = P[j, 4] - uy
-        dvz = P[j, 5] - uz
-        dx = _mi(P[j, 0] + P[j, 3] * dtj - xi, Lx)
-        dy = _mi(P[j, 1] + P[j, 4] * dtj - yi, Ly)
-        dz = _mi(P[j, 2] + P[j, 5] * dtj - zi, Lz)
+        dx, dy, dz, dvx, dvy, dvz = _relative(j, t, xi, yi, zi, ux, uy, uz, P, fp)
         b = dx * dvx + dy * dvy + dz * dvz
         r2 = dx * dx + dy * dy + dz * dz
         dv2 = dvx * dvx + dvy * dvy + dvz * dvz
@@ -389,16 +388,26 @@ def _axis_gaps(f, w, n):
 
 
 @jit(_nrt=False)
+def _axis_step(a, k0, n, gm, gp):
+    """Offset a - 1 (a = 0, 1, 2) from cell k0 of n along one axis: (squared gap, cell),
+    the cell wrapped without integer division."""
+    if a == 0:
+        return gm, (k0 - 1 if k0 > 0 else n - 1)
+    if a == 1:
+        return 0.0, k0
+    return gp, (k0 + 1 if k0 + 1 < n else 0)
+
+
+@jit(_nrt=False)
 def _stencil(x, y, z, c, ci, ncell, fp, lim, sc):
     """Cells around c that come closer than sqrt(lim) to (x, y, z): writes the indices
     of their count slots to sc (z, y, x order) and returns how many.
 
     Of the 27 surrounding cells only those whose box comes that close are kept (about
     21 of 27 on average: the Steiner volume of a cube dilated by a ball of radius = cell
-    width).  The offsets are unrolled into explicit branches (no helper call or integer
-    division in the loop).  Each kept cell's first cache line is prefetched, so that the
-    scattered misses of the scan that follows overlap instead of queueing (20 % of the
-    dilute gas's run time, docs/performance.md).
+    width).  Each kept cell's first cache line is prefetched, so that the scattered
+    misses of the scan that follows overlap instead of queueing (20 % of the dilute
+    gas's run time, docs/performance.md).
     """
     nx, ny, nz, S = ncell[0], ncell[1], ncell[2], ncell[3]
     kz0 = c // (nx * ny)
@@ -411,43 +420,19 @@ def _stencil(x, y, z, c, ci, ncell, fp, lim, sc):
     gzm, gzp = _axis_gaps(z - kz0 * wz, wz, nz)
     n = 0
     for a in range(3):
-        if a == 0:
-            if gzm >= lim:
-                continue
-            gz2 = gzm
-            kz = kz0 - 1 if kz0 > 0 else nz - 1
-        elif a == 1:
-            gz2 = 0.0
-            kz = kz0
-        else:
-            if gzp >= lim:
-                continue
-            gz2 = gzp
-            kz = kz0 + 1 if kz0 + 1 < nz else 0
+        gz2, kz = _axis_step(a, kz0, nz, gzm, gzp)
+        if gz2 >= lim:
+            continue
         for bb in range(3):
-            if bb == 0:
-                gy2 = gz2 + gym
-                ky = ky0 - 1 if ky0 > 0 else ny - 1
-            elif bb == 1:
-                gy2 = gz2
-                ky = ky0
-            else:
-                gy2 = gz2 + gyp
-                ky = ky0 + 1 if ky0 + 1 < ny else 0
+            gy2, ky = _axis_step(bb, ky0, ny, gym, gyp)
+            gy2 += gz2
             if gy2 >= lim:
                 continue
             row = (kz * ny + ky) * nx
             for cc in range(3):
-                if cc == 0:
-                    if gy2 + gxm >= lim:
-                        continue
-                    kx = kx0 - 1 if kx0 > 0 else nx - 1
-                elif cc == 1:
-                    kx = kx0
-                else:
-                    if gy2 + gxp >= lim:
-                        continue
-                    kx = kx0 + 1 if kx0 + 1 < nx else 0
+                gx2, kx = _axis_step(cc, kx0, nx, gxm, gxp)
+                if gy2 + gx2 >= lim:
+                    continue
                 q = (row + kx) * S
                 prefetch_row(ci, np.uint64(q))
                 sc[n] = q

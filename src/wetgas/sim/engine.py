@@ -450,7 +450,7 @@ class Simulation:
         """Double the cell capacity, keeping every cell's count and entries."""
         nc, old = self.CX.shape[:2]
         table = self.CX
-        self._set_cells(nc, 2 * old)
+        self._set_cells(nc, min(self.n, 2 * old))
         self.CX[:, :old] = table
 
     def _spatial_order(self):
@@ -884,6 +884,14 @@ class Simulation:
         return out
 
 
+def _line_aligned(n: int, dtype, first: int = 0) -> np.ndarray:
+    """Zeroed 1-D array of n elements whose element ``first`` starts a 64-byte line."""
+    size = np.dtype(dtype).itemsize
+    buf = np.zeros(n + 64 // size, dtype=dtype)
+    off = (-(buf.ctypes.data + first * size) % 64) // size
+    return buf[off:off + n]
+
+
 def _cell_table(ncells: int, capacity: int) -> np.ndarray:
     """Zeroed cell table of shape (ncells, slots, 4), float32 (see the kernels' cells).
 
@@ -891,10 +899,7 @@ def _cell_table(ncells: int, capacity: int) -> np.ndarray:
     to a multiple of four (whole cache lines); the table starts on a 64-byte boundary.
     """
     slots = 4 * ((capacity + 1 + 3) // 4)
-    size = ncells * slots * 4
-    buf = np.zeros(size + 16, dtype=np.float32)
-    off = (-buf.ctypes.data % 64) // 4
-    return buf[off:off + size].reshape(ncells, slots, 4)
+    return _line_aligned(ncells * slots * 4, np.float32).reshape(ncells, slots, 4)
 
 
 def _aligned_keys(n: int) -> np.ndarray:
@@ -903,9 +908,7 @@ def _aligned_keys(n: int) -> np.ndarray:
     The kernels' 8-ary heap keeps the eight children of slot k at 8 k + 1 ... 8 k + 8;
     with this alignment every sibling group is exactly one cache line.
     """
-    buf = np.zeros(n + 8)
-    off = ((56 - buf.ctypes.data) % 64) // 8  # (address of element off) % 64 == 56
-    return buf[off:off + n]
+    return _line_aligned(n, np.float64, first=1)
 
 
 def default_delta(dim: int, n_density: float) -> float:
