@@ -295,14 +295,15 @@ class Simulation:
         self.fp[K.P_DELTA] = delta
         self.fp[K.P_REST] = restitution
         self.fp[K.P_AHEAD] = K.SPHERE_AHEAD
-        self.P = np.zeros((N, 8))  # x y z vx vy vz t_local count (kernel record)
+        # x y z vx vy vz t_local count: one cache line per particle (line-aligned rows)
+        self.P = _aligned_rows(N, 8, np.float64)
         self.P[:, :D] = np.mod(state.pos, state.box)
         self.P[:, :D] = np.where(self.P[:, :D] >= state.box, 0.0, self.P[:, :D])
         self.P[:, 3:3 + D] = state.vel
         self.ids = np.arange(N)  # internal slot -> particle id of the SimState
         # second 64-byte record: sphere centre x0 (3), event time, event (kind, partner,
         # partner's counter, bond slot) as int64 bits of the same memory
-        self.Q = np.zeros((N, 8))
+        self.Q = _aligned_rows(N, 8, np.float64)
         self.heap = np.zeros(N, dtype=np.int64)
         self.hkey = _aligned_keys(N)
         self.hidx = np.zeros(N, dtype=np.int64)
@@ -320,13 +321,16 @@ class Simulation:
         self.cl = np.zeros((N, 2), dtype=np.int64)
         expect = n_density * unit_ball_volume(D) * width**D
         cap = int(min(N - 1, max(8, math.ceil(expect + 4.0 * math.sqrt(expect) + 4))))
-        self.NL = np.zeros((N, cap + 1), dtype=np.int32)  # column 0: count
-        self.buf = np.zeros(cap + 1, dtype=np.int64)  # last slot: scratch of _gather
+        # column 0: count; rows padded to whole cache lines (the padding adds capacity)
+        self.NL = _aligned_rows(N, cap + 1, np.int32)
+        self.buf = np.zeros(self.NL.shape[1], dtype=np.int64)  # last slot: scratch of _gather
         self.sc = np.zeros(27, dtype=np.int64)  # scratch: the cells a gather scans
         maxb = min(N - 1, kissing_bound(D, rcrit)) if self.wet else 1
-        self.BP = np.zeros((N, maxb + 1), dtype=np.int32)  # column 0: bridge count
-        self.bs = np.zeros((N, maxb), dtype=np.int32)
-        self.bf = np.zeros((N, maxb), dtype=np.int8)
+        # column 0: bridge count; wet rows padded to whole lines (the kernels read a dry
+        # gas's BP width of 2 as "no bridges": that one stays unpadded)
+        self.BP = _aligned_rows(N, maxb + 1, np.int32, pad=self.wet)
+        self.bs = _aligned_rows(N, self.BP.shape[1] - 1, np.int32, pad=False)
+        self.bf = np.zeros(self.bs.shape, dtype=np.int8)
         self._load_bonds(state)
         self.obs = np.zeros((N, 3))
         self.obs[:, K.O_TLAST] = -np.inf
@@ -429,22 +433,23 @@ class Simulation:
     def _grow_bonds(self, need=None):
         old = self.bp.shape[1]
         new = max(need or 0, 2 * old)
-        b = np.zeros((self.n, new + 1), dtype=self.BP.dtype)
+        b = _aligned_rows(self.n, new + 1, self.BP.dtype)
         b[:, :old + 1] = self.BP
         self.BP = b
+        new = b.shape[1] - 1
         for name in ("bs", "bf"):
             a = getattr(self, name)
-            b = np.zeros((self.n, new), dtype=a.dtype)
+            b = _aligned_rows(self.n, new, a.dtype, pad=False)
             b[:, :old] = a
             setattr(self, name, b)
 
     def _grow_nl(self):
         old = self.nl.shape[1]
         new = min(self.n - 1, 2 * old) if old < self.n - 1 else old + 1
-        b = np.zeros((self.n, new + 1), dtype=self.NL.dtype)
+        b = _aligned_rows(self.n, new + 1, self.NL.dtype)
         b[:, :old + 1] = self.NL
         self.NL = b
-        self.buf = np.zeros(new + 1, dtype=np.int64)
+        self.buf = np.zeros(b.shape[1], dtype=np.int64)
 
     def _grow_cells(self):
         """Double the cell capacity, keeping every cell's count and entries."""
@@ -472,11 +477,11 @@ class Simulation:
             return
         inv = np.empty(self.n, dtype=np.int64)
         inv[order] = np.arange(self.n)
-        self.P = self.P[order]
+        self.P = _aligned_copy(self.P[order])
         self.obs = self.obs[order]
         self.ids = self.ids[order]
-        self.BP = self.BP[order]
-        self.bs = self.bs[order]
+        self.BP = _aligned_copy(self.BP[order])
+        self.bs = _aligned_copy(self.bs[order])
         self.bf = self.bf[order]
         bp = self.BP[:, 1:]
         mask = np.arange(bp.shape[1])[None, :] < self.BP[:, :1]
@@ -890,6 +895,22 @@ def _line_aligned(n: int, dtype, first: int = 0) -> np.ndarray:
     buf = np.zeros(n + 64 // size, dtype=dtype)
     off = (-(buf.ctypes.data + first * size) % 64) // size
     return buf[off:off + n]
+
+
+def _aligned_rows(n: int, width: int, dtype, pad: bool = True) -> np.ndarray:
+    """Zeroed (n, W) array starting on a 64-byte line, W >= width; with ``pad`` W is
+    rounded up so that every row is whole cache lines (a row read is then the fewest
+    lines: one for a 64-byte particle record)."""
+    per_line = 64 // np.dtype(dtype).itemsize
+    w = -(-width // per_line) * per_line if pad else width
+    return _line_aligned(n * w, dtype).reshape(n, w)
+
+
+def _aligned_copy(a: np.ndarray) -> np.ndarray:
+    """Copy of a 2-D array with the same shape, starting on a 64-byte line."""
+    out = _aligned_rows(a.shape[0], a.shape[1], a.dtype, pad=False)
+    out[:] = a
+    return out
 
 
 def _cell_table(ncells: int, capacity: int) -> np.ndarray:
