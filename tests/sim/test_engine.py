@@ -230,6 +230,26 @@ def test_capacities_grow_without_changing_the_run():
     assert a.state().equal(b.state())
 
 
+def _line_rows(a, whole=True):
+    """a starts on a 64-byte line and (whole) each row is whole lines."""
+    return a.ctypes.data % 64 == 0 and (not whole or a.strides[0] % 64 == 0)
+
+
+@pytest.mark.parametrize("model", ["dry", "minimal"])
+def test_records_and_rows_stay_on_cache_lines(model):
+    s = random_state(3, 400, 0.25, seed=4, rcrit=1.07)
+    kw = {} if model == "dry" else {"eloss": 0.1, "rcrit": 1.07}
+    sim = Simulation(s, model=model, **kw)
+    sim.NL = sim.NL[:, :3].copy()  # growth must allocate aligned rows again
+    sim._build()  # (reorders the particle records along the Morton curve)
+    sim.run(collisions=2000)
+    assert sim.nl.shape[1] > 2
+    assert _line_rows(sim.P) and sim.P.strides[0] == 64  # one line per particle
+    assert _line_rows(sim.Q) and _line_rows(sim.NL)
+    assert _line_rows(sim.BP, whole=(model != "dry")) and _line_rows(sim.bs, whole=False)
+    assert (sim.hkey.ctypes.data + 8) % 64 == 0  # heap children 8k+1.. share a line
+
+
 def test_run_simulation_summary_and_output(tmp_path):
     from wetgas.sim.engine import run_simulation
 
