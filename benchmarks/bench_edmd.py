@@ -10,6 +10,8 @@ Usage::
     python benchmarks/bench_edmd.py compile                       # cold numba compile time
     python benchmarks/bench_edmd.py bonds     # paper's bond-number figure: P(k), P(2)/P(1)
     python benchmarks/bench_edmd.py bound     # bound fraction of new bridges vs theory
+    python benchmarks/bench_edmd.py fresh --n 4000 --phi 0.25  # new bridges disturbed
+                                                               # before reaching r_crit
 
 Every line printed is one JSON record with N, phi, the machine load (``uptime``) and the
 result.  One core: run with NUMBA_NUM_THREADS=1 (the kernels are serial anyway).
@@ -180,9 +182,66 @@ def bench_bound(seed):
         print(json.dumps({"bench": "bound", "rcrit": 1.05, "phi": 0.005, **r}), flush=True)
 
 
+def first_arrival_interruptions(log):
+    """Of the bridges formed in an event log, how many reach r_crit first undisturbed.
+
+    A new bridge (capture of i and j) is *undisturbed* if neither i nor j takes part in
+    any other velocity-changing event before the pair's first arrival at r_crit (its
+    rupture or reflection); rebuilds change no velocity and are not logged.  This is the
+    case an announced-rupture scheme (each capture predicting its rupture as a kink of
+    both paths) would handle without re-predicting; every disturbed bridge would cost an
+    extra prediction of the partner instead.  Returns (undisturbed, disturbed).
+    """
+    pending = {}  # particle -> set of its pending new-bridge pairs
+    ok = bad = 0
+    for kind, a, b in zip(log["kind"], log["i"].tolist(), log["j"].tolist(), strict=True):
+        pair = (min(a, b), max(a, b))
+        if kind in ("rupture", "reflection") and pair in pending.get(a, ()):
+            ok += 1
+            pending[a].discard(pair)
+            pending[b].discard(pair)
+            continue
+        for x in (a, b):
+            for q in list(pending.get(x, ())):
+                bad += 1
+                pending[q[0]].discard(q)
+                pending[q[1]].discard(q)
+        if kind == "capture":
+            pending.setdefault(a, set()).add(pair)
+            pending.setdefault(b, set()).add(pair)
+    return ok, bad
+
+
+def bench_fresh(n, phi, seed, collisions=200_000):
+    """How often a new bridge reaches r_crit before either grain has another event
+    (E_loss / T = 0.1, r_crit = 1.07, thermostat): the announced-rupture question."""
+    import numpy as np
+
+    from wetgas.sim.engine import Simulation
+
+    st = _state(n, phi, seed)
+    sim = Simulation(st, model="minimal", eloss=0.1, rcrit=1.07, thermostat=True,
+                     temperature=1.0, log_events=True)
+    sim.run(collisions=10 * n)
+    sim.event_log()
+    sim.run(collisions=collisions)
+    log = sim.event_log()
+    ok, bad = first_arrival_interruptions(log)
+    tot = ok + bad
+    f = bad / tot
+    print(json.dumps({"bench": "fresh", "n": n, "phi": phi, "new_bridges": tot,
+                      "disturbed_fraction": f,
+                      "disturbed_fraction_err": (f * (1 - f) / tot) ** 0.5,
+                      # velocity-changing events per core collision (a capture is one)
+                      "pair_events_per_collision": len(log["kind"]) / int(
+                          np.isin(log["kind"], ("core", "capture")).sum()),
+                      "load": _load()}), flush=True)
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("what", choices=("dry", "wet", "memory", "compile", "bonds", "bound"))
+    ap.add_argument("what", choices=("dry", "wet", "memory", "compile", "bonds", "bound",
+                                     "fresh"))
     ap.add_argument("--n", type=int, default=32000)
     ap.add_argument("--phi", type=float, default=0.25)
     ap.add_argument("--dim", type=int, default=3)
@@ -203,6 +262,8 @@ def main(argv=None):
         bench_bonds(min(a.n, 4000), a.seed)
     elif a.what == "bound":
         bench_bound(a.seed)
+    elif a.what == "fresh":
+        bench_fresh(a.n, a.phi, a.seed)
     else:
         bench_compile()
 
