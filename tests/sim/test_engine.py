@@ -342,3 +342,20 @@ def test_measurement_origin_survives_a_restart():
                 "temperature", "energy_ledger_error", "new_bridges_bound"):
         assert part[key] == whole[key], key
     assert whole["collisions"] == 2000
+
+
+def test_collision_through_an_image_that_is_not_the_nearest_one():
+    # L = 3: particle 1 sits 1.4 ahead of particle 0 and flies away from it along x, so
+    # it meets 0's next image: contact when 1.4 + t - 3 = -1, at t = 0.6
+    box = np.full(3, 3.0)
+    pos = np.array([[0.5, 1.5, 1.5], [1.9, 1.5, 1.5]])
+    vel = np.array([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0]])
+    s = SimState(dim=3, box=box, pos=pos, vel=vel)
+    ref = ReferenceEngine(s, None, None)
+    assert ref.step() == ("core", pytest.approx(0.6, abs=1e-14), 0, 1)
+    sim = Simulation(s, model="dry", log_events=True)
+    sim.run(collisions=1)
+    log = sim.event_log()
+    assert list(log["kind"]) == ["core"] and log["time"][0] == pytest.approx(0.6, abs=1e-14)
+    v0 = log["vi_after"][0] if log["i"][0] == 0 else log["vj_after"][0]
+    np.testing.assert_allclose(v0, [1.0, 0.0, 0.0], atol=1e-14)  # head-on: exchanged

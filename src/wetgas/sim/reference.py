@@ -7,6 +7,13 @@ unbridged wet pair is captured), staircase step crossings, rupture at r_crit wit
 the bridge energy, reflection when the radial kinetic energy m v_r^2 / 4 is too small.
 It shares no code with the engine, so agreement of the event sequences checks the
 scheduler, the neighbour spheres, the invalidation and the lazy streaming.
+
+Pairs are searched in their minimum image only, which is exact over a limited horizon:
+any other image of a pair is at least L/2 away (L the shortest box edge), so it cannot
+reach contact before the pair has closed L/2 - 1 at its relative speed.  An event later
+than that horizon is not trusted: all particles fly to the horizon and the search is
+repeated (in a small box a pair may collide through an image that is not its nearest
+when the search starts).  Bridged pairs stay within r_crit < L/2, their nearest image.
 """
 
 from __future__ import annotations
@@ -33,6 +40,8 @@ class ReferenceEngine:
     def __init__(self, state: SimState, R=None, dE=None, restitution: float = 1.0):
         if state.n < 2:
             raise ParameterError("n", state.n, ">= 2")
+        if np.min(state.box) <= 2.0:
+            raise ParameterError("box", np.min(state.box), "edges > 2 sigma")
         self.D = state.dim
         self.box = state.box.copy()
         self.pos = np.mod(state.pos, self.box)
@@ -93,9 +102,23 @@ class ReferenceEngine:
                     best = (ti, "in", a, bb)
         return best
 
+    def _horizon(self):
+        """Time within which only minimum images can come into contact (see above)."""
+        vmax = 2.0 * float(np.sqrt(np.max(np.einsum("ij,ij->i", self.vel, self.vel))))
+        gap = 0.5 * float(np.min(self.box)) - 1.0
+        return gap / vmax if vmax > 0.0 else np.inf
+
     def step(self):
         """Process the next event; returns (kind, time, i, j)."""
-        dt, kind, i, j = self._next()
+        while True:
+            dt, kind, i, j = self._next()
+            h = self._horizon()
+            if dt <= h:
+                break
+            if not np.isfinite(h):
+                raise RuntimeError("no further events")
+            self.pos = np.mod(self.pos + self.vel * h, self.box)  # fly, search again
+            self.t += h
         if not np.isfinite(dt):
             raise RuntimeError("no further events")
         self.pos = np.mod(self.pos + self.vel * dt, self.box)
