@@ -359,3 +359,45 @@ def test_collision_through_an_image_that_is_not_the_nearest_one():
     assert list(log["kind"]) == ["core"] and log["time"][0] == pytest.approx(0.6, abs=1e-14)
     v0 = log["vi_after"][0] if log["i"][0] == 0 else log["vj_after"][0]
     np.testing.assert_allclose(v0, [1.0, 0.0, 0.0], atol=1e-14)  # head-on: exchanged
+
+
+def test_random_configurations_match_brute_force():
+    # randomized (fixed-seed) sweep over dimension, size, density, model, staircase,
+    # restitution and shell: the first events must agree with the O(N^2) reference
+    # (this sweep found the reference's small-box image bug)
+    rng = np.random.default_rng(2026)
+    ran = 0
+    for _ in range(40):
+        dim = int(rng.choice([2, 3]))
+        model = str(rng.choice(["dry", "minimal", "extended"]))
+        n = int(rng.integers(6, 40))
+        phi = float(rng.uniform(0.02, 0.35 if dim == 3 else 0.45))
+        rc = float(rng.uniform(1.0, 1.6))
+        kw = {}
+        if model != "dry":
+            kw = {"eloss": float(rng.choice([0.05, 0.3, 1.0, 3.0])), "rcrit": rc}
+            if model == "extended":
+                kw["steps"] = int(rng.integers(1, 7))
+        if rng.random() < 0.3:
+            kw["restitution"] = float(rng.uniform(0.6, 1.0))
+        delta = float(rng.uniform(0.1, 1.0)) if rng.random() < 0.5 else None
+        try:
+            s = random_state(dim, n, phi, seed=int(rng.integers(1 << 30)), rcrit=rc)
+            sim = Simulation(s, model=model, log_events=True, delta=delta, **kw)
+        except ParameterError:  # a box too small for r_crit at this n: rejected by design
+            continue
+        wet = model != "dry"
+        ref = ReferenceEngine(s, sim.R if wet else None, sim.dE if wet else None,
+                              restitution=kw.get("restitution", 1.0))
+        ref.run(80)  # (the engine stops at the collision count: its log can be shorter)
+        sim.run(collisions=sum(r[0] in ("core", "capture") for r in ref.log))
+        log = sim.event_log()
+        assert len(log["kind"]) >= 30
+        for k in range(30):
+            kind, t, i, j = ref.log[k]
+            assert log["kind"][k] == kind, (dim, model, n, phi, kw, k)
+            assert {int(log["i"][k]), int(log["j"][k])} == {i, j}, (dim, model, n, phi, kw, k)
+            if k < 15:
+                assert log["time"][k] == pytest.approx(t, rel=1e-9, abs=1e-12)
+        ran += 1
+    assert ran >= 30
