@@ -367,10 +367,10 @@ def test_random_configurations_match_brute_force():
     # (this sweep found the reference's small-box image bug)
     rng = np.random.default_rng(2026)
     ran = 0
-    for _ in range(40):
+    for trial in range(40):
         dim = int(rng.choice([2, 3]))
         model = str(rng.choice(["dry", "minimal", "extended"]))
-        n = int(rng.integers(6, 40))
+        n = int(rng.integers(6, 40) if trial % 4 else rng.integers(100, 400))  # many cells
         phi = float(rng.uniform(0.02, 0.35 if dim == 3 else 0.45))
         rc = float(rng.uniform(1.0, 1.6))
         kw = {}
