@@ -4,8 +4,12 @@ Sources: Dellago, Posch, Hoover, PRE 53, 1485 (1996) (tangent dynamics, 2D + 2 v
 exponents for periodic hard disks); van Beijeren, Dorfman, Posch, Dellago, PRE 56, 5272
 (1997): h_KS / (N nu) = -A ln(n sigma^2) + B for dilute hard disks with A = 1/2 and a
 simulated B near 0.68 (the paper under test quotes 0.679), nu the collision frequency per
-particle.  Our N = 36 is small: the allowance 0.1 on B covers the finite-N shift (N = 16
-gives B = 0.66 at n sigma^2 = 0.064, see docs/tangent.md).
+particle.  A two-parameter fit of A and B over n sigma^2 = 0.013-0.11 absorbs the
+O(n sigma^2) term into A and comes out low in B (0.62-0.63); with the exact A = 1/2 and
+a linear term, B0 + c n sigma^2, it is 0.669 +- 0.004 at N = 36 and 0.678 +- 0.002 at
+N = 100 (docs/tangent.md, `benchmarks/lyapunov_dry_n.py`).  That N study also bounds the
+finite-N shift of B at n sigma^2 = 0.038: +0.01 from N = 36 to N >= 64, flat beyond,
+hence the allowance 0.02 on B0 (that shift plus the literature's two digits).
 """
 
 from __future__ import annotations
@@ -36,6 +40,12 @@ def test_dry_hard_disks_ks_entropy_density_expansion():
     print(f"dry N=36: n={ns}, h/(N nu)={hs} +- {es}; A={A:.4f}+-{sA:.4f}, B={B:.4f}+-{sB:.4f}")
     assert abs(A - 0.5) < 3 * sA + 0.05
     assert abs(B - 0.68) < 3 * sB + 0.1
+    # the exact A = 1/2 and the next term of the density expansion
+    z = np.asarray(hs) - 0.5 * x
+    (c, B0), cov = np.polyfit(np.asarray(ns), z, 1, w=np.sqrt(w), cov="unscaled")
+    sB0 = np.sqrt(cov[1, 1])
+    print(f"A = 1/2: B0={B0:.4f}+-{sB0:.4f}, c={c:.3f}")
+    assert abs(B0 - 0.68) < 3 * sB0 + 0.02
 
 
 def test_wet_square_well_without_thermostat_is_symplectic():
