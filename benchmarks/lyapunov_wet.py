@@ -10,10 +10,12 @@ wetgas.sim.tangent records the bond graph after every segment of the measurement
   * f_bound: fraction of particles in any bond,
   * cores per capture = (core + capture) / capture.
 
-Usage:  python benchmarks/lyapunov_wet.py EPS NSIGMA2 N SEED [COLLISIONS]
-prints one JSON line;  python benchmarks/lyapunov_wet.py --table FILE.jsonl  averages the
-lines of FILE over seeds (error: the larger of the seed scatter / sqrt(n) and the
-combined block errors) and prints the table of docs/tangent.md.
+Usage:  python benchmarks/lyapunov_wet.py EPS NSIGMA2 N SEED [COLLISIONS [EVERY]]
+prints one JSON line (EVERY: collisions between re-orthonormalisations, hence between
+thermostat kicks, default N // 4; the kick's size f - 1 grows with it).
+python benchmarks/lyapunov_wet.py --table FILE.jsonl  averages the lines of FILE over
+seeds (error: the larger of the seed scatter / sqrt(n) and the combined block errors)
+and prints the table of docs/tangent.md.
 """
 import json
 import math
@@ -59,13 +61,14 @@ T.Simulation = RecordingSimulation
 def main():
     eps, ns2, N, seed = float(sys.argv[1]), float(sys.argv[2]), int(sys.argv[3]), int(sys.argv[4])
     coll = int(sys.argv[5]) if len(sys.argv) > 5 else 30000
+    every = int(sys.argv[6]) if len(sys.argv) > 6 else max(1, N // 4)
     phi = ns2 * math.pi / 4.0
     st = random_state(2, N, phi, seed=seed, rcrit=RCRIT)
     transient = coll // 10
     t0 = time.time()
     r = T.lyapunov_spectrum(st, model="squarewell", eloss=eps, rcrit=RCRIT, collisions=coll,
-                            transient=transient, blocks=8, thermostat="rescale", seed=seed)
-    every = max(1, N // 4)
+                            transient=transient, blocks=8, thermostat="rescale", seed=seed,
+                            reortho_every=every)
     ntr = int(math.ceil(transient / every))
     s = np.array(SAMPLES[ntr:])  # measurement segments only
     th = {}
@@ -75,6 +78,7 @@ def main():
     c = r.counts
     print(json.dumps({
         "eps": eps, "nsigma2": r.density, "N": N, "seed": seed, "collisions": coll,
+        "every": every,
         "h_all": r.h_per_collision, "h_all_err": r.h_per_collision_error,
         "h_enc": r.h_per_encounter, "h_enc_err": r.h_per_encounter_error,
         "theory_paper": th["paper"], "theory_flux": th["flux"],
