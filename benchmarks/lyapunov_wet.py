@@ -1,8 +1,8 @@
 """Wet square-well KSE vs theory: where the disagreement comes from (docs/tangent.md).
 
 One run = one (E_loss/T, n sigma^2, N, seed) point: full Lyapunov spectrum with the
-rescaling thermostat (lyapunov_spectrum only supports False / 'rescale'; 'andersen' is
-rejected by the tangent driver, so it is not measured here).  Alongside the spectrum
+rescaling (default) or the Andersen-like thermostat, each with its exact linearisation
+in the tangent driver.  Alongside the spectrum
 the script records, on the *same* trajectory (a Simulation subclass injected into
 wetgas.sim.tangent records the bond graph after every segment of the measurement):
   * f_cl3: fraction of particles in bonded clusters of size > 2, time-sampled
@@ -10,9 +10,10 @@ wetgas.sim.tangent records the bond graph after every segment of the measurement
   * f_bound: fraction of particles in any bond,
   * cores per capture = (core + capture) / capture.
 
-Usage:  python benchmarks/lyapunov_wet.py EPS NSIGMA2 N SEED [COLLISIONS [EVERY]]
+Usage:  python benchmarks/lyapunov_wet.py EPS NSIGMA2 N SEED [COLLISIONS [EVERY [THERMO]]]
 prints one JSON line (EVERY: collisions between re-orthonormalisations, hence between
-thermostat kicks, default N // 4; the kick's size f - 1 grows with it).
+thermostat kicks, default N // 4; the kick's size f - 1 grows with it; THERMO: rescale,
+the default, or andersen, re-drawing 10 % of the velocities at each kick).
 python benchmarks/lyapunov_wet.py --table FILE.jsonl  averages the lines of FILE over
 seeds (error: the larger of the seed scatter / sqrt(n) and the combined block errors)
 and prints the table of docs/tangent.md.
@@ -62,12 +63,13 @@ def main():
     eps, ns2, N, seed = float(sys.argv[1]), float(sys.argv[2]), int(sys.argv[3]), int(sys.argv[4])
     coll = int(sys.argv[5]) if len(sys.argv) > 5 else 30000
     every = int(sys.argv[6]) if len(sys.argv) > 6 else max(1, N // 4)
+    thermo = sys.argv[7] if len(sys.argv) > 7 else "rescale"
     phi = ns2 * math.pi / 4.0
     st = random_state(2, N, phi, seed=seed, rcrit=RCRIT)
     transient = coll // 10
     t0 = time.time()
     r = T.lyapunov_spectrum(st, model="squarewell", eloss=eps, rcrit=RCRIT, collisions=coll,
-                            transient=transient, blocks=8, thermostat="rescale", seed=seed,
+                            transient=transient, blocks=8, thermostat=thermo, seed=seed,
                             reortho_every=every)
     ntr = int(math.ceil(transient / every))
     s = np.array(SAMPLES[ntr:])  # measurement segments only
@@ -78,7 +80,7 @@ def main():
     c = r.counts
     print(json.dumps({
         "eps": eps, "nsigma2": r.density, "N": N, "seed": seed, "collisions": coll,
-        "every": every,
+        "every": every, "thermostat": thermo,
         "h_all": r.h_per_collision, "h_all_err": r.h_per_collision_error,
         "h_enc": r.h_per_encounter, "h_enc_err": r.h_per_encounter_error,
         "theory_paper": th["paper"], "theory_flux": th["flux"],

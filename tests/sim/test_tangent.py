@@ -12,6 +12,8 @@ from wetgas.sim.engine import Simulation
 from wetgas.sim.initial import random_state
 from wetgas.sim.state import SimState
 from wetgas.sim.tangent import (
+    andersen_kick,
+    andersen_map,
     kick_map,
     ks_entropy,
     lyapunov_spectrum,
@@ -227,6 +229,46 @@ def test_kick_map_matches_finite_differences():
     assert np.linalg.matrix_rank(Jk) == 2 * N * D - 1
 
 
+def test_andersen_map_matches_finite_differences():
+    rng = np.random.default_rng(1)
+    N, D = 6, 3
+    q, p = rng.normal(size=N * D), rng.normal(size=N * D)
+    pick = np.array([1, 4])
+    fresh = rng.normal(size=(2, D))
+    K0 = 4.0
+
+    def kick(z):  # the deterministic map for these draws
+        v = andersen_kick(z[N * D:].reshape(N, D), pick, fresh, K0)[0]
+        return np.concatenate([z[:N * D], v.ravel()])
+
+    z = np.concatenate([q, p])
+    h = 1e-6
+    J = np.array([(kick(z + h * e) - kick(z - h * e)) / (2 * h) for e in np.eye(2 * N * D)])
+    v, f, vmid = andersen_kick(p.reshape(N, D), pick, fresh, K0)
+    assert 0.5 * np.sum(v * v) == pytest.approx(K0, rel=1e-14)
+    assert np.allclose(v.mean(axis=0), 0.0, atol=1e-15)
+    Ja = andersen_map(vmid, pick, np.eye(2 * N * D), f)
+    assert np.max(np.abs(Ja - J)) < 1e-8
+    # null directions: the re-drawn velocities, D each (removing the mean and rescaling
+    # are one-to-one on what is left, which does not contain the velocities themselves)
+    assert np.linalg.matrix_rank(Ja) == 2 * N * D - D * len(pick)
+
+
+def test_andersen_spectrum_holds_the_energy_and_is_reproducible():
+    st = random_state(2, 16, 0.05, seed=6, rcrit=1.5)
+    kw = {"model": "squarewell", "eloss": 0.5, "rcrit": 1.5, "collisions": 400,
+          "blocks": 2, "thermostat": "andersen", "andersen_fraction": 0.25}
+    r = lyapunov_spectrum(st, **kw)
+    assert r.temperature[1] == pytest.approx(r.temperature[0], rel=1e-9)
+    assert r.exponents[0] > 0 and r.ks_entropy > 0
+    assert r.exponents[-1] < -20 * abs(r.exponents[0])  # annihilated directions
+    assert max(r.replay_mismatch) < 1e-9
+    r2 = lyapunov_spectrum(st, **kw)
+    assert np.array_equal(r.exponents, r2.exponents)
+    r3 = lyapunov_spectrum(st, **{**kw, "thermostat": "rescale"})
+    assert not np.array_equal(r.exponents, r3.exponents)
+
+
 def test_wet_rescaled_spectrum_has_one_annihilated_direction():
     st = random_state(2, 16, 0.05, seed=6, rcrit=1.5)
     r = lyapunov_spectrum(st, model="squarewell", eloss=0.5, rcrit=1.5, collisions=400,
@@ -242,7 +284,9 @@ def test_validation():
     with pytest.raises(ParameterError, match="k"):
         lyapunov_spectrum(st, k=65)
     with pytest.raises(ParameterError, match="thermostat"):
-        lyapunov_spectrum(st, thermostat="andersen")
+        lyapunov_spectrum(st, thermostat="nose-hoover")
+    with pytest.raises(ParameterError, match="andersen_fraction"):
+        lyapunov_spectrum(st, thermostat="andersen", andersen_fraction=0.0)
     with pytest.raises(ParameterError, match="collisions"):
         lyapunov_spectrum(st, collisions=3, blocks=4)
     with pytest.raises(ParameterError, match="reortho_every"):

@@ -23,6 +23,16 @@ dp' = f (dp - p (p . dp) / (2 K)).  This map is singular: it annihilates the
 kinetic-energy direction (p . dp' = 0), so one exponent is -inf (reported as such);
 it also breaks the pairing of the spectrum.  The positive exponents are those of the
 kicked (thermostatted) dynamics.
+
+Thermostat ``'andersen'``: at every re-orthonormalisation a fraction of the particles
+(drawn with a generator seeded from ``seed``) get fresh Maxwell velocities at the start
+temperature, the mean velocity is removed and the kinetic energy rescaled to K0, as the
+engine's Andersen-like thermostat does.  Given the draws this is a deterministic map,
+and its exact linearisation (:func:`andersen_map`) zeroes the velocity perturbations of
+the re-drawn particles (their new velocities do not depend on the state), removes the
+mean of the others and applies the rescaling kick's map.  It annihilates D m directions
+per kick (m re-drawn particles), so the lower spectrum goes to -inf; the positive
+exponents are those of the randomly kicked dynamics for that noise realisation.
 """
 
 from __future__ import annotations
@@ -189,6 +199,38 @@ def kick_map(vel: np.ndarray, vectors: np.ndarray, factor: float) -> np.ndarray:
     return Y
 
 
+def andersen_kick(vel: np.ndarray, pick: np.ndarray, fresh: np.ndarray, K0: float):
+    """The Andersen-like kick: rows ``pick`` of the (N, D) velocities replaced by
+    ``fresh``, the mean velocity removed, the kinetic energy rescaled to K0.
+
+    Returns the new velocities, the rescaling factor f and the velocities just before
+    the rescaling (what :func:`andersen_map` linearises around).
+    """
+    v = np.array(vel, dtype=float)
+    v[pick] = fresh
+    v -= v.mean(axis=0)
+    f = math.sqrt(K0 / (0.5 * float(np.sum(v * v))))
+    return v * f, f, v
+
+
+def andersen_map(vel_mid: np.ndarray, pick: np.ndarray, vectors: np.ndarray,
+                 factor: float) -> np.ndarray:
+    """Linearisation of :func:`andersen_kick` for tangent vectors (k, 2 D N).
+
+    dp of the re-drawn particles -> 0, then minus the mean over particles, then the
+    rescaling kick's map (:func:`kick_map`) around ``vel_mid``, the mean-free velocities
+    before the rescaling; dq unchanged.
+    """
+    vm = np.asarray(vel_mid, dtype=float)
+    N, D = vm.shape
+    Y = np.array(vectors, dtype=float)
+    dp = Y[:, N * D:].reshape(len(Y), N, D)
+    dp[:, pick] = 0.0
+    dp -= dp.mean(axis=1, keepdims=True)
+    Y[:, N * D:] = dp.reshape(len(Y), N * D)
+    return kick_map(vm, Y, factor)
+
+
 @dataclass
 class LyapunovResult:
     """Lyapunov spectrum and KS entropy of a run (:func:`lyapunov_spectrum`).
@@ -287,7 +329,8 @@ def lyapunov_spectrum(state: SimState, model="dry", eloss: float = 0.0, rcrit: f
                       collisions: int = 10000, k: int | None = None,
                       reortho_every: int | None = None, steps: int = 1,
                       restitution: float = 1.0, blocks: int = 10, transient: int = 0,
-                      thermostat=False, seed: int = 0) -> LyapunovResult:
+                      thermostat=False, seed: int = 0,
+                      andersen_fraction: float = 0.1) -> LyapunovResult:
     """Lyapunov spectrum by Benettin / QR re-orthonormalisation along an EDMD run.
 
     Parameters
@@ -315,11 +358,14 @@ def lyapunov_spectrum(state: SimState, model="dry", eloss: float = 0.0, rcrit: f
     transient : int
         Collisions run (with the tangent vectors) before measuring, to let the vectors
         align with the Lyapunov directions, >= 0.
-    thermostat : {False, 'rescale'}
-        Rescale the kinetic energy to its start value at every re-orthonormalisation
-        (with the linearised kick, see the module docstring).
+    thermostat : {False, 'rescale', 'andersen'}
+        At every re-orthonormalisation: rescale the kinetic energy to its start value,
+        or re-draw a fraction of the velocities first (Andersen-like); both with their
+        exact linearisation (see the module docstring).
     seed : int
-        Seed of the random initial tangent vectors.
+        Seed of the random initial tangent vectors and of the Andersen draws.
+    andersen_fraction : float
+        Fraction of particles re-drawn per kick (``'andersen'``), 0 < f <= 1.
 
     Returns
     -------
@@ -337,8 +383,9 @@ def lyapunov_spectrum(state: SimState, model="dry", eloss: float = 0.0, rcrit: f
     transient = _check_int("transient", transient, 0)
     every = max(1, N // 4) if reortho_every is None else _check_int("reortho_every",
                                                                      reortho_every, 1)
-    if thermostat not in (False, None, "rescale"):
-        raise ParameterError("thermostat", thermostat, "False or 'rescale'")
+    if thermostat not in (False, None, "rescale", "andersen"):
+        raise ParameterError("thermostat", thermostat, "False, 'rescale' or 'andersen'")
+    check_range("andersen_fraction", andersen_fraction, 0.0, 1.0, lo_open=True)
     kw = {"model": model, "eloss": eloss, "rcrit": rcrit, "steps": steps,
           "restitution": restitution, "log_events": True}
     sim = Simulation(state, **kw)
@@ -347,6 +394,9 @@ def lyapunov_spectrum(state: SimState, model="dry", eloss: float = 0.0, rcrit: f
     Y, _ = np.linalg.qr(rng.normal(size=(m, k)))
     Y = np.ascontiguousarray(Y.T)
     K0 = state.kinetic_energy()
+    T0 = state.temperature()
+    rng_kick = np.random.default_rng([seed, 1])  # the Andersen draws (own stream)
+    n_draw = max(1, int(round(andersen_fraction * N)))
     nseg_meas = max(blocks, int(math.ceil(collisions / every)))
     nseg_tr = int(math.ceil(transient / every)) if transient else 0
     seg_block = np.array_split(np.arange(nseg_meas), blocks)
@@ -378,10 +428,17 @@ def lyapunov_spectrum(state: SimState, model="dry", eloss: float = 0.0, rcrit: f
         TK.sync_all(sim.time - t0, x, v, tl, dq, dv)
         Y = _join(dq, dv)
         cur = sim.state()
-        if thermostat == "rescale":
-            f = math.sqrt(K0 / cur.kinetic_energy())
-            Y = kick_map(cur.vel, Y, f)
-            cur = SimState(dim=D, box=cur.box, pos=cur.pos, vel=cur.vel * f, time=cur.time,
+        if thermostat:
+            if thermostat == "rescale":
+                f = math.sqrt(K0 / cur.kinetic_energy())
+                Y = kick_map(cur.vel, Y, f)
+                vel = cur.vel * f
+            else:
+                pick = np.sort(rng_kick.choice(N, size=n_draw, replace=False))
+                fresh = rng_kick.normal(0.0, math.sqrt(T0), size=(n_draw, D))
+                vel, f, vmid = andersen_kick(cur.vel, pick, fresh, K0)
+                Y = andersen_map(vmid, pick, Y, f)
+            cur = SimState(dim=D, box=cur.box, pos=cur.pos, vel=vel, time=cur.time,
                            bonds=cur.bonds, bond_step=cur.bond_step,
                            dissipated=cur.dissipated, counters=cur.counters,
                            params=cur.params, rng_state=cur.rng_state,
