@@ -59,3 +59,28 @@ def test_wet_square_well_without_thermostat_is_symplectic():
     assert np.isfinite(r.h_per_encounter_error)
     assert abs(r.exponents.sum()) < 1e-8 * r.exponents[0]
     assert np.all(np.abs(r.pair_sums()) < r.errors[:32] + r.errors[::-1][:32])
+
+
+def test_dry_hard_spheres_leading_coefficient_is_one():
+    # 3-D: h_KS/(N nu) = A ln(1/(n sigma^3)) + B + c n sigma^3 with the exact A = (D-1)/2
+    # = 1 (van Beijeren et al. 1997; wetgas.theory.kse gives the same A); the linear term
+    # is needed over n sigma^3 = 0.003-0.1 (without it A comes out 0.97 with chi^2 = 95 at
+    # N = 64, docs/tangent.md); 2D + 2 = 8 exponents vanish
+    from wetgas.sim.observables import packing_fraction
+
+    ns, hs, es = [], [], []
+    for d in (0.003, 0.01, 0.03, 0.1):
+        st = random_state(3, 27, packing_fraction(3, d), seed=11)
+        r = lyapunov_spectrum(st, collisions=10000, transient=1000, blocks=10)
+        ns.append(r.density)
+        hs.append(r.h_per_collision)
+        es.append(r.h_per_collision_error)
+        assert int(np.sum(np.abs(r.exponents) < 0.02 * r.exponents[0])) == 8
+    x = np.asarray(ns)
+    w = 1.0 / np.asarray(es) ** 2
+    X = np.c_[np.log(1.0 / x), np.ones_like(x), x]
+    cov = np.linalg.inv(X.T @ (X * w[:, None]))
+    A, B, c = cov @ (X.T @ (w * np.asarray(hs)))
+    sA = np.sqrt(cov[0, 0])
+    print(f"dry 3-D N=27: h/(N nu)={hs}; A={A:.4f}+-{sA:.4f}, B={B:.4f}, c={c:.3f}")
+    assert abs(A - 1.0) < 3 * sA + 0.02
