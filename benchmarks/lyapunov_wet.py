@@ -28,6 +28,7 @@ import numpy as np
 import wetgas.sim.tangent as T
 from wetgas.sim.engine import Simulation
 from wetgas.sim.initial import random_state
+from wetgas.sim.observables import cluster_sizes
 from wetgas.theory.kse import kse_coefficients
 
 RCRIT = 1.1
@@ -38,21 +39,8 @@ class RecordingSimulation(Simulation):
     def run(self, *a, **kw):
         out = super().run(*a, **kw)
         st = self.state()
-        N = st.n
-        parent = list(range(N))
-
-        def find(i):
-            while parent[i] != i:
-                parent[i] = parent[parent[i]]
-                i = parent[i]
-            return i
-        for i, j in np.asarray(st.bonds).reshape(-1, 2):
-            a_, b_ = find(int(i)), find(int(j))
-            if a_ != b_:
-                parent[a_] = b_
-        roots = np.array([find(i) for i in range(N)])
-        size = np.bincount(roots, minlength=N)[roots]
-        SAMPLES.append((float(np.mean(size > 2)), float(np.mean(size > 1))))
+        size = cluster_sizes(st.bonds, st.n)  # per cluster: particles in clusters > k
+        SAMPLES.append((float(size[size > 2].sum() / st.n), float(size[size > 1].sum() / st.n)))
         return out
 
 
