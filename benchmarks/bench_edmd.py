@@ -79,20 +79,20 @@ def bench_run(kind, n, phi, collisions, deltas, seed, dim, warmup, repeat, ahead
             sim.run(collisions=collisions)
             cpu = time.process_time() - cpu0  # excludes time the process was descheduled
             s = sim.summary()
-            dc = {k: v - c0[k] for k, v in sim.counters().items()}
+            c1 = sim.counters()
+            dc = {k: v - c0[k] for k, v in c1.items()}
             # impulsive events: everything that changes two velocities (core collisions,
             # ruptures, reflections, staircase steps), i.e. all events but the rebuilds
             impulsive = dc["events"] - dc["rebuilds"]
             rec = {"bench": kind, "dim": dim, "n": n, "phi": phi, "delta": sim.params["delta"],
-                   # (engines before the ahead placement had centred spheres)
-                   "ahead": float(sim.fp[K.P_AHEAD]) if hasattr(K, "P_AHEAD") else 0.0,
+                   "ahead": float(sim.fp[K.P_AHEAD]),
                    "collisions": s["collisions"], "events": s["events"], "wall_s": s["wall_s"],
                    "collisions_per_s": s["collisions_per_s"], "events_per_s": s["events_per_s"],
                    "us_per_collision": 1e6 * s["wall_s"] / max(s["collisions"], 1),
                    "impulsive_per_collision": impulsive / max(s["collisions"], 1),
                    "us_per_impulsive_event": 1e6 * s["wall_s"] / max(impulsive, 1),
                    "cpu_s": cpu, "collisions_per_cpu_s": s["collisions"] / max(cpu, 1e-300),
-                   "counters": {k: v for k, v in sim.counters().items()},
+                   "counters": c1,
                    "ledger_error": s["energy_ledger_error"], "load_before": load0,
                    "load_after": _load(), "machine": _machine()}
             print(json.dumps(rec), flush=True)
