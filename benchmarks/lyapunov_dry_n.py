@@ -7,6 +7,7 @@ B_2 = 0.63-0.66 we measured at N = 16-36 below the literature's 0.68 because N i
 
 Usage:  python benchmarks/lyapunov_dry_n.py [--dim 2] [--density 0.0382]
         [--n 16 36 64 100 196] [--per-particle 600] [--seeds 5 6]
+        [--thermostat none|rescale|andersen]  (the kick's own effect on h)
 Prints one JSON line per (N, seed): D, N, seed, collisions, h/(N nu) with its block
 error, B_D, lambda_1, the wall time.
 """
@@ -31,6 +32,7 @@ def main(argv=None):
     ap.add_argument("--per-particle", type=int, default=600,
                     help="measured collisions per particle")
     ap.add_argument("--seeds", type=int, nargs="+", default=[5, 6])
+    ap.add_argument("--thermostat", choices=("none", "rescale", "andersen"), default="none")
     a = ap.parse_args(argv)
     phi = packing_fraction(a.dim, a.density)
     A = 0.5 * (a.dim - 1)
@@ -39,9 +41,11 @@ def main(argv=None):
             st = random_state(a.dim, n, phi, temperature=1.0, seed=seed)
             t0 = time.perf_counter()
             r = lyapunov_spectrum(st, model="dry", collisions=a.per_particle * n,
-                                  transient=100 * n, blocks=8, seed=seed)
+                                  transient=100 * n, blocks=8, seed=seed,
+                                  thermostat=False if a.thermostat == "none" else a.thermostat)
             b = r.h_per_collision - A * math.log(1.0 / a.density)
             print(json.dumps({"dim": a.dim, "n": n, "seed": seed, "n_sigma_D": a.density,
+                              "thermostat": a.thermostat,
                               "collisions": r.collisions,
                               "h_per_collision": r.h_per_collision,
                               "h_per_collision_error": r.h_per_collision_error,
