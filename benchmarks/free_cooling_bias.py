@@ -26,9 +26,9 @@ import json
 
 import numpy as np
 
+from wetgas.runs.experiments import free_cooling
 from wetgas.sim import observables as ob
 from wetgas.sim.engine import Simulation
-from wetgas.sim.experiments import free_cooling
 from wetgas.sim.initial import random_state
 
 DIM, N, PHI, EPS0, RCRIT = 3, 1000, 0.01, 0.01, 1.05

@@ -21,7 +21,7 @@ import time
 
 from wetgas.sim.initial import random_state
 from wetgas.sim.observables import packing_fraction
-from wetgas.sim.tangent import lyapunov_spectrum
+from wetgas.tangent.spectrum import lyapunov_spectrum
 
 
 def main(argv=None):

@@ -4,7 +4,7 @@ One run = one (E_loss/T, n sigma^2, N, seed) point: full Lyapunov spectrum with 
 rescaling (default) or the Andersen-like thermostat, each with its exact linearisation
 in the tangent driver.  Alongside the spectrum
 the script records, on the *same* trajectory (a Simulation subclass injected into
-wetgas.sim.tangent records the bond graph after every segment of the measurement):
+wetgas.tangent.spectrum records the bond graph after every segment of the measurement):
   * f_cl3: fraction of particles in bonded clusters of size > 2, time-sampled
     at every re-orthonormalisation,
   * f_bound: fraction of particles in any bond,
@@ -25,7 +25,7 @@ import time
 
 import numpy as np
 
-import wetgas.sim.tangent as T
+import wetgas.tangent.spectrum as T
 from wetgas.sim.engine import Simulation
 from wetgas.sim.initial import random_state
 from wetgas.sim.observables import cluster_sizes

@@ -19,7 +19,7 @@ import time
 
 from wetgas.sim.initial import random_state
 from wetgas.sim.observables import packing_fraction
-from wetgas.sim.tangent import lyapunov_spectrum
+from wetgas.tangent.spectrum import lyapunov_spectrum
 from wetgas.theory.kse import kse_coefficients
 
 RCRIT = 1.1

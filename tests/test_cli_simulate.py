@@ -14,8 +14,8 @@ from wetgas.cli.errors import EXIT_INTERRUPTED
 from wetgas.cli.main import app
 from wetgas.cli.simulate import ProgressLine
 from wetgas.io.h5md import read_h5md
-from wetgas.sim.config import RunConfig
-from wetgas.sim.driver import RunFiles, run_config
+from wetgas.runs.config import RunConfig
+from wetgas.runs.simulate import RunFiles, run_config
 from wetgas.sim.engine import SUMMARY_KEYS
 
 pytestmark = pytest.mark.usefixtures("warm_engine")

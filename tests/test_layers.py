@@ -10,10 +10,10 @@ import wetgas
 PKG = Path(wetgas.__file__).parent
 
 # highest first; a module may import from its own layer or any layer below it.
-# sim.driver runs a configuration end to end (engine -> H5MD, checkpoints), so it sits
-# above io, while io reads and writes the sim layer's data types (state, config).
-LAYERS = ["cli", "reproduce", "figures", "sim.driver", "io", "sim", "theory", "models",
-          "leaf"]
+# runs drives the engine and the tangent replay from a configuration to its files, so it
+# sits above io; io reads and writes the sim layer's data types (state, event log).
+LAYERS = ["cli", "reproduce", "figures", "sweep", "runs", "io", "analysis", "tangent", "sim",
+          "theory", "models", "leaf"]
 LEAVES = {"wetgas", "wetgas.errors", "wetgas._jit"}
 
 
@@ -21,10 +21,7 @@ def layer_of(module: str) -> str:
     """Layer of a dotted module name inside wetgas."""
     if module in LEAVES:
         return "leaf"
-    parts = module.split(".")
-    if parts[1:3] == ["sim", "driver"]:
-        return "sim.driver"
-    return parts[1]
+    return module.split(".")[1]
 
 
 def wetgas_imports(path: Path):

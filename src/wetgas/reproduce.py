@@ -44,7 +44,7 @@ def simulation_figures(out: Path, *, quick: bool, progress=None) -> list[Path]:
     """Run the simulation experiments, store their data (JSON) and draw their figures."""
     from wetgas.figures import simulation as fsim
     from wetgas.figures.base import save
-    from wetgas.sim import experiments
+    from wetgas.runs import experiments
 
     if quick:
         bond = experiments.bond_numbers(progress=progress)

@@ -18,7 +18,7 @@ from wetgas.io.checkpoint import (
     read_checkpoint,
     write_checkpoint,
 )
-from wetgas.sim.config import RunConfig
+from wetgas.runs.config import RunConfig
 from wetgas.sim.state import SimState
 
 HASH = "a" * 64

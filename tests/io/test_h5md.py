@@ -15,7 +15,7 @@ from wetgas.io.h5md import (
     read_h5md,
     read_h5md_frame,
 )
-from wetgas.sim.config import DEFAULT_STEPS, RunConfig
+from wetgas.runs.config import DEFAULT_STEPS, RunConfig, parse_config
 from wetgas.sim.state import SimState
 
 CFG = RunConfig(dim=3, n=30, phi=0.05, model="extended", eloss=0.1, rcrit=1.07,
@@ -111,7 +111,7 @@ def test_reader_round_trip(tmp_path):
         assert np.array_equal(t.bonds[i], x["bonds"]) and t.bonds[i].shape[1] == 2
         assert np.array_equal(t.bond_step[i], x["bond_step"])
     assert t.observables["bound_pairs"].tolist() == [0, 2, 5, 1]
-    assert t.config == CFG
+    assert parse_config(t.parameters["config_toml"]) == CFG
     p_norm = CFG.normalized()
     for k, v in p_norm.items():
         assert t.parameters[k] == v, k

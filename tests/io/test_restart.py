@@ -7,7 +7,7 @@ import pytest
 
 from wetgas.io.checkpoint import CheckpointMismatchError, read_checkpoint, write_checkpoint
 from wetgas.io.h5md import H5MDWriter, read_h5md
-from wetgas.sim.config import RunConfig
+from wetgas.runs.config import RunConfig
 from wetgas.sim.engine import Simulation
 from wetgas.sim.initial import random_state
 

@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 
 from wetgas.sim.initial import random_state
-from wetgas.sim.tangent import lyapunov_spectrum
+from wetgas.tangent.spectrum import lyapunov_spectrum
 
 pytestmark = pytest.mark.slow
 

@@ -20,7 +20,7 @@ def handle_errors(fn):
 
     @functools.wraps(fn)
     def wrapper(*args, **kwargs):
-        from wetgas.sim.driver import RunInterrupted
+        from wetgas.runs.simulate import RunInterrupted
 
         try:
             return fn(*args, **kwargs)

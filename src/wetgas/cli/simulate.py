@@ -1,8 +1,8 @@
 """``wetgas simulate``: run the event-driven simulation from a TOML file and/or flags.
 
-The flags build (or override the keys of) a :class:`~wetgas.sim.config.RunConfig`, so a
+The flags build (or override the keys of) a :class:`~wetgas.runs.config.RunConfig`, so a
 run from flags is validated exactly like one from a file, and both go through
-:func:`wetgas.sim.driver.run_config`.  ``--json`` prints the summary dict and nothing
+:func:`wetgas.runs.simulate.run_config`.  ``--json`` prints the summary dict and nothing
 else on stdout; otherwise a readable table.  A progress line with ETA goes to stderr
 when stderr is a terminal.  Bad input exits with status 2 and a message naming the
 parameter; Ctrl-C writes a checkpoint, says how to resume and exits with status 130.
@@ -102,7 +102,7 @@ class ProgressLine:
 
 def _run(config, **kwargs):
     """The driver call (a seam for tests)."""
-    from wetgas.sim.driver import run_config
+    from wetgas.runs.simulate import run_config
 
     return run_config(config, **kwargs)
 
@@ -129,7 +129,7 @@ def build_config(config_file: Path | None, overrides: dict, output: dict):
     ConfigError
         Naming the key (and the file, if there is one).
     """
-    from wetgas.sim.config import ConfigError, RunConfig, read_toml
+    from wetgas.runs.config import ConfigError, RunConfig, read_toml
 
     data: dict = {} if config_file is None else read_toml(config_file)
     given = {k: v for k, v in overrides.items() if v is not None}
@@ -203,7 +203,7 @@ def simulate(
     Continue an interrupted run: wetgas simulate --out DIR --resume
     """
     from wetgas.errors import ParameterError
-    from wetgas.sim.driver import RunFiles
+    from wetgas.runs.simulate import RunFiles
 
     overrides = {"dim": dim, "n": n, "phi": phi, "model": model, "steps": steps,
                  "eloss": eloss, "rcrit": rcrit, "temperature": temperature,

@@ -447,15 +447,6 @@ class H5MDTrajectory:
         """Number of frames F."""
         return len(self.step)
 
-    @property
-    def config(self):
-        """The stored :class:`~wetgas.sim.config.RunConfig`, or ``None`` if there is none."""
-        text = self.parameters.get("config_toml")
-        if text is None:
-            return None
-        from wetgas.sim.config import parse_config
-
-        return parse_config(text)
 
 
 def _open_checked(path) -> h5py.File:

@@ -117,7 +117,7 @@ def kse_density(eps=(0.0, 0.1), densities=(0.0255, 0.0637, 0.127), *, dim: int =
     """KS entropy measured from full Lyapunov spectra against the dilute theory.
 
     For each E_loss/T in ``eps`` (0: dry hard disks/spheres) and each density n sigma^D,
-    one run of :func:`wetgas.sim.tangent.lyapunov_spectrum` (square well of width
+    one run of :func:`wetgas.tangent.spectrum.lyapunov_spectrum` (square well of width
     ``rcrit``, rescaling thermostat at every re-orthonormalisation, same seed for every
     point so that wet - dry differences share the initial state).  The measured quantity
     is h_KS / (N nu_enc), nu_enc counting new binary encounters (captures in the wet gas,
@@ -132,7 +132,7 @@ def kse_density(eps=(0.0, 0.1), densities=(0.0255, 0.0637, 0.127), *, dim: int =
         ``theory`` ({measure: {"A": [...], "B": [...]}} per eps), ``cores_per_capture``,
         and the run parameters.
     """
-    from wetgas.sim.tangent import lyapunov_spectrum
+    from wetgas.tangent.spectrum import lyapunov_spectrum
     from wetgas.theory.kse import kse_coefficients
 
     h, h_err, cores = [], [], []

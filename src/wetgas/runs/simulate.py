@@ -1,7 +1,7 @@
 """Run one configured simulation: initial state, warm-up, measurement, files, resume, Ctrl-C.
 
 :func:`run_config` is the one function behind ``wetgas simulate`` (TOML file or flags) and
-the Python API for a complete run described by a :class:`~wetgas.sim.config.RunConfig`:
+the Python API for a complete run described by a :class:`~wetgas.runs.config.RunConfig`:
 
 1. the initial state: :func:`~wetgas.sim.initial.random_state` from the configuration, or
    a state read from a trajectory frame / checkpoint file (``initial=``), or, with
@@ -60,7 +60,7 @@ Notes
 * Every synchronisation point rounds the lazily streamed positions differently, and the
   gas is chaotic: runs of one configuration with different output schedules agree
   statistically, not bitwise, although :meth:`RunConfig.config_hash
-  <wetgas.sim.config.RunConfig.config_hash>` leaves the ``[output]`` table out.
+  <wetgas.runs.config.RunConfig.config_hash>` leaves the ``[output]`` table out.
 * The measurement origin of :meth:`Simulation.mark <wetgas.sim.engine.Simulation.mark>`
   (:meth:`~wetgas.sim.engine.Simulation.measurement_origin`) is saved in the checkpoint's
   ``params['driver']`` and put back with
@@ -87,7 +87,7 @@ from wetgas.errors import ParameterError
 from wetgas.io.atomic import atomic_write
 from wetgas.io.checkpoint import read_checkpoint, write_checkpoint
 from wetgas.io.h5md import H5MDWriter, read_h5md_frame
-from wetgas.sim.config import RunConfig
+from wetgas.runs.config import RunConfig
 from wetgas.sim.engine import Simulation
 from wetgas.sim.initial import random_state
 from wetgas.sim.state import SimState, validate_state
@@ -568,7 +568,7 @@ def run_config(config: RunConfig, *, progress=None, resume: bool = False, initia
     Parameters
     ----------
     config : RunConfig
-        The validated run (:func:`~wetgas.sim.config.load_config`, or built from flags).
+        The validated run (:func:`~wetgas.runs.config.load_config`, or built from flags).
         ``config.output.dir`` (if set) receives the files listed in the module docstring.
     progress : callable, optional
         Called as ``progress(info)`` at every engine synchronisation point and segment
@@ -619,7 +619,7 @@ def run_config(config: RunConfig, *, progress=None, resume: bool = False, initia
     """
     if not isinstance(config, RunConfig):
         raise ParameterError("config", type(config).__name__,
-                             "a RunConfig (wetgas.sim.config.load_config / RunConfig(...))")
+                             "a RunConfig (wetgas.runs.config.load_config / RunConfig(...))")
     if chunk is not None and (isinstance(chunk, bool) or int(chunk) != chunk or chunk < 1):
         raise ParameterError("chunk", chunk, "an integer >= 1 (collisions)")
     chunk = None if chunk is None else int(chunk)
@@ -653,7 +653,7 @@ def run_config(config: RunConfig, *, progress=None, resume: bool = False, initia
             info = state.params.pop("driver", None)
             if not isinstance(info, dict) or info.get("format") != DRIVER_FORMAT:
                 raise ParameterError("resume", os.fspath(files.checkpoint),
-                                     "a checkpoint written by wetgas.sim.driver.run_config")
+                                     "a checkpoint written by wetgas.runs.simulate.run_config")
             for key, value in schedule.items():
                 if info["schedule"].get(key) != value:
                     name = key if key == "chunk" else f"output.{key}"

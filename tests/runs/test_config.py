@@ -9,7 +9,7 @@ import tomllib
 import pytest
 
 from wetgas.errors import ParameterError, WetgasError
-from wetgas.sim.config import (
+from wetgas.runs.config import (
     DEFAULT_STEPS,
     ConfigError,
     OutputConfig,

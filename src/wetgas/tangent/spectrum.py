@@ -6,7 +6,7 @@ That is all a linearised event map needs: this module *replays* the log, rebuild
 positions from the state at the start of a segment plus the logged velocities and event
 times (no re-simulation, so the replay cannot drift chaotically; its residuals are
 checked at every event), and carries k tangent vectors through free flights and the
-linearised pair maps of :mod:`wetgas.sim._tangent_kernels`.
+linearised pair maps of :mod:`wetgas.tangent._kernels`.
 
 Phase-space ordering of a tangent vector (units sigma = m = 1): ``(dq, dp)`` with
 ``dq = dq.reshape(N * D)`` in particle-id order, then ``dp`` likewise, 2 D N entries.
@@ -44,9 +44,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from wetgas.errors import ParameterError, check_range
-from wetgas.sim import _tangent_kernels as TK
 from wetgas.sim.engine import EVENT_KINDS, Simulation, check_collapse
 from wetgas.sim.state import SimState
+from wetgas.tangent import _kernels as TK
 
 #: Kernel code of each logged event kind (the engine's LOG_* codes).
 KIND_CODES = {name: code for code, name in EVENT_KINDS.items()}

@@ -11,7 +11,7 @@ from wetgas.errors import InelasticCollapse, ParameterError
 from wetgas.sim.engine import Simulation
 from wetgas.sim.initial import random_state
 from wetgas.sim.state import SimState
-from wetgas.sim.tangent import (
+from wetgas.tangent.spectrum import (
     andersen_kick,
     andersen_map,
     kick_map,
@@ -117,7 +117,7 @@ def test_maps_match_finite_differences(dim, kw, kinds):
 
 def test_dropping_the_time_shift_or_flipping_dn_is_caught():
     """The finite-difference check can fail: two wrong maps the reference warns about."""
-    from wetgas.sim import _tangent_kernels as TK
+    from wetgas.tangent import _kernels as TK
 
     st = _clear_state(2, 16, 0.2, WET_SW, seed=2)
     J_fd, log, sim, _ = _fd_jacobian(st, 1.0, WET_SW)

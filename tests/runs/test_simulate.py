@@ -19,9 +19,9 @@ from wetgas.io.checkpoint import (
 )
 from wetgas.io.h5md import H5MDWriter, read_h5md
 from wetgas.models.bridge import BridgeModel
-from wetgas.sim import driver
-from wetgas.sim.config import RunConfig, parse_config
-from wetgas.sim.driver import RunFiles, RunInterrupted, load_initial, run_config
+from wetgas.runs import simulate as driver
+from wetgas.runs.config import RunConfig, parse_config
+from wetgas.runs.simulate import RunFiles, RunInterrupted, load_initial, run_config
 from wetgas.sim.engine import SUMMARY_KEYS, Simulation, run_simulation, staircase
 
 pytestmark = pytest.mark.usefixtures("warm_engine")
