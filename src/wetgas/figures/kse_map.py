@@ -14,7 +14,8 @@ def _line_legend(fig):
 
     handles = [Line2D([], [], color="0.3", marker="o", ls="", ms=3,
                       label="EDMD tangent space (mean over seeds)"),
-               Line2D([], [], color="0.3", ls="-", label=r"fit $A\ln[1/(n\sigma^D)]+B+c\,n\sigma^D$"),
+               Line2D([], [], color="0.3", ls="-",
+                      label=r"fit $A\ln[1/(n\sigma^D)]+B+c\,n\sigma^D$"),
                Line2D([], [], color="0.3", ls="--", label="theory, flux measure"),
                Line2D([], [], color="0.3", ls=":", label="theory, paper measure")]
     return fig.legend(handles=handles, loc="lower center", ncol=4, fontsize=6.5, frameon=False)
