@@ -38,6 +38,7 @@ exponents are those of the randomly kicked dynamics for that noise realisation.
 
 from __future__ import annotations
 
+import json
 import math
 from dataclasses import dataclass, field
 
@@ -338,6 +339,368 @@ def _check_int(name, value, lo):
     return int(value)
 
 
+#: Version of :meth:`LyapunovRun.state_dict` (checked on resume).
+STATE_VERSION = 1
+
+_CONFIG_KEYS = ("model", "eloss", "rcrit", "collisions", "k", "reortho_every", "steps",
+                "restitution", "blocks", "transient", "thermostat", "seed",
+                "andersen_fraction", "elastic_speed")
+
+
+def _config_json(cfg: dict) -> str:
+    """The run's arguments as JSON (a BridgeModel by its repr): what a resume must match."""
+    def conv(v):
+        return v if v is None or isinstance(v, (bool, int, float, str)) else repr(v)
+    return json.dumps({key: conv(cfg[key]) for key in _CONFIG_KEYS}, sort_keys=True)
+
+
+class LyapunovRun:
+    """A resumable Lyapunov-spectrum run (Benettin / QR along an EDMD run).
+
+    :func:`lyapunov_spectrum` is ``LyapunovRun(...).run().result()``.  The run proceeds
+    in re-orthonormalisation *segments* of ``reortho_every`` core collisions; between
+    segments it can be stopped, exported with :meth:`state_dict` and continued with
+    :meth:`from_state_dict`, bitwise identically to an uninterrupted run.
+
+    Parameters
+    ----------
+    state, model, eloss, rcrit, collisions, k, reortho_every, steps, restitution, blocks,
+    transient, thermostat, seed, andersen_fraction, elastic_speed
+        As for :func:`lyapunov_spectrum`.
+
+    Attributes
+    ----------
+    collisions_total : int
+        Core collisions of the whole run, transient and measurement (whole segments).
+    collisions_done : int
+        Core collisions run so far.
+    finished : bool
+        True once every segment has run (:meth:`result` is then available).
+    state : SimState
+        Engine state at the current segment boundary (after a thermostat kick).
+    vectors : ndarray, shape (k, 2 D N)
+        Current orthonormal tangent vectors, ``(dq, dp)`` order (read-only view).
+    last_log : dict or None
+        The engine's event log (:meth:`Simulation.event_log`) of the last segment.
+    last_log_r : ndarray, shape (k,), or None
+        ln |R_ii| of the last QR decomposition, in column order.
+    """
+
+    def __init__(self, state: SimState, model="dry", eloss: float = 0.0,
+                 rcrit: float = 1.0, collisions: int = 10000, k: int | None = None,
+                 reortho_every: int | None = None, steps: int = 1,
+                 restitution: float = 1.0, blocks: int = 10, transient: int = 0,
+                 thermostat=False, seed: int = 0, andersen_fraction: float = 0.1,
+                 elastic_speed: float = 0.0):
+        if not isinstance(state, SimState):
+            raise ParameterError("state", type(state).__name__, "a SimState")
+        N, D = state.n, state.dim
+        m = 2 * D * N
+        k = m if k is None else _check_int("k", k, 1)
+        if k > m:
+            raise ParameterError("k", k, f"1 <= k <= 2 D N = {m}")
+        blocks = _check_int("blocks", blocks, 2)
+        collisions = _check_int("collisions", collisions, blocks)
+        transient = _check_int("transient", transient, 0)
+        every = max(1, N // 4) if reortho_every is None else _check_int("reortho_every",
+                                                                         reortho_every, 1)
+        if thermostat not in (False, None, "rescale", "andersen"):
+            raise ParameterError("thermostat", thermostat, "False, 'rescale' or 'andersen'")
+        check_range("andersen_fraction", andersen_fraction, 0.0, 1.0, lo_open=True)
+        self._config = {"model": model, "eloss": eloss, "rcrit": rcrit,
+                        "collisions": collisions, "k": k, "reortho_every": reortho_every,
+                        "steps": steps, "restitution": restitution, "blocks": blocks,
+                        "transient": transient, "thermostat": thermostat or False,
+                        "seed": seed, "andersen_fraction": andersen_fraction,
+                        "elastic_speed": elastic_speed}
+        self._kw = {"model": model, "eloss": eloss, "rcrit": rcrit, "steps": steps,
+                    "restitution": restitution, "elastic_speed": elastic_speed,
+                    "log_events": True}
+        self.n, self.dim, self.k, self.every = N, D, k, every
+        self.blocks, self.thermostat = blocks, thermostat or False
+        self.restitution = float(restitution)
+        self.volume = state.volume
+        self.K0 = state.kinetic_energy()
+        self.T0 = state.temperature()
+        # the engine records T0 (it runs no thermostat of its own), so the states
+        # exported at boundaries do not depend on where the engine was rebuilt
+        self._kw["temperature"] = self.T0
+        self._sim = Simulation(state, **self._kw)
+        self._R = self._sim.R if self._sim.wet else np.array([1.0, 1.0])
+        rng = np.random.default_rng(seed)
+        Y, _ = np.linalg.qr(rng.normal(size=(m, k)))
+        self._Y = np.ascontiguousarray(Y.T)
+        self._rng_kick = np.random.default_rng([seed, 1])  # the Andersen draws (own stream)
+        self._n_draw = max(1, int(round(andersen_fraction * N)))
+        self._nseg_meas = max(blocks, int(math.ceil(collisions / every)))
+        self._nseg_tr = int(math.ceil(transient / every)) if transient else 0
+        self._block_of = np.empty(self._nseg_meas, dtype=np.int64)
+        for b, segs in enumerate(np.array_split(np.arange(self._nseg_meas), blocks)):
+            self._block_of[segs] = b
+        self._blog = np.zeros((blocks, k))
+        self._btime = np.zeros(blocks)
+        self._bcoll = np.zeros(blocks)
+        self._benc = np.zeros(blocks)
+        self._diag = np.zeros(3)
+        self._counts = {name: 0 for name in KIND_CODES}
+        self._nev = 0
+        self._seg = 0
+        self._done = 0
+        self._T_start = math.nan
+        # the collapse test's stretch (the engine is rebuilt at kicks and on resume)
+        self._stretch_t, self._stretch_c = 0.0, 0
+        self._cur = self._sim.state()
+        self.last_log = None
+        self.last_log_r = None
+
+    # -- progress ----------------------------------------------------------------------
+    @property
+    def collisions_total(self) -> int:
+        """Core collisions of the whole run (transient + measurement, whole segments)."""
+        return (self._nseg_tr + self._nseg_meas) * self.every
+
+    @property
+    def collisions_done(self) -> int:
+        """Core collisions run so far."""
+        return self._done
+
+    @property
+    def finished(self) -> bool:
+        """True once every segment has run."""
+        return self._seg >= self._nseg_tr + self._nseg_meas
+
+    @property
+    def state(self) -> SimState:
+        """Engine state at the current segment boundary."""
+        return self._cur
+
+    @property
+    def vectors(self) -> np.ndarray:
+        """Orthonormal tangent vectors (k, 2 D N) at the current boundary (read-only)."""
+        view = self._Y.view()
+        view.flags.writeable = False
+        return view
+
+    def run(self) -> LyapunovRun:
+        """Run to the end; returns self (``LyapunovRun(...).run().result()``)."""
+        self.advance()
+        return self
+
+    def advance(self, collisions: int | None = None) -> bool:
+        """Run whole segments until at least ``collisions`` more core collisions are done.
+
+        Parameters
+        ----------
+        collisions : int, optional
+            Core collisions to run at least (the last segment is completed, so that the
+            run stops at a boundary a checkpoint can resume from bitwise); None: to the end.
+
+        Returns
+        -------
+        bool
+            :attr:`finished`.
+        """
+        if collisions is not None:
+            collisions = _check_int("collisions", collisions, 0)
+        target = math.inf if collisions is None else self._done + collisions
+        while not self.finished and self._done < target:
+            self._segment()
+        return self.finished
+
+    def _segment(self):
+        """One re-orthonormalisation segment (the body of the Benettin loop)."""
+        N, D = self.n, self.dim
+        sim, cur = self._sim, self._cur
+        measuring = self._seg >= self._nseg_tr
+        if measuring and math.isnan(self._T_start):
+            self._T_start = cur.temperature()
+        t0 = sim.time
+        sim.run(collisions=self.every)
+        log = sim.event_log()
+        ncoll = int(np.sum(np.isin(log["kind"], ("core", "capture"))))
+        self._stretch_t += sim.time - t0
+        self._stretch_c += ncoll
+        if self._stretch_c >= N:
+            check_collapse(D, N, N / self.volume, sim.temperature(), self._stretch_t,
+                           self._stretch_c, self.restitution, sim.time)
+            self._stretch_t, self._stretch_c = 0.0, 0
+        arrs = _log_arrays(log, self._R, t0)
+        x = cur.pos.copy()
+        v = cur.vel.copy()
+        tl = np.zeros(N)
+        dq, dv = _split(self._Y, N, D)
+        TK.replay(*arrs, x, v, tl, cur.box, dq, dv, self._diag)
+        TK.sync_all(sim.time - t0, x, v, tl, dq, dv)
+        Y = _join(dq, dv)
+        cur = sim.state()
+        if self.thermostat:
+            if self.thermostat == "rescale":
+                vel, f, vmid = rescale_kick(cur.vel, self.K0)
+                Y = kick_map(vmid, Y, f)  # the exact map of the momentum-free trajectory
+            else:
+                pick = np.sort(self._rng_kick.choice(N, size=self._n_draw, replace=False))
+                fresh = self._rng_kick.normal(0.0, math.sqrt(self.T0), size=(self._n_draw, D))
+                vel, f, vmid = andersen_kick(cur.vel, pick, fresh, self.K0)
+                Y = andersen_map(vmid, pick, Y, f)
+            cur = _with_velocities(cur, vel)
+            sim = Simulation(cur, **self._kw)
+        Qm, Rm = np.linalg.qr(Y.T)
+        self._Y = np.ascontiguousarray(Qm.T)
+        with np.errstate(divide="ignore"):
+            logr = np.log(np.abs(np.diag(Rm)))
+        if measuring:
+            b = self._block_of[self._seg - self._nseg_tr]
+            self._blog[b] += logr
+            self._btime[b] += sim.time - t0
+            nk = {name: int(np.sum(log["kind"] == name)) for name in KIND_CODES}
+            self._bcoll[b] += nk["core"] + nk["capture"]
+            self._benc[b] += nk["capture"] if sim.wet else nk["core"]
+            self._nev += len(log["kind"])
+            for name in KIND_CODES:
+                self._counts[name] += nk[name]
+        self._sim, self._cur = sim, cur
+        self._seg += 1
+        self._done += ncoll
+        self.last_log, self.last_log_r = log, logr
+
+    # -- checkpoints -------------------------------------------------------------------
+    def state_dict(self) -> dict:
+        """Everything needed to continue the run bitwise, as a flat dict.
+
+        Values are numpy arrays and JSON-able scalars or strings only, so the dict can be
+        stored with ``np.savez`` (no pickle) and read back with ``np.load``.  Keys:
+        ``state.*`` (the engine state, :meth:`SimState.as_arrays`), ``vectors``, the
+        block accumulators, counters, the Andersen generator's state, K0, T0, and the
+        run's arguments (``config_json``, checked by :meth:`from_state_dict`).
+        """
+        d = {"state." + key: val for key, val in self._cur.as_arrays().items()}
+        d.update({
+            "version": np.int64(STATE_VERSION),
+            "config_json": _config_json(self._config),
+            "vectors": self._Y.copy(),
+            "blog": self._blog.copy(), "btime": self._btime.copy(),
+            "bcoll": self._bcoll.copy(), "benc": self._benc.copy(),
+            "diag": self._diag.copy(),
+            "counts_json": json.dumps(self._counts, sort_keys=True),
+            "nev": np.int64(self._nev), "seg": np.int64(self._seg),
+            "done": np.int64(self._done), "T_start": np.float64(self._T_start),
+            "stretch_t": np.float64(self._stretch_t),
+            "stretch_c": np.int64(self._stretch_c),
+            "K0": np.float64(self.K0), "T0": np.float64(self.T0),
+            "rng_kick_json": json.dumps(self._rng_kick.bit_generator.state),
+        })
+        return d
+
+    @classmethod
+    def from_state_dict(cls, d: dict, **kwargs) -> LyapunovRun:
+        """Continue a run from :meth:`state_dict` (or ``np.load`` of its ``np.savez``).
+
+        Parameters
+        ----------
+        d : dict or NpzFile
+            The exported run.
+        **kwargs
+            The arguments the run was started with (all but ``state``); they must
+            equal the recorded ones (ParameterError naming the first that differs).
+
+        Returns
+        -------
+        LyapunovRun
+        """
+        def text(key):
+            raw = np.asarray(d[key]).item() if isinstance(d[key], np.ndarray) else d[key]
+            return raw.decode() if isinstance(raw, bytes) else str(raw)
+
+        for key in ("version", "config_json", "vectors"):
+            if key not in d:
+                raise ParameterError("state_dict", f"missing {key!r}",
+                                     "the output of LyapunovRun.state_dict()")
+        if int(np.asarray(d["version"])) != STATE_VERSION:
+            raise ParameterError("state_dict version", int(np.asarray(d["version"])),
+                                 str(STATE_VERSION))
+        state = SimState.from_arrays({key[6:]: d[key] for key in d if key.startswith("state.")})
+        run = cls(state, **kwargs)
+        saved, now = json.loads(text("config_json")), json.loads(_config_json(run._config))
+        for key in _CONFIG_KEYS:
+            if saved.get(key) != now.get(key):
+                raise ParameterError(key, kwargs.get(key, now.get(key)),
+                                     f"{saved.get(key)!r}, as recorded in the checkpoint")
+        Y = np.array(d["vectors"], dtype=float)
+        if Y.shape != run._Y.shape:
+            raise ParameterError("vectors", Y.shape, f"shape {run._Y.shape}")
+        run._Y = np.ascontiguousarray(Y)
+        for key in ("blog", "btime", "bcoll", "benc", "diag"):
+            setattr(run, "_" + key, np.array(d[key], dtype=float))
+        run._counts = json.loads(text("counts_json"))
+        run._nev, run._seg = int(np.asarray(d["nev"])), int(np.asarray(d["seg"]))
+        run._done = int(np.asarray(d["done"]))
+        run._T_start = float(np.asarray(d["T_start"]))
+        run._stretch_t = float(np.asarray(d["stretch_t"]))
+        run._stretch_c = int(np.asarray(d["stretch_c"]))
+        run.K0, run.T0 = float(np.asarray(d["K0"])), float(np.asarray(d["T0"]))
+        run._kw["temperature"] = run.T0
+        run._sim = Simulation(state, **run._kw)
+        run._cur = state
+        run._rng_kick.bit_generator.state = json.loads(text("rng_kick_json"))
+        return run
+
+    # -- the result --------------------------------------------------------------------
+    def result(self) -> LyapunovResult:
+        """The spectrum of the finished run.
+
+        Raises
+        ------
+        ParameterError
+            If the run is not finished (call :meth:`advance` until it returns True).
+        """
+        if not self.finished:
+            raise ParameterError("LyapunovRun", f"at {self._done} of "
+                                 f"{self.collisions_total} collisions",
+                                 "a finished run (advance() until it returns True)")
+        N, blocks = self.n, self.blocks
+        blog, btime, bcoll, benc = self._blog, self._btime, self._bcoll, self._benc
+        ttot = float(btime.sum())
+        with np.errstate(invalid="ignore"):
+            lam = blog.sum(axis=0) / ttot
+            blam = blog / btime[:, None]
+        order = np.argsort(-lam, kind="stable")
+        lam, blam = lam[order], blam[:, order]
+        with np.errstate(invalid="ignore"):
+            err = blam.std(axis=0, ddof=1) / math.sqrt(blocks)
+        pos = lam > 0
+        h = float(np.sum(lam[pos]))
+        bh = blam[:, pos].sum(axis=1)
+        herr = float(bh.std(ddof=1) / math.sqrt(blocks))
+        coll = int(bcoll.sum())
+        nu = 2.0 * coll / (N * ttot)
+        bnu = 2.0 * bcoll / (N * btime)
+        bhn = bh / (N * bnu)
+        nue = 2.0 * float(benc.sum()) / (N * ttot)
+        if np.all(benc > 0):
+            bhe = bh / (N * 2.0 * benc / (N * btime))
+            hee = float(bhe.std(ddof=1) / math.sqrt(blocks))
+        else:  # a block without any encounter (a gas frozen into clusters)
+            hee = math.inf
+        return LyapunovResult(
+            exponents=lam, errors=err, block_exponents=blam, ks_entropy=h, ks_error=herr,
+            collision_frequency=nu, h_per_collision=h / (N * nu),
+            h_per_collision_error=float(bhn.std(ddof=1) / math.sqrt(blocks)),
+            encounter_frequency=nue, h_per_encounter=h / (N * nue) if nue > 0 else math.inf,
+            h_per_encounter_error=hee, time=ttot,
+            collisions=coll, events=self._nev,
+            temperature=(float(self._T_start), float(self._cur.temperature())),
+            replay_mismatch=tuple(float(x) for x in self._diag), n=N, dim=self.dim,
+            density=N / self.volume, counts=dict(self._counts))
+
+
+def _with_velocities(st: SimState, vel: np.ndarray) -> SimState:
+    """The state ``st`` with new velocities (a thermostat kick)."""
+    return SimState(dim=st.dim, box=st.box, pos=st.pos, vel=vel, time=st.time,
+                    bonds=st.bonds, bond_step=st.bond_step, dissipated=st.dissipated,
+                    counters=st.counters, params=st.params, rng_state=st.rng_state,
+                    bond_pending=st.bond_pending)
+
+
 def lyapunov_spectrum(state: SimState, model="dry", eloss: float = 0.0, rcrit: float = 1.0,
                       collisions: int = 10000, k: int | None = None,
                       reortho_every: int | None = None, steps: int = 1,
@@ -346,6 +709,8 @@ def lyapunov_spectrum(state: SimState, model="dry", eloss: float = 0.0, rcrit: f
                       andersen_fraction: float = 0.1,
                       elastic_speed: float = 0.0) -> LyapunovResult:
     """Lyapunov spectrum by Benettin / QR re-orthonormalisation along an EDMD run.
+
+    ``LyapunovRun(...).run().result()``; use :class:`LyapunovRun` directly to checkpoint.
 
     Parameters
     ----------
@@ -389,127 +754,9 @@ def lyapunov_spectrum(state: SimState, model="dry", eloss: float = 0.0, rcrit: f
     -------
     LyapunovResult
     """
-    if not isinstance(state, SimState):
-        raise ParameterError("state", type(state).__name__, "a SimState")
-    N, D = state.n, state.dim
-    m = 2 * D * N
-    k = m if k is None else _check_int("k", k, 1)
-    if k > m:
-        raise ParameterError("k", k, f"1 <= k <= 2 D N = {m}")
-    blocks = _check_int("blocks", blocks, 2)
-    collisions = _check_int("collisions", collisions, blocks)
-    transient = _check_int("transient", transient, 0)
-    every = max(1, N // 4) if reortho_every is None else _check_int("reortho_every",
-                                                                     reortho_every, 1)
-    if thermostat not in (False, None, "rescale", "andersen"):
-        raise ParameterError("thermostat", thermostat, "False, 'rescale' or 'andersen'")
-    check_range("andersen_fraction", andersen_fraction, 0.0, 1.0, lo_open=True)
-    kw = {"model": model, "eloss": eloss, "rcrit": rcrit, "steps": steps,
-          "restitution": restitution, "elastic_speed": elastic_speed, "log_events": True}
-    sim = Simulation(state, **kw)
-    R = sim.R if sim.wet else np.array([1.0, 1.0])
-    rng = np.random.default_rng(seed)
-    Y, _ = np.linalg.qr(rng.normal(size=(m, k)))
-    Y = np.ascontiguousarray(Y.T)
-    K0 = state.kinetic_energy()
-    T0 = state.temperature()
-    rng_kick = np.random.default_rng([seed, 1])  # the Andersen draws (own stream)
-    n_draw = max(1, int(round(andersen_fraction * N)))
-    nseg_meas = max(blocks, int(math.ceil(collisions / every)))
-    nseg_tr = int(math.ceil(transient / every)) if transient else 0
-    seg_block = np.array_split(np.arange(nseg_meas), blocks)
-    block_of = np.empty(nseg_meas, dtype=np.int64)
-    for b, segs in enumerate(seg_block):
-        block_of[segs] = b
-    blog = np.zeros((blocks, k))
-    btime = np.zeros(blocks)
-    bcoll = np.zeros(blocks)
-    benc = np.zeros(blocks)
-    diag = np.zeros(3)
-    counts = {name: 0 for name in KIND_CODES}
-    nev = 0
-    cur = sim.state()
-    T_start = None
-    stretch_t, stretch_c = 0.0, 0  # for the collapse test (the engine is rebuilt at kicks)
-    for seg in range(nseg_tr + nseg_meas):
-        measuring = seg >= nseg_tr
-        if measuring and T_start is None:
-            T_start = cur.temperature()
-        t0 = sim.time
-        sim.run(collisions=every)
-        log = sim.event_log()
-        stretch_t += sim.time - t0
-        stretch_c += int(np.sum(np.isin(log["kind"], ("core", "capture"))))
-        if stretch_c >= N:
-            check_collapse(D, N, N / state.volume, sim.temperature(), stretch_t, stretch_c,
-                           restitution, sim.time)
-            stretch_t, stretch_c = 0.0, 0
-        arrs = _log_arrays(log, R, t0)
-        x = cur.pos.copy()
-        v = cur.vel.copy()
-        tl = np.zeros(N)
-        dq, dv = _split(Y, N, D)
-        TK.replay(*arrs, x, v, tl, cur.box, dq, dv, diag)
-        TK.sync_all(sim.time - t0, x, v, tl, dq, dv)
-        Y = _join(dq, dv)
-        cur = sim.state()
-        if thermostat:
-            if thermostat == "rescale":
-                vel, f, vmid = rescale_kick(cur.vel, K0)
-                Y = kick_map(vmid, Y, f)  # the exact map of the momentum-free trajectory
-            else:
-                pick = np.sort(rng_kick.choice(N, size=n_draw, replace=False))
-                fresh = rng_kick.normal(0.0, math.sqrt(T0), size=(n_draw, D))
-                vel, f, vmid = andersen_kick(cur.vel, pick, fresh, K0)
-                Y = andersen_map(vmid, pick, Y, f)
-            cur = SimState(dim=D, box=cur.box, pos=cur.pos, vel=vel, time=cur.time,
-                           bonds=cur.bonds, bond_step=cur.bond_step,
-                           dissipated=cur.dissipated, counters=cur.counters,
-                           params=cur.params, rng_state=cur.rng_state,
-                           bond_pending=cur.bond_pending)
-            sim = Simulation(cur, **kw)
-        Qm, Rm = np.linalg.qr(Y.T)
-        Y = np.ascontiguousarray(Qm.T)
-        if measuring:
-            b = block_of[seg - nseg_tr]
-            with np.errstate(divide="ignore"):
-                blog[b] += np.log(np.abs(np.diag(Rm)))
-            btime[b] += sim.time - t0
-            nk = {name: int(np.sum(log["kind"] == name)) for name in KIND_CODES}
-            bcoll[b] += nk["core"] + nk["capture"]
-            benc[b] += nk["capture"] if sim.wet else nk["core"]
-            nev += len(log["kind"])
-            for name in KIND_CODES:
-                counts[name] += nk[name]
-    T_end = cur.temperature()
-    ttot = float(btime.sum())
-    with np.errstate(invalid="ignore"):
-        lam = blog.sum(axis=0) / ttot
-        blam = blog / btime[:, None]
-    order = np.argsort(-lam, kind="stable")
-    lam, blam = lam[order], blam[:, order]
-    with np.errstate(invalid="ignore"):
-        err = blam.std(axis=0, ddof=1) / math.sqrt(blocks)
-    pos = lam > 0
-    h = float(np.sum(lam[pos]))
-    bh = blam[:, pos].sum(axis=1)
-    herr = float(bh.std(ddof=1) / math.sqrt(blocks))
-    coll = int(bcoll.sum())
-    nu = 2.0 * coll / (N * ttot)
-    bnu = 2.0 * bcoll / (N * btime)
-    bhn = bh / (N * bnu)
-    nue = 2.0 * float(benc.sum()) / (N * ttot)
-    if np.all(benc > 0):
-        bhe = bh / (N * 2.0 * benc / (N * btime))
-        hee = float(bhe.std(ddof=1) / math.sqrt(blocks))
-    else:  # a block without any encounter (a gas frozen into clusters)
-        hee = math.inf
-    return LyapunovResult(
-        exponents=lam, errors=err, block_exponents=blam, ks_entropy=h, ks_error=herr,
-        collision_frequency=nu, h_per_collision=h / (N * nu),
-        h_per_collision_error=float(bhn.std(ddof=1) / math.sqrt(blocks)),
-        encounter_frequency=nue, h_per_encounter=h / (N * nue) if nue > 0 else math.inf,
-        h_per_encounter_error=hee, time=ttot,
-        collisions=coll, events=nev, temperature=(float(T_start), float(T_end)),
-        replay_mismatch=tuple(float(d) for d in diag), n=N, dim=D,
-        density=N / state.volume, counts=counts)
+    return LyapunovRun(state, model=model, eloss=eloss, rcrit=rcrit, collisions=collisions,
+                       k=k, reortho_every=reortho_every, steps=steps,
+                       restitution=restitution, blocks=blocks, transient=transient,
+                       thermostat=thermostat, seed=seed, andersen_fraction=andersen_fraction,
+                       elastic_speed=elastic_speed).run().result()
+
