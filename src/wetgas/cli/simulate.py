@@ -173,8 +173,15 @@ def simulate(
     elastic_speed: float | None = typer.Option(
         None, "--elastic-speed", help="impacts slower than this bounce elastically (>= 0; "
         "prevents inelastic collapse)"),
-    thermostat: bool | None = typer.Option(None, "--thermostat/--no-thermostat",
-                                           help="hold T at T0 (default: free cooling)"),
+    thermostat: str | None = typer.Option(
+        None, "--thermostat", metavar="KIND", help="none (free cooling, the default) | "
+        "rescale (velocities rescaled to T0) | andersen (a fraction re-drawn from Maxwell, "
+        "then rescaled)"),
+    thermostat_every: int | None = typer.Option(
+        None, "--thermostat-every", help="collisions between thermostat kicks (default N)"),
+    andersen_fraction: float | None = typer.Option(
+        None, "--andersen-fraction", help="fraction of the velocities an Andersen kick "
+        "re-draws, in (0, 1] (default 0.1)"),
     warmup_collisions: int | None = typer.Option(None, "--warmup-collisions",
                                                  help="collisions before measuring"),
     collisions: int | None = typer.Option(None, "--collisions",
@@ -208,7 +215,8 @@ def simulate(
     overrides = {"dim": dim, "n": n, "phi": phi, "model": model, "steps": steps,
                  "eloss": eloss, "rcrit": rcrit, "temperature": temperature,
                  "restitution": restitution, "elastic_speed": elastic_speed,
-                 "thermostat": thermostat,
+                 "thermostat": thermostat, "thermostat_every": thermostat_every,
+                 "andersen_fraction": andersen_fraction,
                  "warmup_collisions": warmup_collisions, "collisions": collisions,
                  "seed": seed}
     output = {"dir": None if out is None else os.fspath(out),

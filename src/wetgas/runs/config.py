@@ -44,7 +44,10 @@ from wetgas.errors import ParameterError
 __all__ = [
     "ConfigError",
     "OutputConfig",
+    "GasConfig",
     "RunConfig",
+    "THERMOSTATS",
+    "DEFAULT_ANDERSEN_FRACTION",
     "MODELS",
     "FORMATS",
     "MAX_PHI",
@@ -55,6 +58,11 @@ __all__ = [
 ]
 
 MODELS = ("dry", "minimal", "extended")
+#: Spellings of the ``thermostat`` key and what each is stored as.
+THERMOSTATS = {"none": False, "rescale": True, "andersen": "andersen"}
+#: Fraction of the particles an Andersen kick re-draws when ``andersen_fraction`` is not
+#: given (the engine's and the tangent driver's default).
+DEFAULT_ANDERSEN_FRACTION = 0.1
 FORMATS = ("h5md", "xyz", "gsd")
 #: Largest packing fraction the initialiser is asked to reach, per dimension.
 MAX_PHI = {2: 0.6, 3: 0.5}
@@ -220,8 +228,11 @@ class OutputConfig(_Model):
         return v
 
 
-class RunConfig(_Model):
-    """A complete, validated run of the event-driven simulation.
+class GasConfig(_Model):
+    """The gas of a run and its thermostat: the keys ``simulate`` and ``lyapunov`` share.
+
+    Not used on its own: :class:`RunConfig` adds the run length and the ``[output]``
+    table, :class:`LyapunovConfig` the ``[lyapunov]`` table.
 
     Parameters
     ----------
@@ -254,19 +265,22 @@ class RunConfig(_Model):
     elastic_speed : float, optional
         Core impacts with normal speed below it bounce elastically, ``>= 0``; 0 is stored
         as ``None`` (no threshold), so configurations without it keep their hash.
-    thermostat : bool
-        Hold T fixed (default ``False``: free cooling).
-    warmup_collisions : int
-        Collisions run before measuring, ``>= 0`` (default 0).
-    collisions : int, optional
-        Collisions in the measured part, ``> 0``.  Exactly one of ``collisions`` and
-        ``time``.
-    time : float, optional
-        Duration of the measured part, ``> 0``, in the engine's time unit.
+    thermostat : {False, True, 'rescale', 'andersen', 'none'}
+        ``False`` / ``'none'`` (default): free cooling.  ``True`` / ``'rescale'``: every
+        ``thermostat_every`` collisions the velocities are rescaled to T0 (the shape of
+        their distribution is kept).  ``'andersen'``: a fraction ``andersen_fraction`` of
+        the velocities is re-drawn from Maxwell's distribution at T0, then all rescaled.
+        Stored as ``False``, ``True`` or ``'andersen'``, so ``'rescale'`` and ``true``
+        are one configuration with one hash (that of the older boolean key).
+    thermostat_every : int, optional
+        Collisions between thermostat kicks, ``>= 1``; only with a thermostat.  Its
+        default and meaning per command: :class:`RunConfig`, :class:`LyapunovConfig`.
+    andersen_fraction : float, optional
+        Fraction of the particles re-drawn per Andersen kick, ``0 < f <= 1``; only for
+        ``thermostat = 'andersen'``, where it defaults to
+        :data:`DEFAULT_ANDERSEN_FRACTION`.
     seed : int
         Root seed, ``>= 0``.
-    output : OutputConfig
-        The ``[output]`` table.
 
     Raises
     ------
@@ -285,12 +299,10 @@ class RunConfig(_Model):
     temperature: float
     restitution: float = 1.0
     elastic_speed: float | None = None
-    thermostat: bool = False
-    warmup_collisions: int = 0
-    collisions: int | None = None
-    time: float | None = None
+    thermostat: bool | str = False
+    thermostat_every: int | None = None
+    andersen_fraction: float | None = None
     seed: int
-    output: OutputConfig = OutputConfig()
 
     # ----------------------------------------------------------------- single fields
     @field_validator("dim")
@@ -321,7 +333,7 @@ class RunConfig(_Model):
             raise ParameterError("steps", v, "an integer K >= 1")
         return v
 
-    @field_validator("phi", "density", "temperature", "time")
+    @field_validator("phi", "density", "temperature")
     @classmethod
     def _positive(cls, v, info):
         if v is None:
@@ -365,19 +377,31 @@ class RunConfig(_Model):
             raise ParameterError("elastic_speed", v, "a finite impact speed >= 0")
         return float(v) if v > 0.0 else None
 
-    @field_validator("warmup_collisions")
+    @field_validator("thermostat", mode="before")
     @classmethod
-    def _warmup(cls, v):
-        if v < 0:
-            raise ParameterError("warmup_collisions", v, "an integer >= 0")
+    def _thermostat(cls, v):
+        if isinstance(v, bool):
+            return v
+        if isinstance(v, str) and v in THERMOSTATS:
+            return THERMOSTATS[v]
+        raise ParameterError("thermostat", v, "true or false, or one of \"none\", "
+                             "\"rescale\", \"andersen\" (true means \"rescale\")")
+
+    @field_validator("thermostat_every")
+    @classmethod
+    def _thermostat_every(cls, v):
+        if v is not None and v < 1:
+            raise ParameterError("thermostat_every", v, "an integer >= 1 (collisions "
+                                 "between kicks)")
         return v
 
-    @field_validator("collisions")
+    @field_validator("andersen_fraction")
     @classmethod
-    def _collisions(cls, v):
-        if v is not None and v <= 0:
-            raise ParameterError("collisions", v, "an integer > 0")
-        return v
+    def _andersen_fraction(cls, v):
+        if v is not None and not (math.isfinite(v) and 0.0 < v <= 1.0):
+            raise ParameterError("andersen_fraction", v, "0 < f <= 1: (0, 1] (fraction "
+                                 "of the particles re-drawn per kick)")
+        return None if v is None else float(v)
 
     @field_validator("seed")
     @classmethod
@@ -401,9 +425,16 @@ class RunConfig(_Model):
             raise ParameterError("density", self.density,
                                  f"(0, {MAX_PHI[d] / vd:.6g}] for dim = {d} "
                                  f"(packing fraction <= {MAX_PHI[d]:g})")
-        if (self.collisions is None) == (self.time is None):
-            raise ParameterError("collisions/time", (self.collisions, self.time),
-                                 "exactly one of collisions and time")
+        if self.thermostat is False and self.thermostat_every is not None:
+            raise ParameterError("thermostat_every", self.thermostat_every,
+                                 "only with a thermostat (thermostat = \"rescale\" or "
+                                 "\"andersen\")")
+        if self.thermostat == "andersen":
+            if self.andersen_fraction is None:
+                object.__setattr__(self, "andersen_fraction", DEFAULT_ANDERSEN_FRACTION)
+        elif self.andersen_fraction is not None:
+            raise ParameterError("andersen_fraction", self.andersen_fraction,
+                                 "only for thermostat = \"andersen\"")
         if self.model == "extended":
             if self.steps is None:
                 object.__setattr__(self, "steps", DEFAULT_STEPS)
@@ -442,21 +473,10 @@ class RunConfig(_Model):
         """Edge L of the cubic periodic box, in sigma: L^D = N / (n sigma^D)."""
         return (self.n / self.number_density) ** (1.0 / self.dim)
 
-    def run_kwargs(self) -> dict:
-        """Keyword arguments for the engine's ``run_simulation`` (plain values, no output).
-
-        ``phi`` is always the packing fraction (converted from ``density`` if that was
-        given); entries that do not apply (``steps`` unless extended, ``eloss`` and
-        ``rcrit`` for dry, the unused one of ``collisions`` / ``time``) are left out.
-
-        Returns
-        -------
-        dict
-        """
-        d = self.normalized(include_output=False)
-        d.pop("density", None)
-        d["phi"] = self.packing_fraction
-        return d
+    @property
+    def thermostat_kind(self) -> str:
+        """The thermostat by name: ``'none'``, ``'rescale'`` or ``'andersen'``."""
+        return {False: "none", True: "rescale"}.get(self.thermostat, self.thermostat)
 
     # ----------------------------------------------------------------- serialisation
     def normalized(self, include_output: bool = True) -> dict:
@@ -503,15 +523,15 @@ class RunConfig(_Model):
         str
         """
         d = self.normalized(include_output=True)
-        out = d.pop("output")
+        tables = {k: d.pop(k) for k in list(d) if isinstance(d[k], dict)}
         lines = [f"{k} = {_toml_value(v)}" for k, v in d.items()]
-        lines.append("")
-        lines.append("[output]")
-        lines += [f"{k} = {_toml_value(v)}" for k, v in out.items()]
+        for name, table in tables.items():
+            lines += ["", f"[{name}]"]
+            lines += [f"{k} = {_toml_value(v)}" for k, v in table.items()]
         return "\n".join(lines) + "\n"
 
     @classmethod
-    def from_dict(cls, data: dict) -> RunConfig:
+    def from_dict(cls, data: dict):
         """Validate a mapping (as parsed from TOML).
 
         Raises
@@ -521,6 +541,90 @@ class RunConfig(_Model):
         if not isinstance(data, dict):
             raise ConfigError("config", data, "a table (mapping) of keys")
         return cls.model_validate(data)
+
+
+class RunConfig(GasConfig):
+    """A complete, validated run of the event-driven simulation (``wetgas simulate``).
+
+    Parameters
+    ----------
+    dim, n, phi, density, model, steps, eloss, rcrit, temperature, restitution, \
+elastic_speed, thermostat, andersen_fraction, seed
+        The gas and its thermostat: :class:`GasConfig`.
+    thermostat_every : int, optional
+        Collisions between kicks, ``>= 1`` (default N, the engine's): the rescaling
+        kicks at every ``thermostat_every`` collisions, the Andersen kick at the
+        engine's synchronisation points, so for ``'andersen'`` it sets the engine's
+        ``chunk``.  A value equal to N is stored as ``None``, so configurations keep
+        the hash they had before the key existed.
+    warmup_collisions : int
+        Collisions run before measuring, ``>= 0`` (default 0).
+    collisions : int, optional
+        Collisions in the measured part, ``> 0``.  Exactly one of ``collisions`` and
+        ``time``.
+    time : float, optional
+        Duration of the measured part, ``> 0``, in the engine's time unit.
+    output : OutputConfig
+        The ``[output]`` table.
+
+    Raises
+    ------
+    ConfigError
+        Naming the key, the value and the allowed range.
+    """
+
+    warmup_collisions: int = 0
+    collisions: int | None = None
+    time: float | None = None
+    output: OutputConfig = OutputConfig()
+
+    @field_validator("time")
+    @classmethod
+    def _time(cls, v):
+        if v is None:
+            return v
+        if not (math.isfinite(v) and v > 0):
+            raise ParameterError("time", v, "a finite number > 0")
+        return float(v)
+
+    @field_validator("warmup_collisions")
+    @classmethod
+    def _warmup(cls, v):
+        if v < 0:
+            raise ParameterError("warmup_collisions", v, "an integer >= 0")
+        return v
+
+    @field_validator("collisions")
+    @classmethod
+    def _collisions(cls, v):
+        if v is not None and v <= 0:
+            raise ParameterError("collisions", v, "an integer > 0")
+        return v
+
+    @model_validator(mode="after")
+    def _run_length(self):
+        if (self.collisions is None) == (self.time is None):
+            raise ParameterError("collisions/time", (self.collisions, self.time),
+                                 "exactly one of collisions and time")
+        if self.thermostat_every == self.n:  # the engine's default
+            object.__setattr__(self, "thermostat_every", None)
+        return self
+
+    def run_kwargs(self) -> dict:
+        """Keyword arguments for the engine's ``run_simulation`` (plain values, no output).
+
+        ``phi`` is always the packing fraction (converted from ``density`` if that was
+        given); entries that do not apply (``steps`` unless extended, ``eloss`` and
+        ``rcrit`` for dry, the unused one of ``collisions`` / ``time``) are left out.
+
+        Returns
+        -------
+        dict
+        """
+        d = self.normalized(include_output=False)
+        d.pop("density", None)
+        d["phi"] = self.packing_fraction
+        return d
 
 
 def _toml_value(v) -> str:

@@ -87,7 +87,7 @@ from wetgas.errors import ParameterError
 from wetgas.io.atomic import atomic_write
 from wetgas.io.checkpoint import read_checkpoint, write_checkpoint
 from wetgas.io.h5md import H5MDWriter, read_h5md_frame
-from wetgas.runs.config import RunConfig
+from wetgas.runs.config import DEFAULT_ANDERSEN_FRACTION, RunConfig
 from wetgas.sim.engine import Simulation
 from wetgas.sim.initial import random_state
 from wetgas.sim.state import SimState, validate_state
@@ -299,6 +299,8 @@ def _engine_kwargs(config: RunConfig) -> dict:
             "rcrit": config.rcrit if wet else 1.0, "steps": config.steps or 1,
             "restitution": config.restitution,
             "elastic_speed": config.elastic_speed or 0.0, "thermostat": config.thermostat,
+            "thermostat_every": config.thermostat_every,
+            "andersen_fraction": config.andersen_fraction or DEFAULT_ANDERSEN_FRACTION,
             "temperature": config.temperature, "seed": config.seed}
 
 
@@ -593,7 +595,9 @@ def run_config(config: RunConfig, *, progress=None, resume: bool = False, initia
         Frame of an ``initial`` trajectory (default the last).
     chunk : int, optional
         Collisions between the engine's synchronisation points (default the engine's:
-        ``max(10 N, 10000)``, N with a thermostat).  Part of the run's definition.
+        ``max(10 N, 10000)``; with the Andersen thermostat ``thermostat_every``, default
+        N, since its kick comes at every synchronisation point).  Part of the run's
+        definition.
     catch_sigint : bool
         Handle Ctrl-C as described in the module docstring (main thread only, and only if
         SIGINT has Python's default handler); False leaves SIGINT alone (a
@@ -623,6 +627,13 @@ def run_config(config: RunConfig, *, progress=None, resume: bool = False, initia
     if chunk is not None and (isinstance(chunk, bool) or int(chunk) != chunk or chunk < 1):
         raise ParameterError("chunk", chunk, "an integer >= 1 (collisions)")
     chunk = None if chunk is None else int(chunk)
+    if config.thermostat == "andersen" and config.thermostat_every is not None:
+        # the engine's Andersen kick comes at its synchronisation points
+        if chunk is not None and chunk != config.thermostat_every:
+            raise ParameterError("chunk", chunk, f"thermostat_every = "
+                                 f"{config.thermostat_every} or left out (the Andersen "
+                                 "kick comes at every synchronisation point)")
+        chunk = config.thermostat_every
     out = config.output
     if resume and out.dir is None:
         raise ParameterError("output.dir", None, "an output directory holding the run's "

@@ -93,7 +93,7 @@ SUMMARY_KEYS = ("collisions", "events", "wall_s", "collisions_per_s", "events_pe
                 "temperature", "energy_ledger_error", "captures", "ruptures", "reflections",
                 "bound_pairs", "new_bridges_scattered", "new_bridges_bound",
                 "bond_histogram", "collision_frequency", "enskog_collision_frequency",
-                "max_overlap")
+                "max_overlap", "thermostat", "thermostat_every", "andersen_fraction")
 
 
 def kissing_bound(dim: int, rcrit: float) -> int:
@@ -886,7 +886,10 @@ class Simulation:
         (2 collisions / (N time)) exceeds ``enskog_collision_frequency`` (the dry
         Enskog value at the current T and density); captures count bridge formations.
         ``energy_ledger_error`` is |ledger change| / max(kinetic energy, |ledger|) at
-        the mark.
+        the mark.  ``thermostat`` ('none', 'rescale', 'andersen'), ``thermostat_every``
+        (collisions between kicks: ``chunk`` for Andersen, whose kick comes at the
+        synchronisation points; ``None`` without a thermostat) and ``andersen_fraction``
+        (``None`` unless Andersen) say what shaped the velocity distribution.
         """
         from wetgas.sim.observables import bond_histogram, enskog_collision_frequency
 
@@ -913,6 +916,12 @@ class Simulation:
             "enskog_collision_frequency": enskog_collision_frequency(
                 self.dim, self.n / float(np.prod(self.box)), T),
             "max_overlap": rep["max_overlap"],
+            # the thermostat that shaped the velocity distribution: what a number means
+            "thermostat": self.thermostat or "none",
+            "thermostat_every": {False: None, "rescale": self.thermostat_every,
+                                 "andersen": self.chunk}[self.thermostat],
+            "andersen_fraction": (self.andersen_fraction if self.thermostat == "andersen"
+                                  else None),
         }
         assert tuple(out) == SUMMARY_KEYS
         return out
