@@ -43,7 +43,8 @@ def test_derived_constant_by_extrapolation():
 def test_a2_small_eps_against_quadrature_and_kse():
     for eps in (1e-3, 1e-4, 1e-5):
         a = _a2_quad(eps)
-        assert kse.leading_coefficient(2, eps, 1.0) == pytest.approx(a, rel=1e-11)
+        assert kse.leading_coefficient(2, eps, 1.0, convention="paper") == pytest.approx(
+            a, rel=1e-11)
         assert abs(asymptotics.a2_small_eps(eps) - a) < 3 * eps**2 * abs(math.log(eps)) + 1e-14
         assert abs(asymptotics.a2_small_eps(eps, "paper") - a) > 0.1 * eps
     assert asymptotics.a2_small_eps(np.array([1e-3, 1e-4])).shape == (2,)
@@ -54,7 +55,7 @@ def test_leading_small_eps_general(D, rc):
     # the increment A - (D-1)/2 relative error falls with eps (order of the next term)
     errs = []
     for eps in (1e-3, 1e-4):
-        a = kse.leading_coefficient(D, eps, rc)
+        a = kse.leading_coefficient(D, eps, rc, convention="paper")
         inc = a - (D - 1) / 2
         errs.append(abs(asymptotics.leading_small_eps(D, eps, rc) - a) / inc)
     assert errs[0] < 0.05

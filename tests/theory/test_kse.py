@@ -44,7 +44,7 @@ def test_leading_coefficient_squarewell_equals_minimal_and_extended_vs_quad():
     assert kse.leading_coefficient(2, 0.4, 1.5, "squarewell") == pytest.approx(
         kse.leading_coefficient(2, 0.4, 1.5, "minimal"), rel=1e-14)
     # extended: v_crit by numerical maximisation, graded rule vs scipy.quad
-    a = kse.leading_coefficient(3, 0.4, 1.5, "extended")
+    a = kse.leading_coefficient(3, 0.4, 1.5, "extended", "paper")
     assert a == pytest.approx(_a_quad(3, 0.4, 1.5, "paper", "extended"), rel=1e-8)
 
 
@@ -55,7 +55,8 @@ def test_d2_closed_form_vs_general_code_and_quad():
         ref = 1 - 0.5 * integrate.quad(lambda x: math.exp(-eps * f(x)) if x < 1 else 0.0, 0, 1,
                                        epsabs=1e-15, epsrel=1e-13, limit=400, points=pts)[0]
         assert kse.a2_closed_form(eps, rc) == pytest.approx(ref, rel=1e-10)
-        assert kse.leading_coefficient(2, eps, rc) == pytest.approx(ref, rel=1e-10)
+        assert kse.leading_coefficient(2, eps, rc, convention="paper") == pytest.approx(
+            ref, rel=1e-10)
 
 
 def test_leading_coefficient_vectorised_and_dry_limit():
@@ -124,7 +125,7 @@ def test_transverse_factor_of_paper_matrix_is_eps_to_d_minus_2():
 
 
 def test_dry_b2_paper_value_and_exact_pieces():
-    r = kse.kse_coefficients(2, 0.0, 1.0, quadrature=kse.ACCURATE)
+    r = kse.kse_coefficients(2, 0.0, 1.0, quadrature=kse.ACCURATE, convention="paper")
     assert r.A == 0.5 and r.P_bound == 0.0
     assert r.terms["log_dtheta_db_scatt"] == pytest.approx(1.0, abs=1e-9)  # exactly 1
     assert r.B == pytest.approx(kse.dry_b_coefficient_2d(), abs=1e-9)
@@ -133,18 +134,20 @@ def test_dry_b2_paper_value_and_exact_pieces():
 
 def test_dry_b3_exact():
     # D = 3 dry: <ln|theta_b|> = ln 2 + 1/2, <ln|sin theta|> = <ln(2 b sqrt(1-b^2))> = ln 2 - 1
-    r = kse.kse_coefficients(3, 0.0, 1.4, quadrature=kse.ACCURATE)
-    lx = pair.free_distance_stats(3).mean_log
-    exact = 0.5 * (-kse.c_constant(3) + 2 * lx + math.log(2) + 0.5 + math.log(2) - 1)
-    assert r.B == pytest.approx(exact, abs=1e-9)
-    assert kse.kse_coefficients(3, 0.0, 1.4).B == pytest.approx(exact, abs=1e-4)
+    for measure in ("paper", "flux"):
+        r = kse.kse_coefficients(3, 0.0, 1.4, measure=measure, quadrature=kse.ACCURATE)
+        lx = pair.free_distance_stats(3, measure).mean_log
+        exact = 0.5 * (-kse.c_constant(3) + 2 * lx + math.log(2) + 0.5 + math.log(2) - 1)
+        assert r.B == pytest.approx(exact, abs=1e-9)
+        assert kse.kse_coefficients(3, 0.0, 1.4, measure=measure).B == pytest.approx(
+            exact, abs=1e-4)
 
 
 def test_b_fast_vs_accurate_and_bound_term_vs_quad():
     eps, rc = 0.3, 1.2
-    fast = kse.kse_coefficients(2, eps, rc)
-    acc = kse.kse_coefficients(2, eps, rc, quadrature=kse.ACCURATE)
-    med = kse.kse_coefficients(2, eps, rc, quadrature=kse.MEDIUM)
+    fast = kse.kse_coefficients(2, eps, rc, convention="paper")
+    acc = kse.kse_coefficients(2, eps, rc, quadrature=kse.ACCURATE, convention="paper")
+    med = kse.kse_coefficients(2, eps, rc, quadrature=kse.MEDIUM, convention="paper")
     # documented accuracy (kse_coefficients docstring): FAST worst 2.1e-3, MEDIUM 7e-4
     assert abs(fast.B - acc.B) < 2.1e-3
     assert abs(med.B - acc.B) < min(7e-4, abs(fast.B - acc.B))
@@ -170,12 +173,13 @@ def test_scattering_average_vs_monte_carlo():
     sc = ~orbits.is_bound(m, s["b"], w)
     vals = np.zeros(w.size)
     vals[sc] = np.log(np.abs(orbits.dtheta_db(m, s["b"][sc], w[sc])))
-    r = kse.kse_coefficients(D, eps, rc, quadrature=kse.ACCURATE)
+    r = kse.kse_coefficients(D, eps, rc, quadrature=kse.ACCURATE, convention="paper")
     assert abs(vals.mean() - r.terms["log_dtheta_db_scatt"]) < 4 * vals.std() / math.sqrt(w.size)
 
 
 def test_c_eps_selects_the_log_eps_coefficient():
     a = kse.kse_coefficients(3, 0.4, 1.1)
+    assert a.c_eps == kse.C_EPS_DERIVED
     p = kse.kse_coefficients(3, 0.4, 1.1, c_eps=kse.C_EPS_PAPER)
     assert a.terms["log_eps_scatt"] < 0
     assert a.B - p.B == pytest.approx(0.5 * 0.5 * a.terms["log_eps_scatt"], rel=1e-12)
@@ -192,7 +196,7 @@ def test_h_per_collision():
 
 def test_velocity_laws_plug_in():
     D, eps, rc = 3, 0.5, 1.2
-    ref = kse.leading_coefficient(D, eps, rc)
+    ref = kse.leading_coefficient(D, eps, rc, convention="paper")
     # a user density equal to the Maxwell one (u^(D-1) e^(-u^2)) reproduces it
     user = velocity.RelativeSpeedDensity(D, lambda u: u**2 * np.exp(-u * u))
     assert kse.leading_coefficient(D, eps, rc, velocity=user) == pytest.approx(ref, rel=1e-9)
@@ -206,7 +210,7 @@ def test_velocity_laws_plug_in():
     # Maxwell samples: within the sampling error
     v = np.random.default_rng(1).normal(size=(3000, D))
     law = velocity.VelocitySamples(v, n_pairs=100_000, seed=3)
-    pb = 2 * (kse.leading_coefficient(D, eps, rc, velocity=law) - 1.0)
+    pb = 2 * (kse.leading_coefficient(D, eps, rc, velocity=law, convention="paper") - 1.0)
     pref = 2 * (ref - 1.0)
     assert abs(pb - pref) < 4 * math.sqrt(pref * (1 - pref) / 3000) + 0.005
     with pytest.raises(ParameterError, match="velocity"):
@@ -216,8 +220,8 @@ def test_velocity_laws_plug_in():
 def test_samples_b_coefficient_close_to_maxwell():
     v = np.random.default_rng(5).normal(size=(1500, 2))
     law = velocity.VelocitySamples(v, n_pairs=4000, seed=1)
-    r = kse.kse_coefficients(2, 0.3, 1.2, velocity=law)
-    ref = kse.kse_coefficients(2, 0.3, 1.2)
+    r = kse.kse_coefficients(2, 0.3, 1.2, velocity=law, convention="paper")
+    ref = kse.kse_coefficients(2, 0.3, 1.2, convention="paper")
     assert abs(r.B - ref.B) < 0.05
     assert abs(law.mean_log_free_ratio - pair.free_distance_stats(2).mean_log_ratio) < 0.03
 
@@ -249,7 +253,8 @@ def test_gammainc_form_matches_paper_integral():
     val = integrate.quad(lambda b: b ** (D - 2) * inner(b), 0, 1, limit=400, epsabs=1e-14,
                          epsrel=1e-12, points=[1 - 10.0**-k for k in range(1, 13)])[0]
     a_paper = (D - 1) / 2 + (D - 1) / math.gamma(D / 2) * 0.25 ** (D / 2) * val
-    assert kse.leading_coefficient(D, eps, rc) == pytest.approx(a_paper, rel=1e-8)
+    assert kse.leading_coefficient(D, eps, rc, "minimal", "paper") == pytest.approx(
+        a_paper, rel=1e-8)
 
 
 def test_sonine_relative_density_first_order_by_quadrature():
@@ -356,36 +361,47 @@ def test_bound_time_terms_vs_monte_carlo(D, eps, rc):
     bound = orbits.is_bound(bridge.minimal(rc), s["b"], vrel / 2 / math.sqrt(eps))
     vb, Vb = vrel[bound], V[bound]
     Vs = np.linalg.norm(Vb, axis=1)
-    lp = pair.bound_pair_mean_free_path(1.0, D)
-    samples = {
-        "paper": np.log(vb * lp / Vs),
-        "log-mean": np.log(vb * rng.exponential(lp / Vs)),
-        "kinetic": np.log(vb * _thinned_kinetic_t3(rng, Vb, kse.dimer_cross_section(D))),
-    }
-    for bt, x in samples.items():
-        full = np.zeros(vrel.size)
-        full[bound] = x
-        r = kse.kse_coefficients(D, eps, rc, bound_time=bt, quadrature=kse.MEDIUM)
-        assert r.bound_time == bt
-        err = full.std() / math.sqrt(full.size)
-        assert abs(full.mean() - r.terms["log_dtheta_db_bound"]) < 4 * err, bt
+    for dimer in kse.DIMERS:
+        # l' and S' with this dimer cross-section: the paper's l' scaled by (5/4)^(D-1) / ratio
+        lp = pair.bound_pair_mean_free_path(1.0, D) * 1.25 ** (D - 1) / {
+            "paper": 1.25 ** (D - 1), "exact": pair.dimer_cross_section_ratio(D)}[dimer]
+        samples = {
+            "paper": np.log(vb * lp / Vs),
+            "log-mean": np.log(vb * rng.exponential(lp / Vs)),
+            "kinetic": np.log(vb * _thinned_kinetic_t3(rng, Vb,
+                                                       kse.dimer_cross_section(D, dimer))),
+        }
+        for bt, x in samples.items():
+            full = np.zeros(vrel.size)
+            full[bound] = x
+            r = kse.kse_coefficients(D, eps, rc, "minimal", "paper", bound_time=bt,
+                                     dimer=dimer, quadrature=kse.MEDIUM)
+            assert r.bound_time == bt and r.dimer == dimer
+            err = full.std() / math.sqrt(full.size)
+            assert abs(full.mean() - r.terms["log_dtheta_db_bound"]) < 4 * err, (bt, dimer)
 
 
 def test_bound_time_shifts_and_a_unchanged():
     for D, eps, rc, model in [(2, 0.5, 1.1, "minimal"), (3, 1.0, 1.3, "extended")]:
-        r = {bt: kse.kse_coefficients(D, eps, rc, model, bound_time=bt)
+        r = {bt: kse.kse_coefficients(D, eps, rc, model, "paper", bound_time=bt)
              for bt in kse.BOUND_TIMES}
         pb = r["paper"].P_bound
-        assert r["paper"].B == kse.kse_coefficients(D, eps, rc, model).B
+        assert r["kinetic"].B == kse.kse_coefficients(D, eps, rc, model, "paper").B
+        r = {bt: kse.kse_coefficients(D, eps, rc, model, "paper", bound_time=bt,
+                                      dimer="paper") for bt in kse.BOUND_TIMES}
+        assert r["paper"].B == kse.kse_coefficients(D, eps, rc, model, "paper",
+                                                    bound_time="paper", dimer="paper").B
         assert r["log-mean"].B - r["paper"].B == pytest.approx(-np.euler_gamma * pb / 2,
                                                                rel=1e-12)
         assert r["kinetic"].B - r["paper"].B == pytest.approx(
-            (kse.c_tilde_constant(D) - kse.kinetic_bound_constant(D)) * pb / 2, rel=1e-12)
+            (kse.c_tilde_constant(D) - kse.kinetic_bound_constant(D, "paper")) * pb / 2,
+            rel=1e-12)
         for bt in kse.BOUND_TIMES:
             assert r[bt].A == r["paper"].A
         if D == 2:
             r_min_kin = r["kinetic"]
-    h = kse.h_per_collision(2, 0.5, 1.1, 0.01, bound_time="kinetic")
+    h = kse.h_per_collision(2, 0.5, 1.1, 0.01, measure="paper", bound_time="kinetic",
+                            dimer="paper")
     assert h == pytest.approx(-r_min_kin.A * math.log(0.01) + r_min_kin.B, rel=1e-14)
     # dry: no bound pairs, nothing changes
     assert kse.kse_coefficients(2, 0.0, 1.2, bound_time="kinetic").B == (
@@ -396,7 +412,7 @@ def test_kinetic_bound_time_with_velocity_samples():
     v = np.random.default_rng(6).normal(size=(1500, 2))
     law = velocity.VelocitySamples(v, n_pairs=4000, seed=2)
     r = kse.kse_coefficients(2, 0.5, 1.2, velocity=law, bound_time="kinetic")
-    ref = kse.kse_coefficients(2, 0.5, 1.2, bound_time="kinetic")
+    ref = kse.kse_coefficients(2, 0.5, 1.2, measure="paper", bound_time="kinetic")
     assert abs(r.terms["log_dtheta_db_bound"] - ref.terms["log_dtheta_db_bound"]) < 0.05
     # the samples' own V per pair: a direct sum over the bound sampled pairs
     uc = math.sqrt(0.5) * kse._w_crit(bridge.minimal(1.2), kse._b_rule_coarse(2)[0])
@@ -417,3 +433,46 @@ def test_bound_time_invalid():
         kse.mean_relative_speed(2, -1.0)
     with pytest.raises(ParameterError, match="density"):
         kse.bound_pair_collision_rate(3, 0.0, 1.0)
+
+
+# -- conventions: the best estimate by default, the paper's with one switch -------------------
+def test_default_is_the_best_estimate_and_paper_switch_sets_every_choice():
+    best = kse.kse_coefficients(3, 0.4, 1.1)
+    assert best.choices == {"convention": "best", "measure": "flux", "bound_time": "kinetic",
+                            "dimer": "exact", "c_eps": 1.0}
+    paper = kse.kse_coefficients(3, 0.4, 1.1, convention="paper")
+    assert paper.choices == {"convention": "paper", "measure": "paper",
+                             "bound_time": "paper", "dimer": "paper", "c_eps": 0.5}
+    # the switch is exactly the four explicit choices, and each explicit one overrides
+    assert paper.B == kse.kse_coefficients(3, 0.4, 1.1, measure="paper", bound_time="paper",
+                                           dimer="paper", c_eps=0.5).B
+    mixed = kse.kse_coefficients(3, 0.4, 1.1, measure="paper", convention="best")
+    assert mixed.choices["measure"] == "paper" and mixed.choices["bound_time"] == "kinetic"
+    # the flux default has the exact capture law at r_crit = sigma: 1 - exp(-E_loss/T)
+    for D in (2, 3):
+        assert kse.bound_probability(D, 0.7, 1.0) == pytest.approx(1 - math.exp(-0.7), rel=1e-9)
+        assert kse.leading_coefficient(D, 0.7, 1.0) == pytest.approx(
+            (D - 1) / 2 + (1 - math.exp(-0.7)) / 2, rel=1e-9)
+    assert kse.h_per_collision(3, 0.4, 1.1, 0.01) == pytest.approx(
+        -best.A * math.log(0.01) + best.B, rel=1e-14)
+
+
+def test_dimer_choice_shifts_b_by_the_log_of_the_cross_section_ratio():
+    for D in (2, 3):
+        ex = kse.kse_coefficients(D, 0.5, 1.2, bound_time="log-mean", dimer="exact")
+        pa = kse.kse_coefficients(D, 0.5, 1.2, bound_time="log-mean", dimer="paper")
+        shift = -ex.P_bound / 2 * math.log(pair.dimer_cross_section_ratio(D) / 1.25 ** (D - 1))
+        assert ex.B - pa.B == pytest.approx(shift, rel=1e-10)
+        assert abs(shift) > 1e-3  # the two differ visibly (paper-notes 10)
+
+
+def test_convention_errors_and_a_alone_in_any_dimension():
+    with pytest.raises(ParameterError, match="convention"):
+        kse.kse_coefficients(2, 0.1, 1.2, convention="latest")
+    with pytest.raises(ParameterError, match="dimer"):
+        kse.kse_coefficients(2, 0.1, 1.2, dimer="5/4")
+    with pytest.raises(ParameterError, match="dim"):  # the exact dimer needs D = 2, 3
+        kse.kse_coefficients(4, 0.1, 1.2)
+    r = kse.kse_coefficients(4, 0.1, 1.2, include_b=False)
+    assert r.B is None and r.A == pytest.approx(kse.leading_coefficient(4, 0.1, 1.2), 1e-15)
+    assert kse.kse_coefficients(4, 0.1, 1.2, convention="paper").B is not None

@@ -39,7 +39,8 @@ def test_exponential_would_give_minus_euler_gamma():
 def test_dry_b2_minus_0528():
     # paper Sec. "Results": in the dry limit B_2 = -0.52(8)
     assert kse.dry_b_coefficient_2d() == pytest.approx(-0.528, abs=5e-4)
-    assert kse.kse_coefficients(2, 0.0, 1.0).B == pytest.approx(-0.528, abs=5e-4)
+    assert kse.kse_coefficients(2, 0.0, 1.0, convention="paper").B == pytest.approx(
+        -0.528, abs=5e-4)
 
 
 def test_dry_limit_of_log_dtheta_db_is_one():
@@ -63,7 +64,7 @@ def test_c2_constant():
 def test_small_eps_constant_disagrees_with_paper():
     # paper, after Eq. (ZerlInt): C ~ 0.56.  Our derivation and quadrature: 0.45227.
     eps = 1e-6
-    c = (kse.leading_coefficient(2, eps, 1.0) - 0.5) / eps + math.log(eps) / 4
+    c = (kse.leading_coefficient(2, eps, 1.0, convention="paper") - 0.5) / eps + math.log(eps) / 4
     assert c == pytest.approx(asymptotics.C_DERIVED, abs=1e-5)
     assert asymptotics.C_PAPER == pytest.approx(0.56, abs=0.005)
     assert abs(c - asymptotics.C_PAPER) > 0.1

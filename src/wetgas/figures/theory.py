@@ -53,17 +53,20 @@ def delta_a(r_crit: float = 1.0):
 
 
 def b2_coefficient():
-    """Fig. BCoeff: B_2 versus E_loss/T (Minimal model), for r_crit = sigma and 1.07 sigma."""
+    """Fig. BCoeff: B_2 versus E_loss/T (Minimal model), for r_crit = sigma and 1.07 sigma,
+    in the paper's convention and in the best estimate (kse's default)."""
     from wetgas.theory.kse import kse_coefficients
 
     eps = np.concatenate([[0.0], np.logspace(-3, np.log10(2.0), 40)])
+    names = {"paper": "paper", "best": "best (flux, kinetic $t_3$, exact dimer)"}
     with style():
         fig, ax = plt.subplots()
         for rc, ls in ((1.0, "-"), (1.07, "--")):
-            for measure, lw in (("paper", 1.4), ("flux", 0.9)):
-                b2 = [float(kse_coefficients(2, e, rc, model="minimal", measure=measure).B)
-                      for e in eps]
-                ax.plot(eps, b2, ls=ls, lw=lw, label=rf"$r_{{\rm crit}}={rc:g}\sigma$, {measure}")
+            for conv, lw in (("paper", 1.4), ("best", 0.9)):
+                b2 = np.ravel(kse_coefficients(2, eps, rc, model="minimal",
+                                               convention=conv).B)
+                ax.plot(eps, b2, ls=ls, lw=lw,
+                        label=rf"$r_{{\rm crit}}={rc:g}\sigma$, {names[conv]}")
         ax.set_xlabel(r"$E_{\rm loss}/T$")
         ax.set_ylabel(r"$B_2$")
         ax.set_xlim(0, 2)
@@ -74,14 +77,14 @@ def b2_coefficient():
 
 def hks_density(r_crit: float = 1.0, eps_values=(0.0, 0.1, 0.5)):
     """Fig. VasiPlot: 2D KS entropy per collision h_KS/(N nu) = -A ln(n s^2) + B versus the
-    density, for three bridge energies (Minimal model, paper measure)."""
+    density, for three bridge energies (Minimal model, the paper's convention)."""
     from wetgas.theory.kse import kse_coefficients
 
     dens = np.logspace(-4, -1, 200)
     with style():
         fig, ax = plt.subplots()
         for eps, ls in zip(eps_values, ("-", "--", "-."), strict=False):
-            res = kse_coefficients(2, eps, r_crit, model="minimal", measure="paper")
+            res = kse_coefficients(2, eps, r_crit, model="minimal", convention="paper")
             label = "dry" if eps == 0 else rf"$E_{{\rm loss}}/T={eps:g}$"
             ax.plot(dens, -float(res.A) * np.log(dens) + float(res.B), ls=ls, label=label)
         ax.set_xscale("log")

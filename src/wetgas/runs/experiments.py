@@ -157,8 +157,10 @@ def kse_density(eps=(0.0, 0.1), densities=(0.0255, 0.0637, 0.127), *, dim: int =
         cores.append(row_c)
     theory = {}
     for measure in ("paper", "flux"):
+        # the paper's bound time and dimer (kse's default is the best estimate): the
+        # figure compares the measurement with the paper's theory in both measures
         co = kse_coefficients(dim, np.asarray(eps, float), rcrit, model="squarewell",
-                              measure=measure)
+                              measure=measure, bound_time="paper", dimer="paper")
         theory[measure] = {"A": np.ravel(co.A).tolist(), "B": np.ravel(co.B).tolist()}
     # dry hard disks, simulations: A = 1/2 exactly, B = 0.679 (van Beijeren, Dorfman,
     # Posch, Dellago, PRE 56, 5272 (1997), as the paper quotes it); none known for D = 3

@@ -64,6 +64,26 @@ t3 exponential, rate k (Eq. t3dist), so <ln sigma|dtheta_bound/db|> = <ln(v t3 /
   For velocity samples the average uses each sampled pair's own V:
   <ln(v/g(V))>_bound - (ln S' + gamma_E) P_bound.
 
+Conventions (``convention``)
+---------------------------
+Four choices name the theory; ``convention`` sets them all at once, and an explicit
+keyword overrides its one choice (docs/paper-notes.md gives the reasons):
+
+============  =====================================  ====================================
+choice        ``'best'`` (default: our best estimate)  ``'paper'`` (the published B_D)
+============  =====================================  ====================================
+measure       ``'flux'``: collisions are flux          ``'paper'``: Maxwell pairs
+              weighted (confirmed by the engine)
+bound_time    ``'kinetic'``: exact <ln t3> with the    ``'paper'``: t3 -> l'/V inside the log
+              kinetic rate of a third particle
+dimer         ``'exact'``: S'/S_D = 1 + 1/pi (2-D),    ``'paper'``: (5/4)^(D-1)
+              1.4838 (3-D)
+c_eps         1 (derived, velocity ratio)              1/2 (the paper's D/2 - 1)
+============  =====================================  ====================================
+
+``'best'`` needs D = 2 or 3 for B_D (the dimer cross-section and the kinetic rate are
+computed there); A_D depends on the measure alone.
+
 For bound pairs the accumulated angle is uniform, <ln|sin theta|> = -ln 2 there; for
 scattering pairs theta = theta_scatt(b, w) from :mod:`wetgas.models.orbits`.  Dry limit
 (eps = 0): <ln sigma |theta_b|>_scatt = 1 exactly, and B_2 = -0.5279 (paper: -0.52(8)).
@@ -87,6 +107,15 @@ from wetgas.theory.velocity import Maxwell, VelocityLaw, VelocitySamples, resolv
 
 C_EPS_DERIVED = 1.0
 C_EPS_PAPER = 0.5
+#: Dimer cross-sections of a bound pair: the paper's (5/4)^(D-1) or the exact average.
+DIMERS = ("exact", "paper")
+#: The choices of each convention (see the module docstring).
+CONVENTIONS = {
+    "best": {"measure": "flux", "bound_time": "kinetic", "dimer": "exact",
+             "c_eps": C_EPS_DERIVED},
+    "paper": {"measure": "paper", "bound_time": "paper", "dimer": "paper",
+              "c_eps": C_EPS_PAPER},
+}
 _ORBIT_NODES_DEFAULT = 48  # orbits' own default: ~1e-13 orbit integrals
 
 
@@ -113,6 +142,89 @@ def c_tilde_constant(dim: int) -> float:
 
 
 BOUND_TIMES = ("paper", "log-mean", "kinetic")
+
+
+def resolve_convention(convention: str = "best", *, measure=None, bound_time=None,
+                       dimer=None, c_eps=None, velocity=None) -> dict:
+    """The four choices that name the theory: the convention's, explicit ones on top.
+
+    Parameters
+    ----------
+    convention : {'best', 'paper'}
+        See :data:`CONVENTIONS` and the module docstring.
+    measure, bound_time, dimer, c_eps : optional
+        Explicit choices (``None``: the convention's).  Without an explicit ``measure``
+        a :class:`~wetgas.theory.velocity.VelocityLaw` passed as ``velocity`` keeps its own.
+    velocity : optional
+        The velocity argument of the caller (only its measure is read).
+
+    Returns
+    -------
+    dict
+        ``{'convention', 'measure', 'bound_time', 'dimer', 'c_eps'}``, validated.
+    """
+    if convention not in CONVENTIONS:
+        raise ParameterError("convention", convention, "one of " + ", ".join(CONVENTIONS))
+    out = {"convention": convention, **CONVENTIONS[convention]}
+    if measure is None and isinstance(velocity, VelocityLaw):
+        measure = velocity.measure
+    given = {"measure": measure, "bound_time": bound_time, "dimer": dimer, "c_eps": c_eps}
+    out.update({k: v for k, v in given.items() if v is not None})
+    check_measure(out["measure"])
+    if out["bound_time"] not in BOUND_TIMES:
+        raise ParameterError("bound_time", out["bound_time"], "one of " + ", ".join(BOUND_TIMES))
+    if out["dimer"] not in DIMERS:
+        raise ParameterError("dimer", out["dimer"], "one of " + ", ".join(DIMERS))
+    check_range("c_eps", out["c_eps"], 0.0)
+    out["c_eps"] = float(out["c_eps"])
+    return out
+
+
+@functools.lru_cache(maxsize=8)
+def _exact_dimer_ratio(D: int) -> float:
+    return float(dimer_cross_section_ratio(D))
+
+
+def dimer_ratio(dim: int, dimer: str = "exact") -> float:
+    """Cross-section of a touching dimer over a sphere's: exact or the paper's (5/4)^(D-1).
+
+    Parameters
+    ----------
+    dim : int
+        D >= 2; ``'exact'`` is computed for D = 2, 3 only
+        (:func:`wetgas.theory.pair.dimer_cross_section_ratio`: 1 + 1/pi, 1.4838).
+    dimer : {'exact', 'paper'}
+
+    Returns
+    -------
+    float
+    """
+    D = check_dimension(dim)
+    if dimer == "paper":
+        return 1.25 ** (D - 1)
+    if dimer != "exact":
+        raise ParameterError("dimer", dimer, "one of " + ", ".join(DIMERS))
+    if D not in (2, 3):
+        raise ParameterError("dim", dim, "2 or 3 for dimer='exact' (the exact dimer "
+                             "cross-section is computed there); use dimer='paper' or "
+                             "convention='paper'")
+    return _exact_dimer_ratio(D)
+
+
+def bound_constant(dim: int, bound_time: str = "paper", dimer: str = "paper") -> float:
+    """The constant C that multiplies -P_bound in the bound term (Maxwell velocities).
+
+    <ln sigma|dtheta_bound/db|>_bound = -(ln n sigma^D + C) P_bound + <ln v/V>_bound, with
+    C = C~_D + ln(ratio / (5/4)^(D-1)) ('paper'), that + gamma_E ('log-mean'), or
+    :func:`kinetic_bound_constant` ('kinetic'); ratio = :func:`dimer_ratio`.
+    """
+    D = check_dimension(dim)
+    if bound_time == "kinetic":
+        return kinetic_bound_constant(D, dimer)
+    if bound_time not in BOUND_TIMES:
+        raise ParameterError("bound_time", bound_time, "one of " + ", ".join(BOUND_TIMES))
+    c = c_tilde_constant(D) + math.log(dimer_ratio(D, dimer) / 1.25 ** (D - 1))
+    return c + float(np.euler_gamma) if bound_time == "log-mean" else c
 
 
 # -- the bound time t3 (option bound_time of kse_coefficients) -----------------------------
@@ -160,15 +272,15 @@ def mean_relative_speed(dim: int, cm_speed):
     return out if out.ndim else float(out)
 
 
-def dimer_cross_section(dim: int) -> float:
+def dimer_cross_section(dim: int, dimer: str = "exact") -> float:
     """S' = orientation-averaged cross-section of a touching dimer (sigma^(D-1)).
 
-    :func:`wetgas.theory.pair.dimer_cross_section_ratio` times the sphere's
+    :func:`dimer_ratio` (exact: :func:`wetgas.theory.pair.dimer_cross_section_ratio`;
+    or the paper's (5/4)^(D-1)) times the sphere's
     S_D = pi^((D-1)/2) sigma^(D-1) / Gamma((D+1)/2) (D = 2: 2 sigma; D = 3: pi sigma^2).
     """
     D = _check_kinetic_dim(dim)
-    return dimer_cross_section_ratio(D) * math.pi ** ((D - 1) / 2) / math.exp(
-        gammaln((D + 1) / 2))
+    return dimer_ratio(D, dimer) * math.pi ** ((D - 1) / 2) / math.exp(gammaln((D + 1) / 2))
 
 
 def bound_pair_collision_rate(dim: int, density, cm_speed):
@@ -202,16 +314,17 @@ def _mean_log_g(D: int, n: int = 64) -> float:
                  / math.exp(gammaln(D / 2)))
 
 
-def kinetic_bound_constant(dim: int) -> float:
+def kinetic_bound_constant(dim: int, dimer: str = "exact") -> float:
     """C~_kin = ln(S'/sigma^(D-1)) + <ln <|V - v3|>>_V + gamma_E - <ln |V|>_V (Maxwell V).
 
     With the kinetic rate and the exact <ln t3>, the bound term of Eq. (LT2) becomes
     -(ln n sigma^D + C~_kin) P_bound + <ln v_i/V_i>_bound: C~_kin replaces the paper's
     C~_D (velocities in sqrt(T/m), V ~ N(0, T/2m) independent of v under both measures).
-    D = 2: 2.25145; D = 3: 2.75985 (the paper's C~_D: 1.46560, 2.14032).
+    D = 2: 2.25145; D = 3: 2.75985 with the exact S' (``dimer='exact'``; the paper's
+    C~_D: 1.46560, 2.14032).
     """
     D = _check_kinetic_dim(dim)
-    return (math.log(dimer_cross_section(D)) + _mean_log_g(D) + float(np.euler_gamma)
+    return (math.log(dimer_cross_section(D, dimer)) + _mean_log_g(D) + float(np.euler_gamma)
             - 0.5 * float(digamma(D / 2)))
 
 
@@ -327,8 +440,8 @@ def _validate(dim, eps, r_crit, measure):
 
 
 # -- leading coefficient --------------------------------------------------------------------
-def bound_probability(dim: int, eps, r_crit, model="minimal", measure: str = "paper",
-                      velocity=None):
+def bound_probability(dim: int, eps, r_crit, model="minimal", measure: str | None = None,
+                      velocity=None, *, convention: str = "best"):
     """P_bound = <1>_{v < v_crit(b)}, vectorised over (broadcast) eps and r_crit.
 
     Parameters
@@ -341,16 +454,20 @@ def bound_probability(dim: int, eps, r_crit, model="minimal", measure: str = "pa
         Rupture distance in sigma, >= 1.
     model : str or BridgeModel
         'minimal', 'extended', 'squarewell', or a BridgeModel (then r_crit must match).
-    measure : {'paper', 'flux'}
-        Pair measure (see :mod:`wetgas.theory.pair`).
+    measure : {'paper', 'flux'}, optional
+        Pair measure (see :mod:`wetgas.theory.pair`); default the convention's ('flux'
+        for 'best'), or the measure of a VelocityLaw given as ``velocity``.
     velocity : None, VelocityLaw or (N, D) array
         Velocity distribution (default Maxwell), see :mod:`wetgas.theory.velocity`.
+    convention : {'best', 'paper'}
+        Supplies the measure when none is given (module docstring).
 
     Returns
     -------
     P_bound : ndarray or float
         Probability that a colliding pair binds (dimensionless).
     """
+    measure = resolve_convention(convention, measure=measure, velocity=velocity)["measure"]
     D = _validate(dim, eps, r_crit, measure)
     law = resolve_velocity(velocity, D, measure)
     build = _model_builder(model, r_crit)
@@ -368,12 +485,12 @@ def _p_bound_kernel(law: VelocityLaw, eps, wc, wb):
     return np.sum(law.cdf(_u_crit(eps, wc)) * wb, axis=-1)
 
 
-def leading_coefficient(dim: int, eps, r_crit, model="minimal", measure: str = "paper",
-                        velocity=None):
+def leading_coefficient(dim: int, eps, r_crit, model="minimal", measure: str | None = None,
+                        velocity=None, *, convention: str = "best"):
     """A_D = (D-1)/2 + P_bound/2 (Eq. GeneralResult), vectorised over eps and r_crit.
 
-    Same parameters as :func:`bound_probability`; accuracy ~1e-12 absolute for the
-    Minimal model and the square well with Maxwell velocities.
+    Same parameters as :func:`bound_probability` (default: the flux measure); accuracy
+    ~1e-12 absolute for the Minimal model and the square well with Maxwell velocities.
 
     Returns
     -------
@@ -381,7 +498,8 @@ def leading_coefficient(dim: int, eps, r_crit, model="minimal", measure: str = "
         Coefficient of -ln(n sigma^D) in h_KS / (N nu).
     """
     D = check_dimension(dim)
-    return (D - 1) / 2 + 0.5 * bound_probability(D, eps, r_crit, model, measure, velocity)
+    return (D - 1) / 2 + 0.5 * bound_probability(D, eps, r_crit, model, measure, velocity,
+                                                 convention=convention)
 
 
 def a2_closed_form(eps, r_crit, model="minimal"):
@@ -412,7 +530,8 @@ class KSECoefficients:
     Attributes
     ----------
     dim, measure, model, c_eps
-        The inputs that name the theory.
+        The inputs that name the theory (with ``bound_time`` and ``dimer``; see
+        :attr:`choices`).
     A : ndarray
         Leading coefficient A_D.
     B : ndarray or None
@@ -420,8 +539,13 @@ class KSECoefficients:
     P_bound : ndarray
         <1>_{v < v_crit}.
     C_D, C_tilde_D : float
+        C_D and the paper's C~_D = -ln(n l') (whatever the choices).
     bound_time : str
         Treatment of the bound time t3 ('paper', 'log-mean' or 'kinetic').
+    dimer : str
+        Dimer cross-section of a bound pair ('exact' or 'paper').
+    convention : str
+        The convention the choices started from ('best' or 'paper').
     terms : dict of ndarray
         The pieces of B_D: ``log_x`` = <ln x_i/l>, ``log_v_over_V_bound``,
         ``log_dtheta_db_bound`` (<ln sigma|dtheta_bound/db|>_bound + P_bound ln n sigma^D,
@@ -441,6 +565,15 @@ class KSECoefficients:
     C_tilde_D: float
     terms: dict
     bound_time: str = "paper"
+    dimer: str = "paper"
+    convention: str = "paper"
+
+    @property
+    def choices(self) -> dict:
+        """Every choice that names the theory: convention, measure, bound_time, dimer,
+        c_eps."""
+        return {"convention": self.convention, "measure": self.measure,
+                "bound_time": self.bound_time, "dimer": self.dimer, "c_eps": self.c_eps}
 
 
 def _orbits():
@@ -560,22 +693,23 @@ def _samples_log_v_over_g(law: VelocitySamples, uc):
     return cum[np.searchsorted(law.u[order], uc, side="left")]
 
 
-def _bound_term(D, law, bound_time, pb, log_v_over_V, log_v_over_g):
+def _bound_term(D, law, bound_time, dimer, pb, log_v_over_V, log_v_over_g):
     """<ln sigma|dtheta_bound/db|>_bound + P_bound ln(n sigma^D) for each bound_time."""
-    if bound_time == "paper":
-        return -c_tilde_constant(D) * pb + log_v_over_V
-    if bound_time == "log-mean":
-        return -(c_tilde_constant(D) + np.euler_gamma) * pb + log_v_over_V
-    if isinstance(law, VelocitySamples):
-        return -(math.log(dimer_cross_section(D)) + np.euler_gamma) * pb + log_v_over_g
-    return -kinetic_bound_constant(D) * pb + log_v_over_V
+    if bound_time == "kinetic" and isinstance(law, VelocitySamples):
+        return -(math.log(dimer_cross_section(D, dimer)) + np.euler_gamma) * pb + log_v_over_g
+    return -bound_constant(D, bound_time, dimer) * pb + log_v_over_V
 
 
-def kse_coefficients(dim: int, eps, r_crit, model="minimal", measure: str = "paper",
-                     velocity=None, *, c_eps: float = C_EPS_DERIVED, include_b: bool = True,
-                     quadrature: BQuadrature = FAST,
-                     bound_time: str = "paper") -> KSECoefficients:
+def kse_coefficients(dim: int, eps, r_crit, model="minimal", measure: str | None = None,
+                     velocity=None, *, c_eps: float | None = None, include_b: bool = True,
+                     quadrature: BQuadrature = FAST, bound_time: str | None = None,
+                     dimer: str | None = None, convention: str = "best") -> KSECoefficients:
     """A_D, B_D, P_bound, C_D, C~_D of h_KS/(N nu) = -A_D ln(n sigma^D) + B_D.
+
+    By default the best estimate (``convention='best'``: flux measure, kinetic bound
+    time, exact dimer cross-section, c_eps = 1); ``convention='paper'`` gives the paper's
+    published choices, and each explicit keyword overrides its one choice.  The result's
+    :attr:`~KSECoefficients.choices` names them all.
 
     Parameters
     ----------
@@ -587,28 +721,35 @@ def kse_coefficients(dim: int, eps, r_crit, model="minimal", measure: str = "pap
         Rupture distance in sigma, >= 1 (broadcast with eps).
     model : str or BridgeModel
         'minimal', 'extended', 'squarewell' or a BridgeModel with matching r_crit.
-    measure : {'paper', 'flux'}
-        Pair measure: the paper's Maxwell pair ensemble or the collision-flux weighting.
+    measure : {'paper', 'flux'}, optional
+        Pair measure: the paper's Maxwell pair ensemble or the collision-flux weighting
+        (default: the convention's, or the measure of a VelocityLaw ``velocity``).
     velocity : None, VelocityLaw or (N, D) array
         Velocity distribution (default Maxwell).
-    c_eps : float
+    c_eps : float, optional
         Coefficient of (D-2) <ln eps_v>_scatt, eps_v the velocity ratio of Eq. (ResKoeff):
-        1 (derived, default) or 0.5 (the paper's formula read literally).
+        1 (derived; 'best') or 0.5 (the paper's formula read literally; 'paper').
     include_b : bool
         Compute B_D (needs :mod:`wetgas.models.orbits`); A_D alone is much faster.
     quadrature : BQuadrature
         Resolution of the B_D averages: ``FAST`` (default; a 100 x 100 grid in < 1 s),
         ``MEDIUM`` (~1.3x the orbit evaluations) or ``ACCURATE`` (~15x, 48 orbit nodes).
-    bound_time : {'paper', 'log-mean', 'kinetic'}
+    bound_time : {'paper', 'log-mean', 'kinetic'}, optional
         Treatment of the random bound time t3 in <ln sigma|dtheta_bound/db|>_bound, with
-        dtheta_bound/db = v t3 / sigma^2 (Eq. ThBoundApprox).  ``'paper'`` (default, the
+        dtheta_bound/db = v t3 / sigma^2 (Eq. ThBoundApprox).  ``'paper'`` (the
         published B_D): t3 replaced by its mean l'/V (Eqs. t3dist, 611, LT2).
         ``'log-mean'``: t3 exponential with the paper's rate V/l', averaged exactly,
         <ln t3> = ln(l'/V) - gamma_E: B_D shifts by -gamma_E P_bound / 2.  ``'kinetic'``:
         t3 exponential with the kinetic rate k(V) = n S' <|V - v3|>
         (:func:`bound_pair_collision_rate`), exact <ln t3>; C~_D becomes
         :func:`kinetic_bound_constant` (Maxwell).  D = 2, 3 and Maxwell velocities or
-        samples only.  A_D is the same for all three.
+        samples only ('best').  A_D is the same for all three.
+    dimer : {'exact', 'paper'}, optional
+        Cross-section of a bound pair, in l' ('paper', 'log-mean') or in S' ('kinetic'):
+        the exact orientation average ('best') or the paper's (5/4)^(D-1) sigma^(D-1)
+        times the sphere's (:func:`dimer_ratio`).
+    convention : {'best', 'paper'}
+        Where the choices left as ``None`` come from (:data:`CONVENTIONS`).
 
     Returns
     -------
@@ -619,17 +760,21 @@ def kse_coefficients(dim: int, eps, r_crit, model="minimal", measure: str = "pap
         well; the worst cases: D = 3, r_crit = 1.1, where ln|sin theta| has interior
         zeros).  ``ACCURATE`` gives the exact dry values to 3e-10.
     """
+    ch = resolve_convention(convention, measure=measure, bound_time=bound_time, dimer=dimer,
+                            c_eps=c_eps, velocity=velocity)
+    measure, bound_time, dimer, c_eps = (ch["measure"], ch["bound_time"], ch["dimer"],
+                                         ch["c_eps"])
     D = _validate(dim, eps, r_crit, measure)
-    check_range("c_eps", c_eps, 0.0)
     law = resolve_velocity(velocity, D, measure)
-    if bound_time not in BOUND_TIMES:
-        raise ParameterError("bound_time", bound_time, "one of " + ", ".join(BOUND_TIMES))
     kinetic = include_b and bound_time == "kinetic"
+    if include_b:
+        dimer_ratio(D, dimer)  # validates D for the exact cross-section
     if kinetic:
         _check_kinetic_dim(D)
         if not isinstance(law, Maxwell | VelocitySamples):
             raise ParameterError("velocity", type(law).__name__, "Maxwell (None) or "
-                                 "VelocitySamples with bound_time='kinetic'")
+                                 "VelocitySamples with bound_time='kinetic' (the 'best' "
+                                 "convention's; pass bound_time='log-mean' for other laws)")
     build = _model_builder(model, r_crit)
     e, rc = np.broadcast_arrays(np.asarray(eps, dtype=float), np.asarray(r_crit, dtype=float))
     shape = e.shape
@@ -667,7 +812,8 @@ def kse_coefficients(dim: int, eps, r_crit, model="minimal", measure: str = "pap
     log_x = (-np.euler_gamma + law.mean_log_free_ratio) * np.ones_like(e)
     if include_b:
         terms["log_sin"] = terms["log_sin_scatt"] - math.log(2.0) * pb
-        bound = _bound_term(D, law, bound_time, pb, terms["log_v_over_V_bound"], log_vg)
+        bound = _bound_term(D, law, bound_time, dimer, pb, terms["log_v_over_V_bound"],
+                            log_vg)
         terms["log_dtheta_db_bound"] = bound
         B = 0.5 * (-cD + (D - 1) * log_x + bound + terms["log_dtheta_db_scatt"]
                    + (D - 2) * (c_eps * terms["log_eps_scatt"] + terms["log_sin"]))
@@ -678,11 +824,12 @@ def kse_coefficients(dim: int, eps, r_crit, model="minimal", measure: str = "pap
     terms["log_x"] = log_x.reshape(shape)
     mname = model.kind if isinstance(model, BridgeModel) else model
     return KSECoefficients(D, measure, mname, float(c_eps), A.reshape(shape), B,
-                           pb.reshape(shape), cD, ctD, terms, bound_time)
+                           pb.reshape(shape), cD, ctD, terms, bound_time, dimer, convention)
 
 
-def h_per_collision(dim: int, eps, r_crit, density, model="minimal", measure: str = "paper",
-                    velocity=None, *, c_eps: float = C_EPS_DERIVED, bound_time: str = "paper"):
+def h_per_collision(dim: int, eps, r_crit, density, model="minimal", measure: str | None = None,
+                    velocity=None, *, c_eps: float | None = None, bound_time: str | None = None,
+                    dimer: str | None = None, convention: str = "best"):
     """h_KS / (N nu) = -A_D ln(n sigma^D) + B_D, to O(n sigma^D).
 
     Parameters
@@ -698,7 +845,7 @@ def h_per_collision(dim: int, eps, r_crit, density, model="minimal", measure: st
     """
     check_range("density", density, 0.0, lo_open=True)
     res = kse_coefficients(dim, eps, r_crit, model, measure, velocity, c_eps=c_eps,
-                           bound_time=bound_time)
+                           bound_time=bound_time, dimer=dimer, convention=convention)
     out = -res.A * np.log(np.asarray(density, dtype=float)) + res.B
     return out if np.ndim(out) else float(out)
 

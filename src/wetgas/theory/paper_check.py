@@ -164,12 +164,12 @@ def kse_rows() -> list[dict]:
                      "typo for D != 2: (D-1) ln(l/sigma) carries -(D-1) ln n sigma^D; A_D "
                      "needs it (paper-notes 2)"))
     for dim in (2, 3):
-        a0 = float(leading_coefficient(dim, 0.0, 1.5))
+        a0 = float(leading_coefficient(dim, 0.0, 1.5, convention="paper"))
         rows.append(_row(f"dry limit A_D, D = {dim}", (dim - 1) / 2, a0,
                          _close((dim - 1) / 2, a0, 1e-14), "E_loss = 0, any r_crit"))
     eps_grid = np.array([0.05, 0.3, 1.0, 3.0])
-    dev = float(np.max(np.abs(a2_closed_form(eps_grid, 1.2) - leading_coefficient(2, eps_grid,
-                                                                                    1.2))))
+    dev = float(np.max(np.abs(a2_closed_form(eps_grid, 1.2)
+                              - leading_coefficient(2, eps_grid, 1.2, convention="paper"))))
     rows.append(_row("A_2 = 1 - (1/2) int exp(-eps f(x, gamma)) dx", "closed form", dev,
                      dev < 1e-10, "D = 2 form against the general-D code, r_crit = 1.2"))
     # small-eps expansion: extrapolate the exact A_2 numerically
@@ -200,7 +200,7 @@ def kse_rows() -> list[dict]:
                      _close(1.0, last, 1e-12), "quadrature of ln(2/sqrt(1-b^2))"))
     from wetgas.theory import kse  # the exact dry rows need the ACCURATE B_D quadrature
 
-    term = float(kse_coefficients(2, 0.0, 1.0, quadrature=kse.ACCURATE)
+    term = float(kse_coefficients(2, 0.0, 1.0, quadrature=kse.ACCURATE, convention="paper")
                  .terms["log_dtheta_db_scatt"])
     rows.append(_row("same, from the scattering-angle code at E_loss = 0", 1.0, term,
                      _close(1.0, term, 1e-8), "orbits.dtheta_db averaged by the KSE code"))
@@ -208,7 +208,8 @@ def kse_rows() -> list[dict]:
     rows.append(_row("B_2, dry limit, this method", "-0.52(8)", b2, _close(-0.528, b2, 0.0015),
                      "paper measure; flux measure: "
                      f"{dry_b_coefficient_2d('flux'):.5f}"))
-    b2_full = float(kse_coefficients(2, 0.0, 1.0, quadrature=kse.ACCURATE).B)
+    b2_full = float(kse_coefficients(2, 0.0, 1.0, quadrature=kse.ACCURATE,
+                                     convention="paper").B)
     rows.append(_row("B_2, dry limit, full B_D code at eps = 0", "-0.52(8)", b2_full,
                      _close(b2, b2_full, 1e-8), "agrees with the closed dry expression"))
     rows.append(_row("B_2 of dry disks: analytic estimate / simulation (van Beijeren et al.)",
