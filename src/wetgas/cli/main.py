@@ -12,6 +12,7 @@ from pathlib import Path
 
 import typer
 
+from wetgas.cli.ensemble import ensemble
 from wetgas.cli.errors import handle_errors
 from wetgas.cli.simulate import simulate
 from wetgas.errors import ParameterError, check_dimension, check_range
@@ -23,6 +24,7 @@ theory_app = typer.Typer(no_args_is_help=True,
                          help="Analytic theory: critical velocity, pair ensemble, KS entropy.")
 app.add_typer(theory_app, name="theory")
 app.command("simulate")(simulate)
+app.command("ensemble")(ensemble)
 
 
 def _version(value: bool):
