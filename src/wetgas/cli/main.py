@@ -14,7 +14,9 @@ import typer
 
 from wetgas.cli.ensemble import ensemble
 from wetgas.cli.errors import handle_errors
+from wetgas.cli.lyapunov import lyapunov
 from wetgas.cli.simulate import simulate
+from wetgas.cli.sweep import sweep_app
 from wetgas.errors import ParameterError, check_dimension, check_range
 from wetgas.io.text import dumps, key_values, table
 
@@ -24,6 +26,8 @@ theory_app = typer.Typer(no_args_is_help=True,
                          help="Analytic theory: critical velocity, pair ensemble, KS entropy.")
 app.add_typer(theory_app, name="theory")
 app.command("simulate")(simulate)
+app.command("lyapunov")(lyapunov)
+app.add_typer(sweep_app, name="sweep")
 app.command("ensemble")(ensemble)
 
 

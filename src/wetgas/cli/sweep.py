@@ -1,0 +1,146 @@
+"""``wetgas sweep``: run a parameter sweep into a store, show its status, gather it.
+
+``run`` prints one progress line per finished task on stderr (tasks done of total, with
+the elapsed time and an ETA), ``--json`` the counts on stdout.  Bad input (sweep file,
+executor flags, store, a scheduler that does not answer) exits with status 2 before
+anything is written; failed tasks exit with status 1 after the others finished (their
+errors are in the store: ``wetgas sweep status DIR``); Ctrl-C stops with status 130 and a
+rerun of the same command continues.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+from pathlib import Path
+
+import typer
+
+from wetgas.cli.errors import EXIT_INTERRUPTED, handle_errors
+from wetgas.io.text import dumps, key_values
+
+__all__ = ["sweep_app", "ProgressReport"]
+
+sweep_app = typer.Typer(no_args_is_help=True,
+                        help="Parameter sweeps: run a grid of runs into a store, status, "
+                             "gather into netCDF.")
+
+#: Exit status when some tasks of a sweep failed (the others completed).
+EXIT_TASKS_FAILED = 1
+
+
+def _clock(seconds) -> str:
+    if seconds is None:
+        return "--:--"
+    s = int(round(seconds))
+    h, rem = divmod(s, 3600)
+    m, s = divmod(rem, 60)
+    return f"{h}:{m:02d}:{s:02d}" if h else f"{m:02d}:{s:02d}"
+
+
+class ProgressReport:
+    """Progress of a sweep on a stream: a line per finished task (or redrawn in place on a
+    terminal), and a first line saying what will run.
+
+    Parameters
+    ----------
+    stream : file object
+        Default ``sys.stderr``.
+    prefix : str
+        Start of every line.
+    """
+
+    def __init__(self, stream=None, prefix: str = "sweep"):
+        self.stream = sys.stderr if stream is None else stream
+        isatty = getattr(self.stream, "isatty", None)
+        self.tty = bool(isatty and isatty())
+        self.prefix = prefix
+
+    def __call__(self, info: dict) -> None:
+        last = info.get("last")
+        k = info["done"] + info["failed"]
+        if last is None:
+            self.stream.write(f"{self.prefix}: {info['tasks']} tasks, {info['skipped']} done "
+                              f"before, {info['to_run']} to run\n")
+        else:
+            fail = f", {info['failed']} failed" if info["failed"] else ""
+            line = (f"{self.prefix}: {k}/{info['to_run']} tasks{fail}  elapsed "
+                    f"{_clock(info['elapsed_s'])}  ETA {_clock(info['eta_s'])}")
+            if last["status"] == "failed":
+                line += f"  (failed {last['hash'][:12]}: {last.get('error', '')[:120]})"
+            end = "\n" if not self.tty or k == info["to_run"] or last["status"] == "failed" \
+                else ""
+            self.stream.write(("\r" + line + "\x1b[K" if self.tty else line) + end)
+        self.stream.flush()
+
+
+@sweep_app.command("run")
+@handle_errors
+def sweep_run(
+    sweep_file: Path = typer.Argument(..., metavar="SWEEP.toml", help="the sweep file"),
+    store: Path = typer.Option(..., "--store", help="results directory (created; a rerun "
+                               "continues it)"),
+    executor: str = typer.Option("serial", "--executor",
+                                 help="serial | processes | dask"),
+    workers: int | None = typer.Option(None, "--workers", help="worker processes for "
+                                       "processes / dask (default: the CPU count)"),
+    scheduler: str | None = typer.Option(None, "--scheduler", help="address of a running "
+                                         "dask scheduler, tcp://HOST:PORT (implies "
+                                         "--executor dask)"),
+    as_json: bool = typer.Option(False, "--json", help="print {tasks, done, skipped, "
+                                 "failed} as JSON"),
+):
+    """Run every task of SWEEP.toml that the store does not hold yet.
+
+    Example: wetgas sweep run sweeps/kse_map_quick.toml --store runs/quick --executor dask
+    --workers 2
+    """
+    from wetgas.sweep import run_sweep
+
+    if scheduler is not None and executor == "serial":
+        executor = "dask"
+    try:
+        counts = run_sweep(sweep_file, store, executor=executor, workers=workers,
+                           scheduler=scheduler, progress=ProgressReport())
+    except KeyboardInterrupt:
+        typer.echo(f"wetgas: sweep interrupted; the finished tasks are in {store}: run the "
+                   "same command again to continue", err=True)
+        raise typer.Exit(code=EXIT_INTERRUPTED) from None
+    typer.echo(dumps(counts) if as_json else key_values(counts))
+    if counts["failed"]:
+        typer.echo(f"wetgas: {counts['failed']} task(s) failed; their errors: wetgas sweep "
+                   f"status {os.fspath(store)} (a rerun retries them)", err=True)
+        raise typer.Exit(code=EXIT_TASKS_FAILED)
+
+
+@sweep_app.command("status")
+@handle_errors
+def sweep_status(
+    store: Path = typer.Argument(..., metavar="DIR", help="a sweep store"),
+    as_json: bool = typer.Option(False, "--json", help="print JSON"),
+):
+    """Tasks of a store: done, failed (with their errors), pending."""
+    from wetgas.sweep import status
+
+    info = status(store)
+    if as_json:
+        typer.echo(dumps(info))
+        return
+    errors = info.pop("errors")
+    info["dims"] = ", ".join(f"{k}: {v}" for k, v in info["dims"].items())
+    typer.echo(key_values(info))
+    for h, err in errors.items():
+        typer.echo(f"failed {h[:12]}: {err}")
+
+
+@sweep_app.command("gather")
+@handle_errors
+def sweep_gather(
+    store: Path = typer.Argument(..., metavar="DIR", help="a sweep store"),
+    out: Path = typer.Option(..., "--out", help="netCDF file to write (FILE.nc)"),
+):
+    """Gather a store into one netCDF file: grid keys and seed as dimensions, every summary
+    key a variable (open it with xarray.open_dataset(FILE, engine="h5netcdf"))."""
+    from wetgas.sweep import gather
+
+    typer.echo(gather(store, out))

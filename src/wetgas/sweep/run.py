@@ -1,0 +1,120 @@
+"""Run a sweep into its store: skip what is done, run the rest, record every outcome.
+
+:func:`run_sweep` is the function behind ``wetgas sweep run``.  It validates the sweep
+(every task configuration) and the executor arguments, checks the store, starts the
+executor, and only then creates the store; tasks whose result file exists are skipped
+(a rerun of a complete sweep runs nothing; an interrupted one continues), failed tasks of
+an earlier run are retried, each result is written by this process as it arrives (one
+file per task, atomically), so a task that ran twice -- a worker lost after finishing, a
+retry -- still leaves exactly one file.
+"""
+
+from __future__ import annotations
+
+import time
+
+from wetgas.sweep.executors import check_executor, open_executor, results
+from wetgas.sweep.spec import SweepSpec, config_class, load_sweep
+from wetgas.sweep.store import Store
+
+__all__ = ["run_sweep", "status"]
+
+
+def _spec(sweep) -> SweepSpec:
+    return sweep if isinstance(sweep, SweepSpec) else load_sweep(sweep)
+
+
+def run_sweep(sweep, store, *, executor="serial", workers: int | None = None,
+              scheduler: str | None = None, progress=None) -> dict:
+    """Run every task of a sweep that its store does not hold yet.
+
+    Parameters
+    ----------
+    sweep : SweepSpec or path-like
+        The sweep (:func:`~wetgas.sweep.spec.load_sweep`) or its TOML file.
+    store : path-like
+        The store directory (created if absent or empty).
+    executor : {'serial', 'processes', 'dask'} or Executor or distributed.Client
+        See :mod:`wetgas.sweep.executors`.
+    workers : int, optional
+        Worker processes to start (``processes``, ``dask``; default the CPU count).
+    scheduler : str, optional
+        Address of a running dask scheduler (``executor='dask'``).
+    progress : callable, optional
+        ``progress(info)`` before the first task and after each: ``info`` has ``tasks``
+        (distinct tasks of the sweep), ``skipped``, ``to_run``, ``done``, ``failed`` (of
+        this run), ``elapsed_s``, ``eta_s`` (None until a task finished), and ``last``
+        (the result dict of the task just finished, absent at the start).
+
+    Returns
+    -------
+    dict
+        ``tasks``, ``done`` (finished in this run), ``skipped`` (finished before) and
+        ``failed`` (failed in this run; their errors are in the store's ``failed/``).
+
+    Raises
+    ------
+    SweepError
+        Bad sweep, executor arguments, store (another sweep's, not a store), or a
+        scheduler that does not answer -- all before anything is written.
+    """
+    spec = _spec(sweep)
+    check_executor(executor, workers, scheduler)
+    Store.check(store, spec)
+    cls = config_class(spec.command)
+    st = Store(store)
+    finished = st.done() if st.meta_path.exists() else set()
+    todo = [t for h, t in spec.tasks.items() if h not in finished]
+    counts = {"tasks": len(spec.tasks), "done": 0,
+              "skipped": len(spec.tasks) - len(todo), "failed": 0}
+    t0 = time.perf_counter()
+
+    def report(last=None):
+        if progress is None:
+            return
+        k = counts["done"] + counts["failed"]
+        elapsed = time.perf_counter() - t0
+        eta = elapsed / k * (len(todo) - k) if k else None
+        info = {**counts, "to_run": len(todo), "elapsed_s": elapsed, "eta_s": eta}
+        if last is not None:
+            info["last"] = last
+        progress(info)
+
+    if not todo:
+        Store.create_or_open(store, spec)
+        report()
+        return counts
+    with open_executor(executor, workers, scheduler) as pool:
+        st = Store.create_or_open(store, spec)
+        report()
+        for task, res in results(pool, spec.command, todo):
+            if res["status"] == "done":
+                st.write_result(res, spec.command, cls.from_dict(task.config).to_toml())
+                counts["done"] += 1
+            else:
+                st.write_failure(res)
+                counts["failed"] += 1
+            report(res)
+    return counts
+
+
+def status(store) -> dict:
+    """What a store holds.
+
+    Returns
+    -------
+    dict
+        ``store``, ``command``, ``sweep_hash``, ``points`` (grid points), ``tasks``
+        (distinct), ``done``, ``failed``, ``pending``, ``dims`` ({name: size}) and
+        ``errors`` ({hash: one-line error} of the failed tasks).
+    """
+    st = Store.open(store)
+    meta = st.meta()
+    hashes = set(meta["point_hash"])
+    done = st.done() & hashes
+    failed = {h: r.get("error") for h, r in st.failed().items() if h in hashes and h not in done}
+    return {"store": str(st.path), "command": meta["command"], "sweep_hash": meta["hash"],
+            "points": len(meta["point_hash"]), "tasks": len(hashes), "done": len(done),
+            "failed": len(failed), "pending": len(hashes) - len(done) - len(failed),
+            "dims": {d["name"]: len(next(iter(d["coords"].values()))) for d in meta["dims"]},
+            "errors": failed}
