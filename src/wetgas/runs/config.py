@@ -46,6 +46,8 @@ __all__ = [
     "OutputConfig",
     "GasConfig",
     "RunConfig",
+    "LyapunovConfig",
+    "LyapunovTable",
     "THERMOSTATS",
     "DEFAULT_ANDERSEN_FRACTION",
     "MODELS",
@@ -627,6 +629,134 @@ elastic_speed, thermostat, andersen_fraction, seed
         return d
 
 
+class LyapunovTable(_Model):
+    """The ``[lyapunov]`` table of a :class:`LyapunovConfig`: the tangent-space run.
+
+    Parameters
+    ----------
+    k : int, optional
+        Tangent vectors, ``1 <= k <= 2 D N`` (default 2 D N, the full spectrum; D N
+        suffice for h_KS).
+    reortho_every : int, optional
+        Core collisions between re-orthonormalisations (and thermostat kicks), ``>= 1``
+        (default ``max(1, N // 4)``).
+    transient : int
+        Core collisions run with the tangent vectors before measuring, ``>= 0``, so that
+        they align with the Lyapunov directions.
+    collisions : int
+        Core collisions measured, ``>= blocks``.
+    blocks : int
+        Blocks for the error bars, ``>= 2`` (default 10).
+    """
+
+    k: int | None = None
+    reortho_every: int | None = None
+    transient: int
+    collisions: int
+    blocks: int = 10
+
+    @field_validator("k", "reortho_every")
+    @classmethod
+    def _at_least_one(cls, v, info):
+        if v is not None and v < 1:
+            raise ParameterError(f"lyapunov.{info.field_name}", v, "an integer >= 1")
+        return v
+
+    @field_validator("transient")
+    @classmethod
+    def _transient(cls, v):
+        if v < 0:
+            raise ParameterError("lyapunov.transient", v, "an integer >= 0 (core "
+                                 "collisions)")
+        return v
+
+    @field_validator("collisions")
+    @classmethod
+    def _lyap_collisions(cls, v):
+        if v < 1:
+            raise ParameterError("lyapunov.collisions", v, "an integer > 0 (core "
+                                 "collisions)")
+        return v
+
+    @field_validator("blocks")
+    @classmethod
+    def _blocks(cls, v):
+        if v < 2:
+            raise ParameterError("lyapunov.blocks", v, "an integer >= 2")
+        return v
+
+
+class LyapunovConfig(GasConfig):
+    """A validated tangent-space run (``wetgas lyapunov``): the gas and ``[lyapunov]``.
+
+    On disk::
+
+        dim = 2
+        n = 100
+        density = 0.01         # or phi; exactly one
+        model = "minimal"      # the engine's hysteretic square well
+        eloss = 0.1
+        rcrit = 1.1
+        temperature = 1.0
+        thermostat = "rescale" # optional: false | true | "none" | "rescale" | "andersen"
+        seed = 1
+
+        [lyapunov]
+        transient = 20000      # core collisions before measuring
+        collisions = 200000    # core collisions measured
+        # k = 400, reortho_every = 25, blocks = 10
+
+    Parameters
+    ----------
+    dim, n, phi, density, model, steps, eloss, rcrit, temperature, restitution, \
+elastic_speed, thermostat, andersen_fraction, seed
+        The gas and its thermostat: :class:`GasConfig`.
+    thermostat_every : int, optional
+        Collisions between kicks.  The tangent driver kicks at every
+        re-orthonormalisation, so this is ``lyapunov.reortho_every``: given alone it
+        sets it, given with a different ``lyapunov.reortho_every`` it is an error.
+        Stored as ``None`` (the table carries the value).
+    lyapunov : LyapunovTable
+        The ``[lyapunov]`` table; ``k`` and ``reortho_every`` are stored with their
+        defaults filled in, so the hash does not depend on whether a default was spelt.
+
+    Raises
+    ------
+    ConfigError
+        Naming the key (dotted for the table, e.g. ``lyapunov.k``), the value and the
+        allowed range.
+    """
+
+    lyapunov: LyapunovTable
+
+    @model_validator(mode="after")
+    def _tangent(self):
+        lyap = self.lyapunov
+        m = 2 * self.dim * self.n
+        if lyap.k is not None and lyap.k > m:
+            raise ParameterError("lyapunov.k", lyap.k, f"1 <= k <= 2 D N = {m}")
+        if lyap.collisions < lyap.blocks:
+            raise ParameterError("lyapunov.collisions", lyap.collisions,
+                                 f">= lyapunov.blocks = {lyap.blocks}")
+        every = lyap.reortho_every
+        if self.thermostat_every is not None:
+            if every is not None and every != self.thermostat_every:
+                raise ParameterError("thermostat_every", self.thermostat_every,
+                                     f"lyapunov.reortho_every = {every}, or left out (the "
+                                     "tangent driver kicks at every re-orthonormalisation)")
+            every = self.thermostat_every
+            object.__setattr__(self, "thermostat_every", None)
+        fill = {"k": m if lyap.k is None else lyap.k,
+                "reortho_every": max(1, self.n // 4) if every is None else every}
+        object.__setattr__(self, "lyapunov", lyap.model_copy(update=fill))
+        return self
+
+    @property
+    def kick_every(self) -> int | None:
+        """Collisions between thermostat kicks (``None`` without a thermostat)."""
+        return self.lyapunov.reortho_every if self.thermostat is not False else None
+
+
 def _toml_value(v) -> str:
     if isinstance(v, bool):
         return "true" if v else "false"
@@ -680,17 +810,20 @@ def read_toml(path: str | os.PathLike) -> dict:
             from None
 
 
-def load_config(path: str | os.PathLike) -> RunConfig:
+def load_config(path: str | os.PathLike, *, kind: type[GasConfig] | None = None):
     """Read and validate a TOML run configuration file.
 
     Parameters
     ----------
     path : path-like
         The ``.toml`` file.
+    kind : type, optional
+        The configuration class (default :class:`RunConfig`; :class:`LyapunovConfig`
+        for a tangent-space run).
 
     Returns
     -------
-    RunConfig
+    RunConfig or LyapunovConfig
 
     Raises
     ------
@@ -700,7 +833,7 @@ def load_config(path: str | os.PathLike) -> RunConfig:
         If the file does not exist.
     """
     try:
-        return RunConfig.from_dict(read_toml(path))
+        return (kind or RunConfig).from_dict(read_toml(path))
     except ConfigError as exc:
         exc.args = (f"{exc.args[0]} [in {os.fspath(path)}]",)
         raise

@@ -1,0 +1,190 @@
+"""``wetgas lyapunov``: a tangent-space run (Lyapunov spectrum, KS entropy) from TOML/flags.
+
+The flags build (or override the keys of) a :class:`~wetgas.runs.config.LyapunovConfig`,
+so a run from flags is validated exactly like one from a file, and both go through
+:func:`wetgas.runs.lyapunov.run_lyapunov`.  ``--json`` prints the summary and nothing
+else on stdout; otherwise a readable table.  A progress line with ETA goes to stderr
+when stderr is a terminal.  Bad input exits with status 2 and a message naming the
+parameter, before anything is written; Ctrl-C writes a checkpoint, says how to resume
+and exits with status 130.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import typer
+
+from wetgas.cli.errors import handle_errors
+from wetgas.cli.simulate import ProgressLine
+from wetgas.io.text import dumps, key_values
+
+__all__ = ["lyapunov", "build_config", "render"]
+
+#: Flags that set keys of the ``[lyapunov]`` table.
+TABLE_KEYS = ("k", "reortho_every", "transient", "collisions", "blocks")
+
+
+def _run(config, **kwargs):
+    """The driver call (a seam for tests)."""
+    from wetgas.runs.lyapunov import run_lyapunov
+
+    return run_lyapunov(config, **kwargs)
+
+
+def build_config(config_file: Path | None, overrides: dict):
+    """The LyapunovConfig of a ``wetgas lyapunov`` call: file keys, then flags on top.
+
+    Parameters
+    ----------
+    config_file : Path or None
+        TOML file (or ``None``: the flags alone).
+    overrides : dict
+        Keys given as flags (``None`` values are ignored); those of :data:`TABLE_KEYS`
+        go into the ``[lyapunov]`` table.  ``phi`` replaces a file's ``density`` and
+        ``density`` a file's ``phi``.
+
+    Returns
+    -------
+    LyapunovConfig
+
+    Raises
+    ------
+    ConfigError
+        Naming the key (and the file, if there is one).
+    """
+    from wetgas.runs.config import ConfigError, LyapunovConfig, read_toml
+
+    data: dict = {} if config_file is None else read_toml(config_file)
+    given = {k: v for k, v in overrides.items() if v is not None}
+    table = {k: given.pop(k) for k in TABLE_KEYS if k in given}
+    if "phi" in given:
+        data.pop("density", None)
+    if "density" in given:
+        data.pop("phi", None)
+    data.update(given)
+    if table:
+        old = data.get("lyapunov")
+        data["lyapunov"] = {**(old if isinstance(old, dict) else {}), **table}
+    try:
+        return LyapunovConfig.from_dict(data)
+    except ConfigError as exc:
+        if config_file is not None:
+            exc.args = (f"{exc.args[0]} [in {os.fspath(config_file)}]",)
+        raise
+
+
+def render(summary: dict, files=None) -> str:
+    """The readable table of a summary: every scalar, the spectrum's ends, the theory
+    (and the output directory ``files``, if given)."""
+    lam = summary["exponents"]
+    shown = {k: v for k, v in summary.items()
+             if k not in ("exponents", "errors", "theory", "config", "provenance")}
+    head = ", ".join("-inf" if x is None else f"{x:.6g}" for x in lam[:4])
+    tail = ", ".join("-inf" if x is None else f"{x:.6g}" for x in lam[-2:])
+    shown = {"exponents": f"{len(lam)}: {head}, ..., {tail}", **shown}
+    th = summary["theory"]
+    for measure in ("paper", "flux"):
+        t = th[measure]
+        shown[f"theory ({measure})"] = (f"h/(N nu_enc) = {t['h_per_collision']:.6g}  "
+                                        f"(A = {t['A']:.6g}, B = {t['B']:.6g}; "
+                                        f"{th['model']}, E_loss/T = {th['eps']:.6g})")
+    if files is not None:
+        shown["files"] = os.fspath(files)
+    return key_values(shown)
+
+
+@handle_errors
+def lyapunov(
+    config_file: Path | None = typer.Argument(
+        None, metavar="CONFIG.toml", exists=True, dir_okay=False,
+        help="tangent-run configuration (TOML with a lyapunov table); flags override it"),
+    dim: int | None = typer.Option(None, "--dim", help="spatial dimension D: 2 or 3"),
+    n: int | None = typer.Option(None, "--n", help="number of particles N >= 2"),
+    phi: float | None = typer.Option(None, "--phi", help="packing fraction"),
+    density: float | None = typer.Option(None, "--density", help="n sigma^D (or --phi)"),
+    model: str | None = typer.Option(None, "--model", help="dry | minimal (the square "
+                                     "well) | extended"),
+    steps: int | None = typer.Option(None, "--steps",
+                                     help="staircase steps K (extended only; default 8)"),
+    eloss: float | None = typer.Option(None, "--eloss",
+                                       help="E_loss >= 0, energy units of --temperature"),
+    rcrit: float | None = typer.Option(None, "--rcrit", help="r_crit in units of sigma"),
+    temperature: float | None = typer.Option(None, "--temperature",
+                                             help="initial temperature T0 > 0"),
+    restitution: float | None = typer.Option(None, "--restitution",
+                                             help="core restitution e in (0, 1]"),
+    elastic_speed: float | None = typer.Option(
+        None, "--elastic-speed", help="impacts slower than this bounce elastically"),
+    thermostat: str | None = typer.Option(
+        None, "--thermostat", metavar="KIND", help="none (default) | rescale | andersen; "
+        "kicks at every re-orthonormalisation"),
+    thermostat_every: int | None = typer.Option(
+        None, "--thermostat-every", help="collisions between kicks (= --reortho-every)"),
+    andersen_fraction: float | None = typer.Option(
+        None, "--andersen-fraction", help="fraction re-drawn per Andersen kick (0, 1]"),
+    k: int | None = typer.Option(None, "--k", help="tangent vectors, 1..2DN (default "
+                                 "2DN; DN suffice for h_KS)"),
+    reortho_every: int | None = typer.Option(
+        None, "--reortho-every", help="core collisions between re-orthonormalisations "
+        "(default N/4)"),
+    transient: int | None = typer.Option(None, "--transient", help="core collisions "
+                                         "before measuring"),
+    collisions: int | None = typer.Option(None, "--collisions",
+                                          help="core collisions measured"),
+    blocks: int | None = typer.Option(None, "--blocks", help="blocks for the error bars "
+                                      "(default 10)"),
+    seed: int | None = typer.Option(None, "--seed", help="root seed >= 0"),
+    out: Path | None = typer.Option(None, "--out", help="output directory (files written "
+                                    "only with one)"),
+    resume: bool = typer.Option(False, "--resume", help="continue the run in --out DIR "
+                                "from its checkpoint (bitwise as if never interrupted)"),
+    checkpoint_seconds: float = typer.Option(
+        60.0, "--checkpoint-seconds", help="wall seconds between checkpoints (with --out)"),
+    checkpoint_segments: int | None = typer.Option(
+        None, "--checkpoint-segments", help="segments between checkpoints (with --out)"),
+    as_json: bool = typer.Option(False, "--json", help="print the summary as JSON only"),
+):
+    """Lyapunov spectrum and KS entropy of the wet granular gas, with the theory beside.
+
+    From flags: wetgas lyapunov --dim 2 --n 36 --density 0.05 --model minimal --eloss 0.1
+    --rcrit 1.1 --temperature 1 --transient 2000 --collisions 20000 --seed 1 --json
+
+    From a file: wetgas lyapunov run.toml --out DIR; continue it: wetgas lyapunov --out
+    DIR --resume
+    """
+    from wetgas.errors import ParameterError
+    from wetgas.runs.lyapunov import LyapunovFiles
+
+    overrides = {"dim": dim, "n": n, "phi": phi, "density": density, "model": model,
+                 "steps": steps, "eloss": eloss, "rcrit": rcrit, "temperature": temperature,
+                 "restitution": restitution, "elastic_speed": elastic_speed,
+                 "thermostat": thermostat, "thermostat_every": thermostat_every,
+                 "andersen_fraction": andersen_fraction, "k": k,
+                 "reortho_every": reortho_every, "transient": transient,
+                 "collisions": collisions, "blocks": blocks, "seed": seed}
+    if resume and out is None:
+        raise ParameterError("--out", None, "the directory of the run to resume (--out "
+                             "DIR)")
+    source = config_file
+    if resume and config_file is None and all(v is None for v in overrides.values()):
+        source = LyapunovFiles(out).config
+        if not source.is_file():
+            raise ParameterError("--out", os.fspath(out), "the directory of an earlier "
+                                 "run (with config.toml), or give the configuration too")
+    config = build_config(source, overrides)
+    if resume and not LyapunovFiles(out).checkpoint.exists():
+        typer.echo(f"wetgas: no checkpoint in {out}: starting the run from the beginning",
+                   err=True)
+    bar = ProgressLine()
+    try:
+        summary = _run(config, out=out, progress=bar if bar.enabled else None,
+                       resume=resume, checkpoint_seconds=checkpoint_seconds,
+                       checkpoint_segments=checkpoint_segments)
+    finally:
+        bar.close()
+    if as_json:
+        typer.echo(dumps(summary))
+        return
+    typer.echo(render(summary, files=out))
