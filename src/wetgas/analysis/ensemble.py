@@ -124,7 +124,9 @@ def _scan_kernel(kind, t, ii, jj, nrm, vib, vjb, via, vja, enc_code, wet,
             recf[r, 3] = si
             recf[r, 4] = sj
             recf[r, 5] = c12 / (si * sj) if si * sj > 0.0 else 0.0
-            recf[r, 6] = te - max(tlast[i], tlast[j])  # inf if one has no past: dropped later
+            # inf (left out of the statistics) unless both grains have a past in the log
+            recf[r, 6] = te - max(tlast[i], tlast[j]) if min(tlast[i], tlast[j]) > -np.inf \
+                else np.inf
             recf[r, 7] = te - tlast[i]
             recf[r, 8] = te - tlast[j]
             for d in range(D):
