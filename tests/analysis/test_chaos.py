@@ -5,8 +5,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from wetgas.analysis.chaos import (free_distance_pdf_prediction, free_distance_prediction,
-                                   kac_event_log, time_mean_speed)
+from wetgas.analysis.chaos import (
+    free_distance_pdf_prediction,
+    free_distance_prediction,
+    kac_event_log,
+    time_mean_speed,
+)
 from wetgas.analysis.ensemble import ensemble_statistics, scan_log
 from wetgas.errors import ParameterError
 from wetgas.theory.pair import free_distance_stats

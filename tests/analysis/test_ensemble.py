@@ -8,8 +8,13 @@ import numpy as np
 import pytest
 
 from wetgas.analysis.chaos import kac_event_log, time_mean_speed
-from wetgas.analysis.ensemble import (OUTCOME_BOUND, OUTCOME_SCATTER, jackknife, scan_log,
-                                      ensemble_statistics)
+from wetgas.analysis.ensemble import (
+    OUTCOME_BOUND,
+    OUTCOME_SCATTER,
+    ensemble_statistics,
+    jackknife,
+    scan_log,
+)
 from wetgas.errors import ParameterError
 
 
