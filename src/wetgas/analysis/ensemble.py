@@ -399,7 +399,9 @@ def ensemble_statistics(scanner: EncounterScanner, mean_speed: float, duration: 
         ``mean_free_path`` l = <|v|>/nu, ``mean_xi_over_l``, ``mean_ln_xi_over_l``,
         ``mean_free_time_nu`` (<tau> nu, 1 for a Poisson stream), ``mean_b``, ``mean_v_rel``
         each with ``_error``; ``recollision_fraction`` (+ error, ``direct``),
-        ``consecutive_correlations`` and, for the wet gas, ``wet``.
+        ``consecutive_correlations`` and, for the wet gas, ``wet`` (cycle classes, binding
+        of free and bridged captures, third-grain hits, and the x_i moments over captures
+        of two free grains, ``mean_xi_over_l_free``, ``mean_ln_xi_over_l_free``).
     """
     rec = scanner.records()
     edges = np.asarray(block_edges, dtype=float)
@@ -439,6 +441,15 @@ def ensemble_statistics(scanner: EncounterScanner, mean_speed: float, duration: 
     out["mean_ln_xi_over_l"], out["mean_ln_xi_over_l_error"] = jackknife(
         lambda sl, n, C, T, SV: sl / n - math.log(l_of(C, T, SV)),
         [per_block(np.log(x)), n_ok, count_all, dt_blocks, sv])
+    if scanner.wet:  # the same over captures of two grains that were both free
+        free = (rec["bridged"][ok] == 0).astype(float)
+        wet_x = {"free_captures": int(free.sum())}
+        wet_x["mean_xi_over_l_free"], wet_x["mean_xi_over_l_free_error"] = jackknife(
+            lambda sx, n, C, T, SV: (sx / n) / l_of(C, T, SV),
+            [per_block(x * free), per_block(free), count_all, dt_blocks, sv])
+        wet_x["mean_ln_xi_over_l_free"], wet_x["mean_ln_xi_over_l_free_error"] = jackknife(
+            lambda sl, n, C, T, SV: sl / n - math.log(l_of(C, T, SV)),
+            [per_block(np.log(x) * free), per_block(free), count_all, dt_blocks, sv])
     out["mean_t_free_nu"], out["mean_t_free_nu_error"] = jackknife(
         lambda st, n, C, T: (st / n) * 2.0 * C / (N * T),
         [per_block(rec["t_free"][ok]), n_ok, count_all, dt_blocks])
@@ -451,7 +462,7 @@ def ensemble_statistics(scanner: EncounterScanner, mean_speed: float, duration: 
     out["recollision_fraction_direct"] = float(np.mean(rc == 2)) if len(rc) else math.nan
     out["consecutive_correlations"] = _consecutive(scanner, edges, nu)
     if scanner.wet:
-        out["wet"] = _wet_statistics(rec, blk_all, B)
+        out["wet"] = _wet_statistics(rec, blk_all, B) | wet_x
     return out
 
 
