@@ -32,12 +32,17 @@ def check_range(name: str, value, lo=-math.inf, hi=math.inf, *, lo_open=False, h
     NaN is always rejected; +-inf only if ``allow_inf``.
     """
     arr = np.asarray(value, dtype=float)
+    # without allow_inf an infinite end is excluded, and the message says so
+    allowed = _describe(lo, hi, lo_open or (not allow_inf and lo == -math.inf),
+                        hi_open or (not allow_inf and hi == math.inf))
+    if not allow_inf:
+        allowed = "a finite number in " + allowed
     if np.any(np.isnan(arr)) or (not allow_inf and np.any(np.isinf(arr))):
-        raise ParameterError(name, value, _describe(lo, hi, lo_open, hi_open))
+        raise ParameterError(name, value, allowed)
     bad = (arr <= lo) if lo_open else (arr < lo)
     bad |= (arr >= hi) if hi_open else (arr > hi)
     if np.any(bad):
-        raise ParameterError(name, value, _describe(lo, hi, lo_open, hi_open))
+        raise ParameterError(name, value, allowed)
     return value
 
 

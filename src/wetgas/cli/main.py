@@ -7,18 +7,20 @@ table otherwise.  Bad input exits with status 2 and a message naming the paramet
 from __future__ import annotations
 
 import math
+import shutil
 import sys
 from pathlib import Path
 
 import typer
 
 from wetgas.cli.ensemble import ensemble
-from wetgas.cli.errors import handle_errors
+from wetgas.cli.errors import handle_errors, rename_parameters, set_debug
 from wetgas.cli.lyapunov import lyapunov
 from wetgas.cli.simulate import simulate
 from wetgas.cli.sweep import sweep_app
-from wetgas.errors import ParameterError, check_dimension, check_range
-from wetgas.io.text import dumps, key_values, table
+from wetgas.cli.tables import fitted_table
+from wetgas.errors import ParameterError, WetgasError, check_dimension, check_range
+from wetgas.io.text import dumps, key_values
 
 app = typer.Typer(add_completion=False, no_args_is_help=True,
                   help="Physics of dilute wet granular gases (Capillary Model).")
@@ -41,8 +43,11 @@ def _version(value: bool):
 
 @app.callback()
 def _root(version: bool = typer.Option(False, "--version", callback=_version, is_eager=True,
-                                       help="print the version and exit")):
+                                       help="print the version and exit"),
+          debug: bool = typer.Option(False, "--debug", help="show the traceback of an "
+                                     "error (wetgas --debug COMMAND ...)")):
     """Physics of dilute wet granular gases (Capillary Model)."""
+    set_debug(debug)
 
 MEASURES = ("paper", "flux")
 
@@ -98,6 +103,42 @@ def theory_pair(
     _emit(result, as_json, key_values)
 
 
+#: The dilute expansion is refused above this n sigma^D and warned about above the next.
+DENSITY_REFUSED = 0.3
+DENSITY_WARNED = 0.1
+#: E_loss / T above which the theory's T >> E_loss is warned about.
+EPS_WARNED = 0.5
+_KSE_FLAGS = {"dim": "--dim", "eps": "--eps", "r_crit": "--rcrit", "rcrit": "--rcrit",
+              "model": "--model", "convention": "--convention", "measure": "--measure",
+              "bound_time": "--bound-time", "dimer": "--dimer", "c_eps": "--c-eps",
+              "density": "--density", "accuracy": "--accuracy"}
+
+
+def _earned(x: float, err: float) -> float:
+    """x rounded to the decimal of its error's first digit (the digits it earns)."""
+    if not (math.isfinite(err) and err > 0):
+        return x
+    return round(x, min(15, max(0, math.ceil(-math.log10(err)))))
+
+
+def _kse_warnings(dim: int, eps: float, density, h) -> list[str]:
+    """Where the dilute expansion is used outside its domain; refuses nonsense."""
+    warnings = []
+    if density is not None:
+        if h is not None and h < 0:
+            raise ParameterError("--density", density, "a density where the dilute "
+                                 f"expansion is positive: it gives h_KS/(N nu) = {h:.3g} "
+                                 "< 0 here (a KS entropy is >= 0); lower the density")
+        if density > DENSITY_WARNED:
+            warnings.append(f"n sigma^{dim} = {density:g} > {DENSITY_WARNED:g}: the "
+                            "O(n sigma^D) terms the expansion drops are not small")
+    if eps > EPS_WARNED:
+        warnings.append(f"E_loss/T = {eps:g} > {EPS_WARNED:g}: the theory assumes "
+                        "T >> E_loss (binary encounters); simulations at E_loss/T = 0.5 "
+                        "already show clusters of three and more (docs/paper-notes.md 22)")
+    return warnings
+
+
 @theory_app.command("kse")
 @handle_errors
 def theory_kse(
@@ -105,44 +146,88 @@ def theory_kse(
     eps: float = typer.Option(..., help="E_loss / T (>= 0)"),
     rcrit: float = typer.Option(..., help="r_crit / sigma (>= 1)"),
     model: str = typer.Option("minimal", help="minimal | extended | squarewell"),
-    measure: str = typer.Option("paper", help="paper (Maxwell pairs) | flux (collision-weighted)"),
-    density: float | None = typer.Option(None, help="reduced density n sigma^D (> 0)"),
-    bound_time: str = typer.Option("paper", help="bound-time average: paper | log-mean | "
-                                   "kinetic (see docs/paper-notes.md)"),
+    convention: str = typer.Option(
+        "best", help="best (our best estimate: flux measure, kinetic bound time, exact "
+        "dimer cross-section, c_eps = 1) | paper (the paper's published choices: Maxwell "
+        "pairs, t3 -> its mean, (5/4)^(D-1), c_eps = 1/2); see docs/paper-notes.md"),
+    measure: str | None = typer.Option(None, help="override the convention's measure: "
+                                       "paper (Maxwell pairs) | flux (collision-weighted)"),
+    bound_time: str | None = typer.Option(None, help="override the convention's bound-time "
+                                          "average: paper | log-mean | kinetic"),
+    dimer: str | None = typer.Option(None, help="override the convention's dimer "
+                                     "cross-section: exact | paper"),
+    c_eps: float | None = typer.Option(None, "--c-eps", help="override the convention's "
+                                       "coefficient of (D-2)<ln eps_v>: 1 | 0.5"),
+    density: float | None = typer.Option(None, help=f"reduced density n sigma^D, in (0, "
+                                         f"{DENSITY_REFUSED:g}]: adds h_per_collision"),
+    accuracy: str = typer.Option("accurate", help="quadrature of B: fast | medium | "
+                                 "accurate (B printed to the digits it earns, B_error "
+                                 "estimated from a finer rule)"),
     as_json: bool = typer.Option(False, "--json", help="print JSON"),
 ):
     """Density-expansion coefficients of the KS entropy: h_KS/(N nu) = -A ln(n s^D) + B."""
-    from wetgas.theory.kse import kse_coefficients
+    from wetgas.theory import kse
 
-    check_dimension(dim)
-    check_range("eps", eps, 0.0)
-    check_range("rcrit", rcrit, 1.0)
-    _check_measure(measure)
-    if model not in ("minimal", "extended", "squarewell"):
-        raise ParameterError("model", model, "one of minimal, extended, squarewell")
+    try:
+        check_dimension(dim)
+        check_range("eps", eps, 0.0)
+        check_range("rcrit", rcrit, 1.0)
+        if model not in ("minimal", "extended", "squarewell"):
+            raise ParameterError("model", model, "one of minimal, extended, squarewell")
+        if density is not None:
+            check_range("density", density, 0.0, lo_open=True)
+            if density > DENSITY_REFUSED:
+                raise ParameterError("density", density, f"n sigma^D <= {DENSITY_REFUSED:g}"
+                                     ": the dilute expansion -A ln(n sigma^D) + B drops "
+                                     "O(n sigma^D) terms and means nothing here")
+        if accuracy not in kse.QUADRATURES:
+            raise ParameterError("accuracy", accuracy, "one of " + ", ".join(kse.QUADRATURES))
+        q = kse.QUADRATURES[accuracy]
+        kw = {"model": model, "measure": measure, "bound_time": bound_time, "dimer": dimer,
+              "c_eps": c_eps, "convention": convention}
+        res = kse.kse_coefficients(dim, eps, rcrit, quadrature=q, **kw)
+        finer = kse.kse_coefficients(dim, eps, rcrit, quadrature=kse.refined(q), **kw)
+    except WetgasError as exc:
+        rename_parameters(exc, _KSE_FLAGS)
+        raise
+    a, b = float(res.A), float(res.B)
+    b_err = abs(float(finer.B) - b)
+    result = {"dim": dim, "eps": eps, "r_crit": rcrit, "model": model, **res.choices,
+              "accuracy": accuracy, "A": a, "B": _earned(b, b_err), "B_error": b_err,
+              "P_bound": float(res.P_bound), "C_D": float(res.C_D),
+              "C_bound": kse.bound_constant(dim, res.bound_time, res.dimer),
+              "C_tilde_D": float(res.C_tilde_D)}
+    h = None
     if density is not None:
-        check_range("density", density, 0.0, lo_open=True)
-    res = kse_coefficients(dim, eps, rcrit, model=model, measure=measure,
-                           bound_time=bound_time)
-    a = float(res.A)
-    b = None if res.B is None else float(res.B)
-    result = {"dim": dim, "eps": eps, "r_crit": rcrit, "model": model, "measure": measure,
-              "bound_time": bound_time, "A": a, "B": b, "P_bound": float(res.P_bound),
-              "C_D": float(res.C_D), "C_tilde_D": float(res.C_tilde_D)}
-    if density is not None:
+        h = -a * math.log(density) + b
         result["density"] = density
-        result["h_per_collision"] = None if b is None else -a * math.log(density) + b
-    _emit(result, as_json, key_values)
+        result["h_per_collision"] = _earned(h, b_err)
+    warnings = _kse_warnings(dim, eps, density, h)
+    for w in warnings:
+        typer.echo(f"warning: {w}", err=True)
+    if as_json:
+        typer.echo(dumps({**result, "warnings": warnings}))
+    else:
+        typer.echo(key_values(result))
 
 
 @theory_app.command("paper-check")
 @handle_errors
 def theory_paper_check(as_json: bool = typer.Option(False, "--json", help="print JSON")):
-    """Recompute every number the paper states; print paper value, ours, and agreement."""
+    """Recompute every number the paper states; print paper value, ours, and agreement.
+
+    The table fits the terminal's width (long notes are wrapped); --json prints every
+    field in full.  The comparison uses the paper's conventions.
+    """
     from wetgas.theory.paper_check import paper_check
 
     rows = paper_check()
-    _emit(rows, as_json, lambda r: table(r, ["quantity", "paper", "computed", "agrees", "note"]))
+    if as_json:
+        typer.echo(dumps(rows))
+        return
+    width = shutil.get_terminal_size((100, 24)).columns
+    typer.echo(fitted_table(rows, ["quantity", "paper", "computed", "agrees", "note"],
+                            width=width, wrap_first=("note", "quantity")))
 
 
 @app.command("figures")

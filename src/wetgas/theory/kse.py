@@ -401,6 +401,23 @@ MEDIUM = BQuadrature(b_nodes=4, b_panels=5, b_zero=2, tau_nodes=3, tau_log_width
                      tau_graded=5, orbit_nodes=16)
 ACCURATE = BQuadrature(b_nodes=8, b_panels=18, b_zero=6, tau_nodes=8, tau_log_width=1.0,
                        tau_graded=14, tau_floor=1e-12)
+#: The named rules (``wetgas theory kse --accuracy``).
+QUADRATURES = {"fast": FAST, "medium": MEDIUM, "accurate": ACCURATE}
+
+
+def refined(q: BQuadrature) -> BQuadrature:
+    """A finer rule than ``q`` in every direction (twice the nodes per panel, more and
+    narrower panels, a lower tau floor); |B(q) - B(refined(q))| estimates q's error.
+
+    The estimate is an estimate: where ln|sin theta| has interior zeros (D = 3, r_crit
+    near sigma) the rules converge slowly and it can be low by a factor ~2.
+    """
+    if not isinstance(q, BQuadrature):
+        raise ParameterError("quadrature", q, "a BQuadrature (e.g. kse.FAST)")
+    return BQuadrature(b_nodes=2 * q.b_nodes, b_panels=q.b_panels + 4, b_zero=q.b_zero + 2,
+                       tau_nodes=2 * q.tau_nodes, tau_log_width=q.tau_log_width / 2,
+                       tau_graded=q.tau_graded + 6, tau_floor=q.tau_floor * 1e-2,
+                       orbit_nodes=max(q.orbit_nodes, _ORBIT_NODES_DEFAULT))
 
 
 # -- input handling -----------------------------------------------------------------------
