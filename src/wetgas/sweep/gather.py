@@ -123,6 +123,8 @@ def open_store(path):
         return [by_hash.get(h) for h in hashes]
 
     for k, by_hash in scalars.items():
+        if k in swept:  # a summary's copy of a grid key (lyapunov's density)
+            continue
         arr, const = _column(point_values(by_hash), shape)
         if arr.dtype == object and const:
             attrs[k] = next(iter(by_hash.values()))

@@ -36,6 +36,10 @@ __all__ = ["Store", "STORE_FORMAT", "summary_dataset", "flatten", "LIST_DIMS"]
 
 STORE_FORMAT = 1
 
+#: Summary keys that repeat what a task file's attributes hold (the configuration, its
+#: hash, the provenance): not stored as variables.
+_IN_ATTRS = ("config", "config_hash", "provenance")
+
 #: The dimension of the list-valued summary keys (others get ``KEY_index``).
 LIST_DIMS = {"exponents": "exponent", "errors": "exponent"}
 
@@ -78,8 +82,11 @@ def summary_dataset(result: dict, command: str, config_toml: str):
     """
     import xarray as xr
 
+    summary = dict(result["summary"])
+    for key in _IN_ATTRS:  # a summary's own copy of what the attributes hold
+        summary.pop(key, None)
     data = {}
-    for key, v in flatten(result["summary"]).items():
+    for key, v in flatten(summary).items():
         if isinstance(v, list | tuple | np.ndarray):
             arr = np.asarray([np.nan if x is None else x for x in v])
             if arr.ndim != 1 or arr.dtype.kind not in "biuf":

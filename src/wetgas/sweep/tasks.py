@@ -76,7 +76,7 @@ def _run(command: str, config: dict, expect_hash: str) -> dict:
         return run_config(cfg, catch_sigint=False)
     from wetgas.runs.lyapunov import run_lyapunov
 
-    return run_lyapunov(cfg)
+    return run_lyapunov(cfg, catch_sigint=False)
 
 
 def run_task(command: str, config: dict, expect_hash: str) -> dict:
