@@ -160,7 +160,7 @@ REJECT = [
     # box too small: L = (2 / (0.5 * 6 / pi))^(1/3) = 1.38 < 2 sigma
     (dict(n=2, phi=0.5), "n", "box edge L"),
     # wet: L = 2.25 > 2 sigma but < 2 r_crit = 3
-    (dict(n=4, phi=0.18, rcrit=1.5), "n", "2 max(sigma, r_crit) = 3"),
+    (dict(n=4, phi=0.18, rcrit=1.5), "rcrit", "r_crit < L/2"),  # the bridge, not n
 ]
 
 

@@ -71,6 +71,15 @@ MAX_PHI = {2: 0.6, 3: 0.5}
 #: Staircase steps used for ``model = "extended"`` when ``steps`` is not given (the same
 #: default as the engine's ``run_simulation``).
 DEFAULT_STEPS = 8
+#: Largest collision count a key may hold (the engine's int64 counters are far larger;
+#: 1e15 collisions are years of computing at 1e7 per second).
+MAX_COLLISIONS = 10**15
+#: Largest particle number a configuration may name (int32 particle indices); whether the
+#: machine holds the run is checked when it starts (runs.simulate).
+MAX_N = 2**31 - 1
+#: Largest staircase step count and seed.
+MAX_STEPS = 10**6
+MAX_SEED = 2**63 - 1
 
 
 class ConfigError(ParameterError):
@@ -212,9 +221,9 @@ class OutputConfig(_Model):
     @field_validator("trajectory_every", "checkpoint_every")
     @classmethod
     def _every(cls, v, info):
-        if v < 0:
-            raise ParameterError(f"output.{info.field_name}", v,
-                                 "an integer >= 0 (collisions; 0 = never)")
+        if not 0 <= v <= MAX_COLLISIONS:
+            raise ParameterError(f"output.{info.field_name}", v, "an integer >= 0 and <= "
+                                 f"{MAX_COLLISIONS:.0e} (collisions; 0 = never)")
         return v
 
     @field_validator("formats")
@@ -317,8 +326,8 @@ class GasConfig(_Model):
     @field_validator("n")
     @classmethod
     def _n(cls, v):
-        if v < 2:
-            raise ParameterError("n", v, "an integer N >= 2")
+        if not 2 <= v <= MAX_N:
+            raise ParameterError("n", v, f"an integer N >= 2 and <= {MAX_N}")
         return v
 
     @field_validator("model")
@@ -331,8 +340,8 @@ class GasConfig(_Model):
     @field_validator("steps")
     @classmethod
     def _steps(cls, v):
-        if v is not None and v < 1:
-            raise ParameterError("steps", v, "an integer K >= 1")
+        if v is not None and not 1 <= v <= MAX_STEPS:
+            raise ParameterError("steps", v, f"an integer K >= 1 and <= {MAX_STEPS:.0e}")
         return v
 
     @field_validator("phi", "density", "temperature")
@@ -392,9 +401,9 @@ class GasConfig(_Model):
     @field_validator("thermostat_every")
     @classmethod
     def _thermostat_every(cls, v):
-        if v is not None and v < 1:
-            raise ParameterError("thermostat_every", v, "an integer >= 1 (collisions "
-                                 "between kicks)")
+        if v is not None and not 1 <= v <= MAX_COLLISIONS:
+            raise ParameterError("thermostat_every", v, f"an integer >= 1 and <= "
+                                 f"{MAX_COLLISIONS:.0e} (collisions between kicks)")
         return v
 
     @field_validator("andersen_fraction")
@@ -408,8 +417,8 @@ class GasConfig(_Model):
     @field_validator("seed")
     @classmethod
     def _seed(cls, v):
-        if v < 0:
-            raise ParameterError("seed", v, "an integer >= 0")
+        if not 0 <= v <= MAX_SEED:
+            raise ParameterError("seed", v, "an integer >= 0 and <= 2^63 - 1")
         return v
 
     # ----------------------------------------------------------------- cross-field
@@ -450,13 +459,15 @@ class GasConfig(_Model):
             for key in ("eloss", "rcrit"):
                 if getattr(self, key) is None:
                     raise ParameterError(key, _MISSING, f"required for model = '{self.model}'")
-        reach = max(1.0, self.rcrit or 1.0)
         L = self.box_length
-        if not L > 2.0 * reach:
-            raise ParameterError("n", self.n,
-                                 f"large enough that the box edge L = {L:.6g} (from n and "
-                                 f"{'phi' if self.phi is not None else 'density'}) exceeds "
-                                 f"2 max(sigma, r_crit) = {2 * reach:g}")
+        source = f"n = {self.n} and {'phi' if self.phi is not None else 'density'}"
+        if not L > 2.0:
+            raise ParameterError("n", self.n, f"large enough that the box edge L = {L:.6g} "
+                                 f"(from {source}) exceeds 2 sigma")
+        if self.rcrit is not None and not L > 2.0 * self.rcrit:
+            # the bridge does not fit the box: r_crit is what is out of range
+            raise ParameterError("rcrit", self.rcrit, f"r_crit < L/2 = {L / 2:.6g}, half the "
+                                 f"box edge from {source} (or more particles)")
         return self
 
     # ----------------------------------------------------------------- derived
@@ -592,15 +603,16 @@ elastic_speed, thermostat, andersen_fraction, seed
     @field_validator("warmup_collisions")
     @classmethod
     def _warmup(cls, v):
-        if v < 0:
-            raise ParameterError("warmup_collisions", v, "an integer >= 0")
+        if not 0 <= v <= MAX_COLLISIONS:
+            raise ParameterError("warmup_collisions", v, f"an integer >= 0 and <= "
+                                 f"{MAX_COLLISIONS:.0e}")
         return v
 
     @field_validator("collisions")
     @classmethod
     def _collisions(cls, v):
-        if v is not None and v <= 0:
-            raise ParameterError("collisions", v, "an integer > 0")
+        if v is not None and not 0 < v <= MAX_COLLISIONS:
+            raise ParameterError("collisions", v, f"an integer > 0 and <= {MAX_COLLISIONS:.0e}")
         return v
 
     @model_validator(mode="after")
