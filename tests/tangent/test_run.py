@@ -10,11 +10,12 @@ from wetgas.errors import ParameterError
 from wetgas.sim.initial import random_state
 from wetgas.tangent.spectrum import LyapunovRun, lyapunov_spectrum
 
-DRY = {"collisions": 300, "blocks": 3, "transient": 40}
+# chunk: engine pieces (the boundaries where a run can stop) of 24 collisions
+DRY = {"collisions": 300, "blocks": 3, "transient": 40, "chunk": 24}
 WET = {"model": "squarewell", "eloss": 0.5, "rcrit": 1.5, "collisions": 300, "blocks": 3,
-       "transient": 40}
+       "transient": 40, "chunk": 24}
 STEPS = {"model": "extended", "eloss": 0.5, "rcrit": 1.5, "steps": 3, "collisions": 240,
-         "blocks": 2, "restitution": 0.9}
+         "blocks": 2, "restitution": 0.9, "chunk": 24}
 
 
 def _state(kw):
@@ -33,14 +34,17 @@ def _same(a, b):
 def test_advance_in_uneven_pieces_is_one_call(kw):
     st = _state(kw)
     whole = LyapunovRun(st, **kw)
-    assert whole.collisions_total == (10 + 75) * 4  # whole segments of N/4 = 4
-    assert whole.advance() and whole.finished
+    assert whole.collisions_total == 340 and whole.phase == "transient"
+    assert whole.advance() and whole.finished and whole.phase == "done"
     run = LyapunovRun(st, **kw)
+    stops = []
     for piece in (1, 7, 0, 50, 3, 120):
         before = run.collisions_done
         run.advance(piece)
-        # whole segments only, and at least the collisions asked for
-        assert run.collisions_done >= before + piece and run.collisions_done % 4 == 0
+        # whole pieces only (at most one chunk more), and at least the collisions asked
+        assert before + piece <= run.collisions_done < before + max(piece, 1) + 24
+        stops.append(run.collisions_done)
+    assert len(set(stops)) == 5  # advance(0) stays
     while not run.advance(13):
         pass
     assert run.collisions_done == whole.collisions_done == whole.collisions_total

@@ -117,14 +117,18 @@ def test_maps_match_finite_differences(dim, kw, kinds):
 
 def test_dropping_the_time_shift_or_flipping_dn_is_caught():
     """The finite-difference check can fail: two wrong maps the reference warns about."""
-    from wetgas.tangent import _kernels as TK
+
+    def flight(i, t, x, v, tl, dq, dv):  # free flight of particle i to time t
+        x[i] += v[i] * (t - tl[i])
+        dq[:, i] += dv[:, i] * (t - tl[i])
+        tl[i] = t
 
     st = _clear_state(2, 16, 0.2, WET_SW, seed=2)
     J_fd, log, sim, _ = _fd_jacobian(st, 1.0, WET_SW)
     ok = ~np.isnan(J_fd[:, 0])
     good = propagate_tangent(st, log, np.eye(64)[ok], st.time + 1.0, sim.R).vectors
     assert np.max(np.abs(good - J_fd[ok])) < 1e-6
-    # the kernels are compiled: replay the two wrong variants in Python
+    # replay the two wrong variants in Python
     dq0 = np.eye(64)[ok][:, :32].reshape(-1, 16, 2).copy()
     dv0 = np.eye(64)[ok][:, 32:].reshape(-1, 16, 2).copy()
     for variant in ("no_shift", "flip_dn"):
@@ -132,8 +136,8 @@ def test_dropping_the_time_shift_or_flipping_dn_is_caught():
         x, v, tl = st.pos.copy(), st.vel.copy(), np.zeros(st.n)
         for e in range(len(log["kind"])):
             i, j, t = log["i"][e], log["j"][e], log["time"][e] - st.time
-            TK.advance(i, t, x, v, tl, dq, dv)
-            TK.advance(j, t, x, v, tl, dq, dv)
+            flight(i, t, x, v, tl, dq, dv)
+            flight(j, t, x, v, tl, dq, dv)
             n = log["normal"][e]
             u = log["vj_before"][e] - log["vi_before"][e]
             vr = u @ n
@@ -154,7 +158,8 @@ def test_dropping_the_time_shift_or_flipping_dn_is_caught():
             dq[:, i] += 0.5 * jump * np.outer(dtau, n)
             dq[:, j] -= 0.5 * jump * np.outer(dtau, n)
             v[i], v[j] = log["vi_after"][e], log["vj_after"][e]
-        TK.sync_all(1.0, x, v, tl, dq, dv)
+        for i in range(st.n):
+            flight(i, 1.0, x, v, tl, dq, dv)
         bad = np.concatenate([dq.reshape(len(dq), -1), dv.reshape(len(dv), -1)], axis=1)
         assert np.max(np.abs(bad - J_fd[ok])) > 0.1  # O(1) error, caught
 
@@ -185,7 +190,10 @@ def test_determinants_and_symplecticity_from_finite_differences():
 
 def test_dry_spectrum_pairs_zeros_and_sum():
     st = random_state(2, 16, 0.05, seed=3)
-    r = lyapunov_spectrum(st, collisions=2000, transient=200, blocks=4)
+    # a short fixed interval keeps every QR near full precision (spread <= 15 nats), so
+    # the identities hold to round-off
+    r = lyapunov_spectrum(st, collisions=2000, transient=200, blocks=4, reortho_every=4)
+    assert r.max_spread < 16
     lam = r.exponents
     assert lam.shape == (64,)
     assert np.all(np.diff(lam) <= 0)
@@ -204,7 +212,7 @@ def test_dry_spectrum_pairs_zeros_and_sum():
 def test_inelastic_spectrum_sum_is_the_phase_space_contraction():
     e = 0.9
     st = random_state(2, 16, 0.05, seed=3)
-    r = lyapunov_spectrum(st, collisions=600, restitution=e, blocks=3)
+    r = lyapunov_spectrum(st, collisions=600, restitution=e, blocks=3, reortho_every=4)
     rate = r.collisions / r.time  # core collisions per time (whole system)
     assert r.exponents.sum() == pytest.approx(2 * np.log(e) * rate, rel=1e-8)
 

@@ -4,8 +4,12 @@ Conventions (equal masses m = 1, so a tangent vector's momentum part is dv):
 
 * ``x (N, D)``, ``v (N, D)``: replayed positions and velocities, particle i stored at its
   local time ``tl[i]`` (lazy streaming, as in the engine).
-* ``dq (k, N, D)``, ``dv (k, N, D)``: k tangent vectors, stored at the same local times;
-  free flight is dq += dv (t - tl).
+* ``T (2 D N, k)``: k tangent vectors as the *columns* of one C-ordered matrix whose rows
+  are particle-major: row ``2 D i + d`` is dq_{i,d}, row ``2 D i + D + d`` is dv_{i,d}.
+  An event of i and j reads and writes the 4 D rows of the two particles, each a
+  contiguous run of k numbers, so the loops over the k vectors are unit-stride (and
+  vectorise); the vectors are stored at the particles' local times, free flight is
+  dq += dv (t - tl).
 * A pair event of i and j at separation s with unit normal n (i -> j), relative velocity
   u = v_j - v_i and radial speed v_r = u . n changes v_r into F(v_r); linearised
 
@@ -40,54 +44,75 @@ def _mi(d, L):
 
 
 @jit
-def advance(i, t, x, v, tl, dq, dv):
-    """Bring particle i (and its tangent components) to time t by free flight."""
+def advance(i, t, x, v, tl, T):
+    """Bring particle i (and its rows of the tangent matrix) to time t by free flight."""
     dt = t - tl[i]
     if dt != 0.0:
         D = x.shape[1]
+        k = T.shape[1]
+        r = 2 * D * i
         for d in range(D):
             x[i, d] += v[i, d] * dt
-        for a in range(dq.shape[0]):
-            for d in range(D):
-                dq[a, i, d] += dv[a, i, d] * dt
+            for a in range(k):
+                T[r + d, a] += T[r + D + d, a] * dt
         tl[i] = t
 
 
 @jit
-def sync_all(t, x, v, tl, dq, dv):
+def sync_all(t, x, v, tl, T):
     """Bring every particle to time t."""
     for i in range(x.shape[0]):
-        advance(i, t, x, v, tl, dq, dv)
+        advance(i, t, x, v, tl, T)
 
 
 @jit
-def event_map(i, j, s, n, u, vr, vr2, fprime, dq, dv):
-    """Apply the linearised pair map to all k tangent vectors (see the module docstring)."""
+def event_map(i, j, s, n, u, vr, vr2, fprime, T, w):
+    """Apply the linearised pair map to all k columns (see the module docstring).
+
+    ``w`` is scratch of shape (2, k): dtau and d(v_r) of each vector.
+    """
     D = n.shape[0]
+    k = T.shape[1]
+    ri = 2 * D * i
+    rj = 2 * D * j
     jump = vr2 - vr
-    for a in range(dq.shape[0]):
-        drn = 0.0
-        for d in range(D):
-            drn += (dq[a, j, d] - dq[a, i, d]) * n[d]
-        dtau = -drn / vr
-        dvr = 0.0
-        for d in range(D):
-            dnd = (dq[a, j, d] - dq[a, i, d] + u[d] * dtau) / s
-            dvr += (dv[a, j, d] - dv[a, i, d]) * n[d] + u[d] * dnd
-        dvr2 = fprime * dvr
-        for d in range(D):
-            dnd = (dq[a, j, d] - dq[a, i, d] + u[d] * dtau) / s
-            ddu = (dvr2 - dvr) * n[d] + jump * dnd
-            dv[a, i, d] -= 0.5 * ddu
-            dv[a, j, d] += 0.5 * ddu
-            dq[a, i, d] += 0.5 * jump * n[d] * dtau
-            dq[a, j, d] -= 0.5 * jump * n[d] * dtau
+    dtau = w[0]
+    dvr = w[1]
+    for a in range(k):
+        dtau[a] = 0.0
+        dvr[a] = 0.0
+    for d in range(D):  # dtau = -(dr . n) / v_r, and du . n
+        nd = n[d]
+        for a in range(k):
+            dtau[a] -= (T[rj + d, a] - T[ri + d, a]) * nd
+            dvr[a] += (T[rj + D + d, a] - T[ri + D + d, a]) * nd
+    inv_vr = 1.0 / vr
+    for a in range(k):
+        dtau[a] *= inv_vr
+    inv_s = 1.0 / s
+    for d in range(D):  # + u . dn,  dn = (dr + u dtau) / s
+        ud = u[d]
+        for a in range(k):
+            dvr[a] += ud * (T[rj + d, a] - T[ri + d, a] + ud * dtau[a]) * inv_s
+    c = fprime - 1.0
+    for d in range(D):
+        nd = n[d]
+        ud = u[d]
+        for a in range(k):
+            dnd = (T[rj + d, a] - T[ri + d, a] + ud * dtau[a]) * inv_s
+            half = 0.5 * (c * dvr[a] * nd + jump * dnd)
+            shift = 0.5 * jump * nd * dtau[a]
+            T[ri + D + d, a] -= half
+            T[rj + D + d, a] += half
+            T[ri + d, a] += shift
+            T[rj + d, a] -= shift
 
 
 @jit
 def replay(kind, times, ii, jj, normal, vib, vjb, via, vja, radius, x, v, tl, box,
-           dq, dv, diag):
-    """Replay logged events in order, carrying positions and k tangent vectors along.
+           T, diag, e0, e1, w):
+    """Replay logged events e0 .. e1 - 1 in order, carrying positions and the tangent
+    matrix along.
 
     Parameters
     ----------
@@ -100,20 +125,23 @@ def replay(kind, times, ii, jj, normal, vib, vjb, via, vja, radius, x, v, tl, bo
     radius : float array (M,)
         Nominal event radius in sigma (1 for cores, R_k for steps, r_crit for ruptures).
     x, v, tl : replay state (updated in place); ``box`` (D,) the periodic box.
-    dq, dv : (k, N, D) tangent vectors (updated in place).
+    T : (2 D N, k) tangent matrix (module docstring; updated in place).
     diag : float array (3,)
         Running maxima of |v_replay - v_logged|, |n_replay - n_logged| and
         | |r_replay| - radius | (the replay check).
+    e0, e1 : int
+        The range of events to replay.
+    w : scratch, shape (2, k).
     """
     D = x.shape[1]
     n = np.empty(D)
     u = np.empty(D)
-    for e in range(times.shape[0]):
+    for e in range(e0, e1):
         i = ii[e]
         j = jj[e]
         t = times[e]
-        advance(i, t, x, v, tl, dq, dv)
-        advance(j, t, x, v, tl, dq, dv)
+        advance(i, t, x, v, tl, T)
+        advance(j, t, x, v, tl, T)
         r2 = 0.0
         for d in range(D):
             diag[G_VEL] = max(diag[G_VEL], abs(v[i, d] - vib[e, d]),
@@ -139,7 +167,35 @@ def replay(kind, times, ii, jj, normal, vib, vjb, via, vja, radius, x, v, tl, bo
                 fprime = vr2 / vr
             else:
                 fprime = vr / vr2
-            event_map(i, j, radius[e], n, u, vr, vr2, fprime, dq, dv)
+            event_map(i, j, radius[e], n, u, vr, vr2, fprime, T, w)
         for d in range(D):
             v[i, d] = via[e, d]
             v[j, d] = vja[e, d]
+
+
+@jit
+def to_matrix(Y, N, D, T):
+    """Public vectors Y (k, 2 D N), (dq, dp) blocks in particle order -> T (2 D N, k)."""
+    k = Y.shape[0]
+    ND = N * D
+    for i in range(N):
+        for s in range(2):
+            for d in range(D):
+                r = 2 * D * i + s * D + d
+                c = s * ND + i * D + d
+                for a in range(k):
+                    T[r, a] = Y[a, c]
+
+
+@jit
+def from_matrix(T, N, D, Y):
+    """The inverse of :func:`to_matrix` (an exact permutation)."""
+    k = Y.shape[0]
+    ND = N * D
+    for i in range(N):
+        for s in range(2):
+            for d in range(D):
+                r = 2 * D * i + s * D + d
+                c = s * ND + i * D + d
+                for a in range(k):
+                    Y[a, c] = T[r, a]

@@ -43,6 +43,7 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
+from scipy.linalg import lapack
 
 from wetgas.errors import ParameterError, check_range
 from wetgas.sim.engine import EVENT_KINDS, Simulation, check_collapse
@@ -68,7 +69,9 @@ def _radii(log: dict, R: np.ndarray) -> np.ndarray:
 
 
 def _log_arrays(log: dict, R: np.ndarray, t0: float):
-    kind = np.array([KIND_CODES[k] for k in log["kind"]], dtype=np.int64)
+    kind = np.zeros(len(log["kind"]), dtype=np.int64)
+    for name, code in KIND_CODES.items():
+        kind[log["kind"] == name] = code
     return (kind, np.asarray(log["time"], dtype=float) - t0,
             np.asarray(log["i"], dtype=np.int64), np.asarray(log["j"], dtype=np.int64),
             np.ascontiguousarray(log["normal"], dtype=float),
@@ -90,16 +93,18 @@ def _check_vectors(vectors, N, D) -> np.ndarray:
     return Y
 
 
-def _split(Y, N, D):
-    k = Y.shape[0]
-    dq = np.ascontiguousarray(Y[:, :N * D].reshape(k, N, D))
-    dv = np.ascontiguousarray(Y[:, N * D:].reshape(k, N, D))
-    return dq, dv
+def _to_matrix(Y: np.ndarray, N: int, D: int) -> np.ndarray:
+    """Public vectors (k, 2 D N) -> the kernels' tangent matrix (2 D N, k)."""
+    T = np.empty((Y.shape[1], Y.shape[0]))
+    TK.to_matrix(np.ascontiguousarray(Y, dtype=float), N, D, T)
+    return T
 
 
-def _join(dq, dv):
-    k = dq.shape[0]
-    return np.concatenate([dq.reshape(k, -1), dv.reshape(k, -1)], axis=1)
+def _from_matrix(T: np.ndarray, N: int, D: int) -> np.ndarray:
+    """The kernels' tangent matrix (2 D N, k) -> public vectors (k, 2 D N)."""
+    Y = np.empty((T.shape[1], T.shape[0]))
+    TK.from_matrix(T, N, D, Y)
+    return Y
 
 
 @dataclass
@@ -166,12 +171,13 @@ def propagate_tangent(state: SimState, log: dict, vectors, t_end: float,
     x = state.pos.astype(float).copy()
     v = state.vel.astype(float).copy()
     tl = np.zeros(N)
-    dq, dv = _split(Y, N, D)
+    T = _to_matrix(Y, N, D)
     diag = np.zeros(3)
-    TK.replay(*arrs, x, v, tl, state.box.astype(float), dq, dv, diag)
-    TK.sync_all(float(t_end) - t0, x, v, tl, dq, dv)
-    return Replay(_join(dq, dv), x, v, float(diag[0]), float(diag[1]), float(diag[2]),
-                  int(times.size))
+    TK.replay(*arrs, x, v, tl, state.box.astype(float), T, diag, 0, times.size,
+              np.empty((2, T.shape[1])))
+    TK.sync_all(float(t_end) - t0, x, v, tl, T)
+    return Replay(_from_matrix(T, N, D), x, v, float(diag[0]), float(diag[1]),
+                  float(diag[2]), int(times.size))
 
 
 def kick_map(vel: np.ndarray, vectors: np.ndarray, factor: float) -> np.ndarray:
@@ -284,6 +290,14 @@ class LyapunovResult:
         N, D and n sigma^D.
     counts : dict
         Event counts by kind over the measurement.
+    reorthonormalisations : int
+        QR decompositions of the whole run (transient included).
+    redone : int
+        Segments replayed again with a shorter interval because one QR would have lost
+        more than ``max_spread`` nats of precision.
+    max_spread : float
+        Largest spread of ln |R_ii| seen in one accepted QR (nats; see
+        :func:`lyapunov_spectrum`).
     """
 
     exponents: np.ndarray
@@ -306,6 +320,9 @@ class LyapunovResult:
     dim: int
     density: float
     counts: dict = field(default_factory=dict)
+    reorthonormalisations: int = 0
+    redone: int = 0
+    max_spread: float = math.nan
 
     def pair_sums(self) -> np.ndarray:
         """lambda_i + lambda_{k+1-i} for i = 1..k/2 (conjugate pairing: all ~0 if symplectic)."""
@@ -340,11 +357,20 @@ def _check_int(name, value, lo):
 
 
 #: Version of :meth:`LyapunovRun.state_dict` (checked on resume).
-STATE_VERSION = 1
+STATE_VERSION = 2
+
+#: Default bound on the spread of ln |R_ii| over one re-orthonormalisation (nats).
+MAX_SPREAD = 30.0
+
+#: The adaptive interval aims at this fraction of ``max_spread`` per re-orthonormalisation.
+TARGET_FRACTION = 0.6
+
+#: Largest |ln R_ii| one re-orthonormalisation may see (overflow of double is at 709).
+MAX_GROWTH = 300.0
 
 _CONFIG_KEYS = ("model", "eloss", "rcrit", "collisions", "k", "reortho_every", "steps",
                 "restitution", "blocks", "transient", "thermostat", "seed",
-                "andersen_fraction", "elastic_speed")
+                "andersen_fraction", "elastic_speed", "chunk", "max_spread")
 
 
 def _config_json(cfg: dict) -> str:
@@ -354,36 +380,93 @@ def _config_json(cfg: dict) -> str:
     return json.dumps({key: conv(cfg[key]) for key in _CONFIG_KEYS}, sort_keys=True)
 
 
+class _QR:
+    """In-place QR of the tangent matrix T (2 D N, k) by LAPACK, without copies.
+
+    T is C-ordered, so LAPACK sees its transpose A^T (k x 2 D N, column-major).  The RQ
+    factorisation A^T = R' Q' (dgerqf, then dorgrq forms Q' in the same memory) is
+    A = Q'^T R'^T: a Gram-Schmidt of the columns of T taken from the *last* column to
+    the first, with |R_jj| = |R'_jj|.  Which column leads is immaterial to the method.
+    """
+
+    def __init__(self, m: int, k: int):
+        probe = np.zeros((k, m), order="F")
+        self.lw_rq = int(lapack.dgerqf(probe, lwork=-1)[2][0])
+        self.lw_q = int(lapack.dorgrq(probe, np.zeros(k), lwork=-1)[1][0])
+        self.diag = (np.arange(k), m - k + np.arange(k))
+
+    def __call__(self, T: np.ndarray):
+        """Orthonormalise T's columns; returns (Q as a (2 D N, k) C array, ln |R_jj|)."""
+        rq, tau, _, info = lapack.dgerqf(T.T, lwork=self.lw_rq, overwrite_a=1)
+        with np.errstate(divide="ignore"):
+            logr = np.log(np.abs(rq[self.diag]))
+        q, _, info2 = lapack.dorgrq(rq, tau, lwork=self.lw_q, overwrite_a=1)
+        if info or info2:  # pragma: no cover - LAPACK argument errors are bugs here
+            raise RuntimeError(f"LAPACK dgerqf/dorgrq info = {info}, {info2}")
+        return np.ascontiguousarray(q.T), logr
+
+
+def _spread(logr: np.ndarray, skip: int) -> float:
+    """Precision lost by one QR: max_j (max_{i >= j} ln|R_ii| - ln|R_jj|) in nats.
+
+    Column j is Gram-Schmidt-orthogonalised against the columns after it (:class:`_QR`),
+    so its relative error is about eps exp(spread_j).  The first ``skip`` columns (the
+    directions a thermostat kick annihilates, rank-deficient by construction) are left out.
+    """
+    g = logr[skip:]
+    if g.size == 0:
+        return 0.0
+    lead = np.maximum.accumulate(g[::-1])[::-1]
+    return float(np.max(lead - g))
+
+
+def _measure(logr: np.ndarray, skip: int) -> tuple[float, float]:
+    """(:func:`_spread`, largest |ln R_jj|) of one QR, the first ``skip`` columns left out."""
+    g = logr[skip:]
+    return _spread(logr, skip), float(np.max(np.abs(g))) if g.size else 0.0
+
+
 class LyapunovRun:
     """A resumable Lyapunov-spectrum run (Benettin / QR along an EDMD run).
 
-    :func:`lyapunov_spectrum` is ``LyapunovRun(...).run().result()``.  The run proceeds
-    in re-orthonormalisation *segments* of ``reortho_every`` core collisions; between
-    segments it can be stopped, exported with :meth:`state_dict` and continued with
-    :meth:`from_state_dict`, bitwise identically to an uninterrupted run.
+    :func:`lyapunov_spectrum` is ``LyapunovRun(...).run().result()``.  The engine runs
+    in *pieces* that end at its synchronisation points (every ``chunk`` core collisions
+    of its counter), at thermostat kicks and at the run's end.  The event log of a piece
+    is replayed through the tangent matrix with re-orthonormalisations inside it: after
+    a number of core collisions chosen from the growth seen (or ``reortho_every``), and
+    at the end of the transient, of every block and of every piece.  Between pieces the
+    run can be stopped, exported with :meth:`state_dict` and continued with
+    :meth:`from_state_dict`, bitwise identically to an uninterrupted run.  Without a
+    thermostat the trajectory is the engine's own ``Simulation(state, chunk=chunk)``
+    trajectory: the re-orthonormalisations do not touch it.
 
     Parameters
     ----------
     state, model, eloss, rcrit, collisions, k, reortho_every, steps, restitution, blocks,
-    transient, thermostat, seed, andersen_fraction, elastic_speed
+    transient, thermostat, seed, andersen_fraction, elastic_speed, chunk, max_spread
         As for :func:`lyapunov_spectrum`.
 
     Attributes
     ----------
     collisions_total : int
-        Core collisions of the whole run, transient and measurement (whole segments).
+        Core collisions of the whole run, transient + measurement.
     collisions_done : int
         Core collisions run so far.
     finished : bool
-        True once every segment has run (:meth:`result` is then available).
+        True once the run is complete (:meth:`result` is then available).
+    phase : str
+        ``'transient'``, ``'measure'`` or ``'done'``.
     state : SimState
-        Engine state at the current segment boundary (after a thermostat kick).
+        Engine state at the current boundary (after a thermostat kick).
     vectors : ndarray, shape (k, 2 D N)
-        Current orthonormal tangent vectors, ``(dq, dp)`` order (read-only view).
+        Current orthonormal tangent vectors, ``(dq, dp)`` order (a read-only copy).
     last_log : dict or None
-        The engine's event log (:meth:`Simulation.event_log`) of the last segment.
+        The engine's event log (:meth:`Simulation.event_log`) since the previous boundary.
     last_log_r : ndarray, shape (k,), or None
-        ln |R_ii| of the last QR decomposition, in column order.
+        ln |R_ii| of the last QR decomposition, in the order of :attr:`vectors`.
+    every : int
+        Collisions between thermostat kicks, and the first (adaptive) or every (fixed)
+        re-orthonormalisation interval.
     """
 
     def __init__(self, state: SimState, model="dry", eloss: float = 0.0,
@@ -391,7 +474,8 @@ class LyapunovRun:
                  reortho_every: int | None = None, steps: int = 1,
                  restitution: float = 1.0, blocks: int = 10, transient: int = 0,
                  thermostat=False, seed: int = 0, andersen_fraction: float = 0.1,
-                 elastic_speed: float = 0.0):
+                 elastic_speed: float = 0.0, chunk: int | None = None,
+                 max_spread: float = MAX_SPREAD):
         if not isinstance(state, SimState):
             raise ParameterError("state", type(state).__name__, "a SimState")
         N, D = state.n, state.dim
@@ -407,36 +491,43 @@ class LyapunovRun:
         if thermostat not in (False, None, "rescale", "andersen"):
             raise ParameterError("thermostat", thermostat, "False, 'rescale' or 'andersen'")
         check_range("andersen_fraction", andersen_fraction, 0.0, 1.0, lo_open=True)
+        chunk = max(10 * N, 10000) if chunk is None else _check_int("chunk", chunk, 1)
+        check_range("max_spread", max_spread, 1.0, 36.0)
         self._config = {"model": model, "eloss": eloss, "rcrit": rcrit,
                         "collisions": collisions, "k": k, "reortho_every": reortho_every,
                         "steps": steps, "restitution": restitution, "blocks": blocks,
                         "transient": transient, "thermostat": thermostat or False,
                         "seed": seed, "andersen_fraction": andersen_fraction,
-                        "elastic_speed": elastic_speed}
-        self._kw = {"model": model, "eloss": eloss, "rcrit": rcrit, "steps": steps,
-                    "restitution": restitution, "elastic_speed": elastic_speed,
-                    "log_events": True}
+                        "elastic_speed": elastic_speed, "chunk": chunk,
+                        "max_spread": float(max_spread)}
         self.n, self.dim, self.k, self.every = N, D, k, every
+        self.adaptive = reortho_every is None
         self.blocks, self.thermostat = blocks, thermostat or False
+        self.transient, self.collisions = transient, collisions
+        self.chunk, self.max_spread = chunk, float(max_spread)
         self.restitution = float(restitution)
         self.volume = state.volume
         self.K0 = state.kinetic_energy()
         self.T0 = state.temperature()
         # the engine records T0 (it runs no thermostat of its own), so the states
         # exported at boundaries do not depend on where the engine was rebuilt
-        self._kw["temperature"] = self.T0
+        self._kw = {"model": model, "eloss": eloss, "rcrit": rcrit, "steps": steps,
+                    "restitution": restitution, "elastic_speed": elastic_speed,
+                    "log_events": True, "chunk": chunk, "temperature": self.T0}
         self._sim = Simulation(state, **self._kw)
         self._R = self._sim.R if self._sim.wet else np.array([1.0, 1.0])
         rng = np.random.default_rng(seed)
         Y, _ = np.linalg.qr(rng.normal(size=(m, k)))
-        self._Y = np.ascontiguousarray(Y.T)
+        self._T = _to_matrix(Y.T, N, D)
+        self._qr = _QR(m, k)
+        self._w = np.empty((2, k))
         self._rng_kick = np.random.default_rng([seed, 1])  # the Andersen draws (own stream)
         self._n_draw = max(1, int(round(andersen_fraction * N)))
-        self._nseg_meas = max(blocks, int(math.ceil(collisions / every)))
-        self._nseg_tr = int(math.ceil(transient / every)) if transient else 0
-        self._block_of = np.empty(self._nseg_meas, dtype=np.int64)
-        for b, segs in enumerate(np.array_split(np.arange(self._nseg_meas), blocks)):
-            self._block_of[segs] = b
+        # directions a kick annihilates (rank of its map: 2DN - 1, or 2DN - D m)
+        null = 0 if not self.thermostat else (1 if self.thermostat == "rescale"
+                                              else D * self._n_draw)
+        self._skip = max(0, k - (m - null))
+        self._block_end = (np.arange(1, blocks + 1) * collisions) // blocks
         self._blog = np.zeros((blocks, k))
         self._btime = np.zeros(blocks)
         self._bcoll = np.zeros(blocks)
@@ -444,9 +535,11 @@ class LyapunovRun:
         self._diag = np.zeros(3)
         self._counts = {name: 0 for name in KIND_CODES}
         self._nev = 0
-        self._seg = 0
         self._done = 0
         self._T_start = math.nan
+        self._rate = math.nan   # adaptive interval: smoothed spread per collision
+        self._next = every      # collisions of the next re-orthonormalisation
+        self._nqr, self._redone, self._worst = 0, 0, 0.0
         # the collapse test's stretch (the engine is rebuilt at kicks and on resume)
         self._stretch_t, self._stretch_c = 0.0, 0
         self._cur = self._sim.state()
@@ -456,8 +549,8 @@ class LyapunovRun:
     # -- progress ----------------------------------------------------------------------
     @property
     def collisions_total(self) -> int:
-        """Core collisions of the whole run (transient + measurement, whole segments)."""
-        return (self._nseg_tr + self._nseg_meas) * self.every
+        """Core collisions of the whole run (transient + measurement)."""
+        return self.transient + self.collisions
 
     @property
     def collisions_done(self) -> int:
@@ -466,20 +559,27 @@ class LyapunovRun:
 
     @property
     def finished(self) -> bool:
-        """True once every segment has run."""
-        return self._seg >= self._nseg_tr + self._nseg_meas
+        """True once every collision of the run has been run."""
+        return self._done >= self.collisions_total
+
+    @property
+    def phase(self) -> str:
+        """'transient', 'measure' or 'done'."""
+        if self.finished:
+            return "done"
+        return "transient" if self._done < self.transient else "measure"
 
     @property
     def state(self) -> SimState:
-        """Engine state at the current segment boundary."""
+        """Engine state at the current boundary."""
         return self._cur
 
     @property
     def vectors(self) -> np.ndarray:
         """Orthonormal tangent vectors (k, 2 D N) at the current boundary (read-only)."""
-        view = self._Y.view()
-        view.flags.writeable = False
-        return view
+        Y = _from_matrix(self._T, self.n, self.dim)
+        Y.flags.writeable = False
+        return Y
 
     def run(self) -> LyapunovRun:
         """Run to the end; returns self (``LyapunovRun(...).run().result()``)."""
@@ -487,13 +587,13 @@ class LyapunovRun:
         return self
 
     def advance(self, collisions: int | None = None) -> bool:
-        """Run whole segments until at least ``collisions`` more core collisions are done.
+        """Run whole pieces until at least ``collisions`` more core collisions are done.
 
         Parameters
         ----------
         collisions : int, optional
-            Core collisions to run at least (the last segment is completed, so that the
-            run stops at a boundary a checkpoint can resume from bitwise); None: to the end.
+            Core collisions to run at least (the last piece is completed, so that the
+            run stops at a boundary a checkpoint resumes from bitwise); None: to the end.
 
         Returns
         -------
@@ -504,64 +604,136 @@ class LyapunovRun:
             collisions = _check_int("collisions", collisions, 0)
         target = math.inf if collisions is None else self._done + collisions
         while not self.finished and self._done < target:
-            self._segment()
+            self._piece()
         return self.finished
 
-    def _segment(self):
-        """One re-orthonormalisation segment (the body of the Benettin loop)."""
+    def _piece(self):
+        """One engine piece and the re-orthonormalisation segments inside it."""
         N, D = self.n, self.dim
         sim, cur = self._sim, self._cur
-        measuring = self._seg >= self._nseg_tr
-        if measuring and math.isnan(self._T_start):
-            self._T_start = cur.temperature()
+        done = self._done
+        c_abs = sim.counters()["collisions"]
+        end = min(self.collisions_total, done + self.chunk - c_abs % self.chunk)
+        kick = bool(self.thermostat)
+        if kick:
+            nxt = (done // self.every + 1) * self.every
+            kick = nxt <= end
+            end = min(end, nxt)
         t0 = sim.time
-        sim.run(collisions=self.every)
+        reason = sim.run(collisions=end - done)
+        if reason != "collisions":
+            raise ParameterError("state", f"a gas without further collisions ({reason} "
+                                 f"after {sim.counters()['collisions'] - c_abs} of "
+                                 f"{end - done})", "a state that keeps colliding")
         log = sim.event_log()
-        ncoll = int(np.sum(np.isin(log["kind"], ("core", "capture"))))
+        arrs = _log_arrays(log, self._R, t0)
+        codes, times = arrs[0], arrs[1]
+        is_coll = (codes == KIND_CODES["core"]) | (codes == KIND_CODES["capture"])
+        ncum = np.cumsum(is_coll)
         self._stretch_t += sim.time - t0
-        self._stretch_c += ncoll
+        self._stretch_c += end - done
         if self._stretch_c >= N:
             check_collapse(D, N, N / self.volume, sim.temperature(), self._stretch_t,
                            self._stretch_c, self.restitution, sim.time)
             self._stretch_t, self._stretch_c = 0.0, 0
-        arrs = _log_arrays(log, self._R, t0)
-        x = cur.pos.copy()
-        v = cur.vel.copy()
-        tl = np.zeros(N)
-        dq, dv = _split(self._Y, N, D)
-        TK.replay(*arrs, x, v, tl, cur.box, dq, dv, self._diag)
-        TK.sync_all(sim.time - t0, x, v, tl, dq, dv)
-        Y = _join(dq, dv)
-        cur = sim.state()
-        if self.thermostat:
+        new = sim.state()
+        if kick:
             if self.thermostat == "rescale":
-                vel, f, vmid = rescale_kick(cur.vel, self.K0)
-                Y = kick_map(vmid, Y, f)  # the exact map of the momentum-free trajectory
+                vel, f, vmid = rescale_kick(new.vel, self.K0)
+                pick = None
             else:
                 pick = np.sort(self._rng_kick.choice(N, size=self._n_draw, replace=False))
                 fresh = self._rng_kick.normal(0.0, math.sqrt(self.T0), size=(self._n_draw, D))
-                vel, f, vmid = andersen_kick(cur.vel, pick, fresh, self.K0)
-                Y = andersen_map(vmid, pick, Y, f)
-            cur = _with_velocities(cur, vel)
-            sim = Simulation(cur, **self._kw)
-        Qm, Rm = np.linalg.qr(Y.T)
-        self._Y = np.ascontiguousarray(Qm.T)
-        with np.errstate(divide="ignore"):
-            logr = np.log(np.abs(np.diag(Rm)))
-        if measuring:
-            b = self._block_of[self._seg - self._nseg_tr]
-            self._blog[b] += logr
-            self._btime[b] += sim.time - t0
-            nk = {name: int(np.sum(log["kind"] == name)) for name in KIND_CODES}
-            self._bcoll[b] += nk["core"] + nk["capture"]
-            self._benc[b] += nk["capture"] if sim.wet else nk["core"]
-            self._nev += len(log["kind"])
-            for name in KIND_CODES:
-                self._counts[name] += nk[name]
-        self._sim, self._cur = sim, cur
-        self._seg += 1
-        self._done += ncoll
-        self.last_log, self.last_log_r = log, logr
+                vel, f, vmid = andersen_kick(new.vel, pick, fresh, self.K0)
+        x, v, tl = cur.pos.copy(), cur.vel.copy(), np.zeros(N)
+        t_end = sim.time - t0
+        e0, t_prev, c0 = 0, 0.0, done
+        while c0 < end:
+            meas = c0 >= self.transient
+            if meas:
+                q = c0 - self.transient
+                b = int(np.searchsorted(self._block_end, q, side="right"))
+                stop = min(end, self.transient + int(self._block_end[b]))
+                if math.isnan(self._T_start):
+                    self._T_start = _temperature(v)
+            else:
+                stop = min(end, self.transient)
+            c = min(self._next, stop - c0)
+            while True:  # one segment; shortened and redone if it lost precision
+                last = c0 + c == end
+                e1 = len(times) if last else int(np.searchsorted(ncum, c0 + c - done)) + 1
+                t_q = t_end if last else times[e1 - 1]
+                saved = (self._T.copy(), x.copy(), v.copy(), tl.copy())
+                TK.replay(*arrs, x, v, tl, cur.box, self._T, self._diag, e0, e1, self._w)
+                TK.sync_all(t_q, x, v, tl, self._T)
+                if last and kick:
+                    def kicked(T):
+                        Y = _from_matrix(T, N, D)
+                        Y = (kick_map(vmid, Y, f) if pick is None  # momentum-free map
+                             else andersen_map(vmid, pick, Y, f))
+                        return _to_matrix(Y, N, D)
+
+                    pre = self._T.copy()
+                    Q, logr = self._qr(kicked(self._T))
+                    spread, growth = _measure(logr, self._skip)
+                    if not self._safe(spread, growth):
+                        # the flow's growth or the kick's own contraction (a kick nearly
+                        # annihilates vectors that live on re-drawn grains)?  Check the
+                        # flow alone, then kick its orthonormal basis: R = R_kick R_flow
+                        Q, logr = self._qr(pre)
+                        spread, growth = _measure(logr, 0)
+                        if self._safe(spread, growth):
+                            Q, logr_kick = self._qr(kicked(Q))
+                            logr = logr + logr_kick
+                else:
+                    Q, logr = self._qr(self._T)
+                    spread, growth = _measure(logr, 0)
+                if self._safe(spread, growth):
+                    break
+                if c == 1:
+                    raise ParameterError(
+                        "max_spread", self.max_spread,
+                        f"more than the {spread:.1f} nats (growth {growth:.0f}) one "
+                        f"collision spread the tangent vectors at core collision "
+                        f"{c0 + 1}; double precision cannot orthonormalise that")
+                self._T, x, v, tl = saved
+                self._redone += 1
+                c = max(1, c // 2)
+            self._T = Q
+            self._nqr += 1
+            self._worst = max(self._worst, spread)
+            if self.adaptive:
+                rate = max(spread, growth * self.max_spread / MAX_GROWTH) / c
+                # a short segment (cut by a boundary) counts for less
+                alpha = 0.2 * min(1.0, c / self._next)
+                self._rate = (rate if math.isnan(self._rate)
+                              else (1.0 - alpha) * self._rate + alpha * rate)
+                goal = TARGET_FRACTION * self.max_spread / max(self._rate, 1e-300)
+                # grow at most twofold per segment, from the longer of planned and run
+                self._next = int(min(max(1.0, goal), 2 * max(c, self._next), 1e12))
+            if meas:
+                self._blog[b] += logr
+                self._btime[b] += t_q - t_prev
+                kinds = codes[e0:e1]
+                ncore = int(np.sum(kinds == KIND_CODES["core"]))
+                ncap = int(np.sum(kinds == KIND_CODES["capture"]))
+                self._bcoll[b] += ncore + ncap
+                self._benc[b] += ncap if sim.wet else ncore
+                self._nev += e1 - e0
+                for name, code in KIND_CODES.items():
+                    self._counts[name] += int(np.sum(kinds == code))
+            self.last_log_r = logr
+            e0, t_prev, c0 = e1, t_q, c0 + c
+        if kick:
+            new = _with_velocities(new, vel)
+            sim = Simulation(new, **self._kw)
+        self._sim, self._cur = sim, new
+        self._done = end
+        self.last_log = log
+
+    def _safe(self, spread: float, growth: float) -> bool:
+        """Whether one QR kept its precision (spread) and stayed far from overflow."""
+        return spread <= self.max_spread and growth <= MAX_GROWTH
 
     # -- checkpoints -------------------------------------------------------------------
     def state_dict(self) -> dict:
@@ -570,19 +742,22 @@ class LyapunovRun:
         Values are numpy arrays and JSON-able scalars or strings only, so the dict can be
         stored with ``np.savez`` (no pickle) and read back with ``np.load``.  Keys:
         ``state.*`` (the engine state, :meth:`SimState.as_arrays`), ``vectors``, the
-        block accumulators, counters, the Andersen generator's state, K0, T0, and the
-        run's arguments (``config_json``, checked by :meth:`from_state_dict`).
+        block accumulators, counters, the adaptive interval's state, the Andersen
+        generator's state, K0, T0, and the run's arguments (``config_json``, checked by
+        :meth:`from_state_dict`).
         """
         d = {"state." + key: val for key, val in self._cur.as_arrays().items()}
         d.update({
             "version": np.int64(STATE_VERSION),
             "config_json": _config_json(self._config),
-            "vectors": self._Y.copy(),
+            "vectors": _from_matrix(self._T, self.n, self.dim),
             "blog": self._blog.copy(), "btime": self._btime.copy(),
             "bcoll": self._bcoll.copy(), "benc": self._benc.copy(),
             "diag": self._diag.copy(),
             "counts_json": json.dumps(self._counts, sort_keys=True),
-            "nev": np.int64(self._nev), "seg": np.int64(self._seg),
+            "nev": np.int64(self._nev), "rate": np.float64(self._rate),
+            "next": np.int64(self._next), "nqr": np.int64(self._nqr),
+            "redone": np.int64(self._redone), "worst": np.float64(self._worst),
             "done": np.int64(self._done), "T_start": np.float64(self._T_start),
             "stretch_t": np.float64(self._stretch_t),
             "stretch_c": np.int64(self._stretch_c),
@@ -626,13 +801,15 @@ class LyapunovRun:
                 raise ParameterError(key, kwargs.get(key, now.get(key)),
                                      f"{saved.get(key)!r}, as recorded in the checkpoint")
         Y = np.array(d["vectors"], dtype=float)
-        if Y.shape != run._Y.shape:
-            raise ParameterError("vectors", Y.shape, f"shape {run._Y.shape}")
-        run._Y = np.ascontiguousarray(Y)
+        if Y.shape != (run.k, 2 * run.dim * run.n):
+            raise ParameterError("vectors", Y.shape, f"shape {(run.k, 2 * run.dim * run.n)}")
+        run._T = _to_matrix(Y, run.n, run.dim)
         for key in ("blog", "btime", "bcoll", "benc", "diag"):
             setattr(run, "_" + key, np.array(d[key], dtype=float))
         run._counts = json.loads(text("counts_json"))
-        run._nev, run._seg = int(np.asarray(d["nev"])), int(np.asarray(d["seg"]))
+        run._nev, run._next = int(np.asarray(d["nev"])), int(np.asarray(d["next"]))
+        run._rate, run._worst = float(np.asarray(d["rate"])), float(np.asarray(d["worst"]))
+        run._nqr, run._redone = int(np.asarray(d["nqr"])), int(np.asarray(d["redone"]))
         run._done = int(np.asarray(d["done"]))
         run._T_start = float(np.asarray(d["T_start"]))
         run._stretch_t = float(np.asarray(d["stretch_t"]))
@@ -690,7 +867,17 @@ class LyapunovRun:
             collisions=coll, events=self._nev,
             temperature=(float(self._T_start), float(self._cur.temperature())),
             replay_mismatch=tuple(float(x) for x in self._diag), n=N, dim=self.dim,
-            density=N / self.volume, counts=dict(self._counts))
+            density=N / self.volume, counts=dict(self._counts),
+            reorthonormalisations=self._nqr, redone=self._redone,
+            max_spread=self._worst)
+
+
+def _temperature(vel: np.ndarray) -> float:
+    """T = 2 K_cm / (D (N - 1)) of velocities (N, D), as :meth:`SimState.temperature`."""
+    N, D = vel.shape
+    p = vel.sum(axis=0)
+    kcm = 0.5 * float(np.einsum("ij,ij->", vel, vel)) - 0.5 * float(p @ p) / N
+    return 2.0 * kcm / (D * (N - 1))
 
 
 def _with_velocities(st: SimState, vel: np.ndarray) -> SimState:
@@ -707,7 +894,8 @@ def lyapunov_spectrum(state: SimState, model="dry", eloss: float = 0.0, rcrit: f
                       restitution: float = 1.0, blocks: int = 10, transient: int = 0,
                       thermostat=False, seed: int = 0,
                       andersen_fraction: float = 0.1,
-                      elastic_speed: float = 0.0) -> LyapunovResult:
+                      elastic_speed: float = 0.0, chunk: int | None = None,
+                      max_spread: float = MAX_SPREAD) -> LyapunovResult:
     """Lyapunov spectrum by Benettin / QR re-orthonormalisation along an EDMD run.
 
     ``LyapunovRun(...).run().result()``; use :class:`LyapunovRun` directly to checkpoint.
@@ -727,7 +915,11 @@ def lyapunov_spectrum(state: SimState, model="dry", eloss: float = 0.0, rcrit: f
     k : int, optional
         Number of tangent vectors, 1 <= k <= 2 D N (default 2 D N, the full spectrum).
     reortho_every : int, optional
-        Collisions between re-orthonormalisations, >= 1 (default max(1, N // 4)).
+        Core collisions between re-orthonormalisations, >= 1; default: chosen from the
+        growth seen, so that one QR sees a spread of ln |R_ii| of about 0.6 max_spread
+        (starting from max(1, N // 4)).  Either way a QR that would lose more than
+        ``max_spread`` nats is undone and its segment replayed in halves.  With a
+        thermostat, also the collisions between kicks (default max(1, N // 4)).
     steps : int
         Staircase steps of a continuous bridge law.
     restitution : float
@@ -749,6 +941,14 @@ def lyapunov_spectrum(state: SimState, model="dry", eloss: float = 0.0, rcrit: f
         Core impacts slower than this are elastic (see
         :class:`~wetgas.sim.engine.Simulation`); the maps read each collision's
         restitution off the logged velocities.
+    chunk : int, optional
+        Engine synchronisation points every ``chunk`` core collisions of its counter
+        (default max(10 N, 10000)): the boundaries where :class:`LyapunovRun` can stop
+        and checkpoint; part of the run's definition (the trajectory's last bits).
+    max_spread : float
+        Largest spread max_j (max_{i before j} ln|R_ii| - ln|R_jj|) one QR may see, in
+        nats (1 <= max_spread <= 36; default 30): column j comes out with a relative
+        error of about 1e-16 exp(spread), so 36 loses every digit.
 
     Returns
     -------
@@ -758,5 +958,6 @@ def lyapunov_spectrum(state: SimState, model="dry", eloss: float = 0.0, rcrit: f
                        k=k, reortho_every=reortho_every, steps=steps,
                        restitution=restitution, blocks=blocks, transient=transient,
                        thermostat=thermostat, seed=seed, andersen_fraction=andersen_fraction,
-                       elastic_speed=elastic_speed).run().result()
+                       elastic_speed=elastic_speed, chunk=chunk,
+                       max_spread=max_spread).run().result()
 
