@@ -142,8 +142,8 @@ def lyapunov(
                                 "from its checkpoint (bitwise as if never interrupted)"),
     checkpoint_seconds: float = typer.Option(
         60.0, "--checkpoint-seconds", help="wall seconds between checkpoints (with --out)"),
-    checkpoint_segments: int | None = typer.Option(
-        None, "--checkpoint-segments", help="segments between checkpoints (with --out)"),
+    checkpoint_every: int | None = typer.Option(
+        None, "--checkpoint-every", help="core collisions between checkpoints (with --out)"),
     as_json: bool = typer.Option(False, "--json", help="print the summary as JSON only"),
 ):
     """Lyapunov spectrum and KS entropy of the wet granular gas, with the theory beside.
@@ -181,7 +181,7 @@ def lyapunov(
     try:
         summary = _run(config, out=out, progress=bar if bar.enabled else None,
                        resume=resume, checkpoint_seconds=checkpoint_seconds,
-                       checkpoint_segments=checkpoint_segments)
+                       checkpoint_every=checkpoint_every)
     finally:
         bar.close()
     if as_json:

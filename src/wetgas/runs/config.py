@@ -650,8 +650,10 @@ class LyapunovTable(_Model):
         Tangent vectors, ``1 <= k <= 2 D N`` (default 2 D N, the full spectrum; D N
         suffice for h_KS).
     reortho_every : int, optional
-        Core collisions between re-orthonormalisations (and thermostat kicks), ``>= 1``
-        (default ``max(1, N // 4)``).
+        Core collisions between re-orthonormalisations, ``>= 1``, and between thermostat
+        kicks.  Default: the interval adapts to the growth of the tangent vectors
+        (:class:`~wetgas.tangent.spectrum.LyapunovRun`), and kicks come every
+        ``max(1, N // 4)`` collisions.
     transient : int
         Core collisions run with the tangent vectors before measuring, ``>= 0``, so that
         they align with the Lyapunov directions.
@@ -659,6 +661,10 @@ class LyapunovTable(_Model):
         Core collisions measured, ``>= blocks``.
     blocks : int
         Blocks for the error bars, ``>= 2`` (default 10).
+    chunk : int, optional
+        Core collisions between the engine's synchronisation points, ``>= 1`` (default
+        ``max(10 N, 10000)``).  Part of the trajectory's definition; a run can be
+        checkpointed only at these points and at thermostat kicks.
     """
 
     k: int | None = None
@@ -666,8 +672,9 @@ class LyapunovTable(_Model):
     transient: int
     collisions: int
     blocks: int = 10
+    chunk: int | None = None
 
-    @field_validator("k", "reortho_every")
+    @field_validator("k", "reortho_every", "chunk")
     @classmethod
     def _at_least_one(cls, v, info):
         if v is not None and v < 1:
@@ -716,7 +723,7 @@ class LyapunovConfig(GasConfig):
         [lyapunov]
         transient = 20000      # core collisions before measuring
         collisions = 200000    # core collisions measured
-        # k = 400, reortho_every = 25, blocks = 10
+        # k = 400, reortho_every = 25 (default adaptive), blocks = 10, chunk = 10000
 
     Parameters
     ----------
@@ -727,10 +734,11 @@ elastic_speed, thermostat, andersen_fraction, seed
         Collisions between kicks.  The tangent driver kicks at every
         re-orthonormalisation, so this is ``lyapunov.reortho_every``: given alone it
         sets it, given with a different ``lyapunov.reortho_every`` it is an error.
-        Stored as ``None`` (the table carries the value).
+        Stored as ``None`` (the table carries the value); without either, a thermostat
+        kicks every ``max(1, N // 4)`` collisions.
     lyapunov : LyapunovTable
-        The ``[lyapunov]`` table; ``k`` and ``reortho_every`` are stored with their
-        defaults filled in, so the hash does not depend on whether a default was spelt.
+        The ``[lyapunov]`` table; ``k`` and ``chunk`` are stored with their defaults
+        filled in, so the hash does not depend on whether a default was spelt.
 
     Raises
     ------
@@ -758,15 +766,18 @@ elastic_speed, thermostat, andersen_fraction, seed
                                      "tangent driver kicks at every re-orthonormalisation)")
             every = self.thermostat_every
             object.__setattr__(self, "thermostat_every", None)
-        fill = {"k": m if lyap.k is None else lyap.k,
-                "reortho_every": max(1, self.n // 4) if every is None else every}
+        fill = {"k": m if lyap.k is None else lyap.k, "reortho_every": every,
+                "chunk": max(10 * self.n, 10000) if lyap.chunk is None else lyap.chunk}
         object.__setattr__(self, "lyapunov", lyap.model_copy(update=fill))
         return self
 
     @property
     def kick_every(self) -> int | None:
         """Collisions between thermostat kicks (``None`` without a thermostat)."""
-        return self.lyapunov.reortho_every if self.thermostat is not False else None
+        if self.thermostat is False:
+            return None
+        every = self.lyapunov.reortho_every
+        return max(1, self.n // 4) if every is None else every
 
 
 def _toml_value(v) -> str:

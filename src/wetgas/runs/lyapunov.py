@@ -4,8 +4,9 @@
 and the Python API for a complete tangent run described by a
 :class:`~wetgas.runs.config.LyapunovConfig`: the initial state
 (:func:`~wetgas.sim.initial.random_state` from the configuration's seed), a
-:class:`~wetgas.tangent.spectrum.LyapunovRun` advanced one re-orthonormalisation segment
-at a time (transient, then measurement), and the summary (:data:`SUMMARY_KEYS`): the
+:class:`~wetgas.tangent.spectrum.LyapunovRun` advanced one piece at a time (a piece ends
+at the engine's synchronisation points, every ``lyapunov.chunk`` collisions, and at
+thermostat kicks; transient, then measurement), and the summary (:data:`SUMMARY_KEYS`): the
 spectrum with block errors, the KS entropy per time, per core collision and per binary
 encounter, checks (zero exponents, conjugate pairing, replay residuals) and the dilute
 theory's prediction for the same gas in both pair measures.
@@ -20,9 +21,9 @@ Files (``out=DIR``)
                          <wetgas.tangent.spectrum.LyapunovRun.state_dict>` (engine state,
                          tangent vectors, block accumulators, counters, the Andersen
                          generator) plus the driver's wall time, atomic and checksummed,
-                         keyed by the configuration hash; written every
-                         ``checkpoint_seconds`` of wall time and/or every
-                         ``checkpoint_segments`` segments, on Ctrl-C and at the end;
+                         keyed by the configuration hash; written at the first piece
+                         boundary after every ``checkpoint_seconds`` of wall time and/or
+                         ``checkpoint_every`` core collisions, on Ctrl-C and at the end;
 ``spectrum.csv``         one row per exponent (descending): index, exponent, block error,
                          and the exponent of every block;
 ``summary.json``         the summary, written (atomically) last: its presence means the
@@ -30,7 +31,7 @@ Files (``out=DIR``)
 
 Restarts are bitwise
 --------------------
-Every checkpoint is taken at a segment boundary, where the run's whole state is what
+Every checkpoint is taken at a piece boundary, where the run's whole state is what
 :meth:`~wetgas.tangent.spectrum.LyapunovRun.state_dict` exports, so a run resumed from any
 checkpoint (after Ctrl-C or ``kill -9``) ends bitwise identical to the uninterrupted one:
 the same summary apart from ``wall_s`` and ``collisions_per_s``.  The checkpoint schedule
@@ -38,10 +39,10 @@ is not part of the run's definition (a boundary is a boundary), unlike ``simulat
 
 Ctrl-C
 ------
-In the main thread the first SIGINT stops the run at the end of the current segment,
+In the main thread the first SIGINT stops the run at the end of the current piece,
 writes a checkpoint there and raises :class:`~wetgas.runs.simulate.RunInterrupted`, whose
 message says how to resume; a second one stops at once, keeping the last checkpoint (the
-resumed run is still bitwise, it only repeats the segments since).  A ``progress``
+resumed run is still bitwise, it only repeats the pieces since).  A ``progress``
 callback that returns True or raises KeyboardInterrupt stops like the first Ctrl-C.
 """
 
@@ -117,7 +118,7 @@ def _tangent_kwargs(config: LyapunovConfig) -> dict:
             "thermostat": {False: False, True: "rescale"}.get(config.thermostat,
                                                              config.thermostat),
             "seed": config.seed, "andersen_fraction": config.andersen_fraction or 0.1,
-            "elastic_speed": config.elastic_speed or 0.0}
+            "elastic_speed": config.elastic_speed or 0.0, "chunk": lyap.chunk}
 
 
 def theory_prediction(config: LyapunovConfig) -> dict:
@@ -255,7 +256,7 @@ def _load(files: LyapunovFiles, config: LyapunovConfig, kwargs: dict):
 # -- the run -------------------------------------------------------------------------------
 def run_lyapunov(config: LyapunovConfig, *, out=None, progress=None, resume: bool = False,
                  checkpoint_seconds: float | None = 60.0,
-                 checkpoint_segments: int | None = None, catch_sigint: bool = True) -> dict:
+                 checkpoint_every: int | None = None, catch_sigint: bool = True) -> dict:
     """Measure the Lyapunov spectrum and KS entropy of the gas a configuration describes.
 
     Parameters
@@ -266,7 +267,7 @@ def run_lyapunov(config: LyapunovConfig, *, out=None, progress=None, resume: boo
     out : path-like, optional
         Output directory for the files listed in the module docstring (none without it).
     progress : callable, optional
-        Called as ``progress(info)`` after every segment, ``info`` a dict: ``phase``
+        Called as ``progress(info)`` after every piece, ``info`` a dict: ``phase``
         ('transient', 'measure', 'done'), ``collisions`` (core collisions so far,
         transient included), ``target_collisions``, ``fraction`` (in [0, 1]),
         ``wall_s`` (seconds since this call began), ``eta_s`` (estimated seconds left,
@@ -280,8 +281,8 @@ def run_lyapunov(config: LyapunovConfig, *, out=None, progress=None, resume: boo
         from the beginning.
     checkpoint_seconds : float or None
         Wall seconds between checkpoints (default 60; None: not by time).
-    checkpoint_segments : int, optional
-        Segments (of ``lyapunov.reortho_every`` collisions) between checkpoints.
+    checkpoint_every : int, optional
+        Core collisions between checkpoints (each at the first piece boundary after).
     catch_sigint : bool
         Handle Ctrl-C as described in the module docstring (main thread only, and only
         if SIGINT has Python's default handler).
@@ -314,7 +315,7 @@ def run_lyapunov(config: LyapunovConfig, *, out=None, progress=None, resume: boo
     ParameterError
         Bad input, naming it: ``config``, ``out`` (a file; a previous run there without
         ``resume``; missing for ``resume``), ``checkpoint_seconds``,
-        ``checkpoint_segments``, a configuration that differs from the checkpointed
+        ``checkpoint_every``, a configuration that differs from the checkpointed
         run's, and the errors of the initialiser and the engine.  Nothing is written
         before the run has been built.
     CheckpointCorruptError
@@ -327,11 +328,11 @@ def run_lyapunov(config: LyapunovConfig, *, out=None, progress=None, resume: boo
             isinstance(checkpoint_seconds, int | float) and checkpoint_seconds > 0):
         raise ParameterError("checkpoint_seconds", checkpoint_seconds,
                              "a number of seconds > 0, or None")
-    if checkpoint_segments is not None and (
-            isinstance(checkpoint_segments, bool) or not isinstance(checkpoint_segments, int)
-            or checkpoint_segments < 1):
-        raise ParameterError("checkpoint_segments", checkpoint_segments,
-                             "an integer >= 1, or None")
+    if checkpoint_every is not None and (
+            isinstance(checkpoint_every, bool) or not isinstance(checkpoint_every, int)
+            or checkpoint_every < 1):
+        raise ParameterError("checkpoint_every", checkpoint_every,
+                             "an integer >= 1 (core collisions), or None")
     if resume and out is None:
         raise ParameterError("out", None, "the directory of the run to resume")
     files = None if out is None else LyapunovFiles(out)
@@ -370,7 +371,6 @@ def run_lyapunov(config: LyapunovConfig, *, out=None, progress=None, resume: boo
             d["driver.wall_s"] = wall()
             write_checkpoint(files.checkpoint, d, config=config)
 
-    transient_total = math.ceil(config.lyapunov.transient / run.every) * run.every
     total = run.collisions_total
     start_done = run.collisions_done
     stop = []
@@ -382,7 +382,7 @@ def run_lyapunov(config: LyapunovConfig, *, out=None, progress=None, resume: boo
         f = done / total
         w = _time.perf_counter() - w0
         eta = w * (1.0 - f) / (f - start_done / total) if done > start_done else None
-        info = {"phase": "done" if run.finished else phase(), "collisions": done,
+        info = {"phase": run.phase, "collisions": done,
                 "target_collisions": total, "fraction": f, "wall_s": w, "eta_s": eta,
                 "temperature": run.state.temperature()}
         try:
@@ -391,23 +391,20 @@ def run_lyapunov(config: LyapunovConfig, *, out=None, progress=None, resume: boo
         except KeyboardInterrupt:
             stop.append("progress")
 
-    def phase():
-        return "transient" if run.collisions_done < transient_total else "measure"
-
     def interrupted():
         done = run.collisions_done
         if files is None:
-            msg = (f"interrupted at core collision {done} of {total} ({phase}); no output "
-                   "directory, so nothing was saved")
-            return RunInterrupted(msg, None, done, phase(), True)
+            msg = (f"interrupted at core collision {done} of {total} ({run.phase}); no "
+                   "output directory, so nothing was saved")
+            return RunInterrupted(msg, None, done, run.phase, True)
         checkpoint()
-        msg = (f"interrupted at core collision {done} of {total} ({phase()}); checkpoint "
+        msg = (f"interrupted at core collision {done} of {total} ({run.phase}); checkpoint "
                f"written to {files.checkpoint}. Resume with: wetgas lyapunov --out "
                f"{files.dir} --resume  (Python: run_lyapunov(config, out=..., "
                "resume=True))")
-        return RunInterrupted(msg, files.checkpoint, done, phase(), True)
+        return RunInterrupted(msg, files.checkpoint, done, run.phase, True)
 
-    last_t, last_seg = _time.perf_counter(), 0
+    last_t, last_c = _time.perf_counter(), run.collisions_done
     with _catch_sigint(catch_sigint) as sigint:
         while not run.finished:
             if stop or (sigint is not None and sigint.presses):
@@ -415,33 +412,33 @@ def run_lyapunov(config: LyapunovConfig, *, out=None, progress=None, resume: boo
             if sigint is not None:
                 sigint.in_run = True
             try:
-                run.advance(1)  # exactly one segment
+                run.advance(1)  # exactly one piece
             except KeyboardInterrupt:
-                # within a segment (a second Ctrl-C, or SIGINT not ours): the run's state
+                # within a piece (a second Ctrl-C, or SIGINT not ours): the run's state
                 # is half-updated, so no checkpoint; the last one stays valid
                 kept = None if files is None or not files.checkpoint.exists() else \
                     files.checkpoint
-                msg = "stopped at once, within a segment, without a checkpoint"
+                msg = "stopped at once, within a piece, without a checkpoint"
                 if kept is not None:
                     msg += (f"; the last one, {kept}, is kept. Resume with: wetgas lyapunov "
-                            f"--out {files.dir} --resume (bitwise: only the segments since "
+                            f"--out {files.dir} --resume (bitwise: only the pieces since "
                             "that checkpoint are run again)")
                 elif files is not None:
                     msg += (f"; wetgas lyapunov --out {files.dir} --resume starts the run "
                             "from the beginning")
-                raise RunInterrupted(msg, kept, run.collisions_done, phase(), True) \
+                raise RunInterrupted(msg, kept, run.collisions_done, run.phase, True) \
                     from None
             finally:
                 if sigint is not None:
                     sigint.in_run = False
-            last_seg += 1
             report()
             due_t = (checkpoint_seconds is not None
                      and _time.perf_counter() - last_t >= checkpoint_seconds)
-            due_s = checkpoint_segments is not None and last_seg >= checkpoint_segments
-            if files is not None and not run.finished and (due_t or due_s):
+            due_c = (checkpoint_every is not None
+                     and run.collisions_done - last_c >= checkpoint_every)
+            if files is not None and not run.finished and (due_t or due_c):
                 checkpoint()
-                last_t, last_seg = _time.perf_counter(), 0
+                last_t, last_c = _time.perf_counter(), run.collisions_done
     result = run.result()
     summary = _summary(result, config, wall(), run.collisions_done)
     if files is not None:

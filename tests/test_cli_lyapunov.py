@@ -1,0 +1,152 @@
+"""``wetgas lyapunov``: flags and TOML through one configuration, JSON, table, files,
+resume, bad input (exit 2, no traceback, nothing written), Ctrl-C (exit 130)."""
+
+from __future__ import annotations
+
+import io
+import json
+
+import pytest
+from typer.testing import CliRunner
+
+from wetgas.cli import lyapunov as cli_lyapunov
+from wetgas.cli.main import app
+from wetgas.cli.simulate import ProgressLine
+from wetgas.runs.config import LyapunovConfig
+from wetgas.runs.lyapunov import SUMMARY_KEYS, WALL_KEYS, LyapunovFiles, run_lyapunov
+from wetgas.runs.simulate import RunInterrupted
+
+pytestmark = pytest.mark.usefixtures("warm_engine")
+
+runner = CliRunner()
+
+FLAGS = ["--dim", 2, "--n", 16, "--density", 0.05, "--model", "minimal", "--eloss", 0.1,
+         "--rcrit", 1.1, "--temperature", 1, "--transient", 100, "--collisions", 600,
+         "--blocks", 4, "--seed", 3]
+
+TOML = """
+dim = 2
+n = 16
+phi = 0.1
+model = "minimal"
+eloss = 0.1
+rcrit = 1.1
+temperature = 1.0
+seed = 3
+
+[lyapunov]
+transient = 100
+collisions = 600
+blocks = 4
+"""
+
+
+def run(*args):
+    return runner.invoke(app, ["lyapunov", *[str(a) for a in args]])
+
+
+def physics(d):
+    return {k: v for k, v in d.items() if k not in WALL_KEYS}
+
+
+def reference(**over):
+    base = dict(dim=2, n=16, density=0.05, model="minimal", eloss=0.1, rcrit=1.1,
+                temperature=1.0, seed=3)
+    lyap = {"transient": 100, "collisions": 600, "blocks": 4, **over.pop("lyapunov", {})}
+    return run_lyapunov(LyapunovConfig.from_dict({**base, **over, "lyapunov": lyap}))
+
+
+def test_flags_json_is_exactly_the_summary_of_the_same_run():
+    res = run(*FLAGS, "--json")
+    assert res.exit_code == 0, res.output
+    out = json.loads(res.stdout)
+    assert tuple(out) == SUMMARY_KEYS
+    assert physics(out) == physics(reference())
+    assert res.stderr == ""  # not a terminal: no progress bar
+    res = run(*FLAGS, "--thermostat", "andersen", "--andersen-fraction", 0.25,
+              "--thermostat-every", 8, "--k", 32, "--json")
+    assert res.exit_code == 0, res.output
+    out = json.loads(res.stdout)
+    assert (out["thermostat"], out["thermostat_every"], out["andersen_fraction"]) == (
+        "andersen", 8, 0.25)
+    assert physics(out) == physics(reference(thermostat="andersen", andersen_fraction=0.25,
+                                             lyapunov={"reortho_every": 8, "k": 32}))
+
+
+def test_toml_with_flags_on_top_and_the_readable_table(tmp_path):
+    cfg = tmp_path / "run.toml"
+    cfg.write_text(TOML)
+    res = run(cfg, "--density", 0.05, "--json")  # --density replaces the file's phi
+    assert res.exit_code == 0, res.output
+    assert physics(json.loads(res.stdout)) == physics(reference())
+    res = run(cfg, "--density", 0.05, "--collisions", 800)
+    assert res.exit_code == 0, res.output
+    for key in ("exponents", "ks_entropy", "h_per_encounter", "theory (paper)",
+                "theory (flux)", "zero_exponents", "thermostat"):
+        assert key in res.stdout
+    with pytest.raises(json.JSONDecodeError):
+        json.loads(res.stdout)
+
+
+def test_out_and_resume_from_the_directory_alone(tmp_path):
+    out = tmp_path / "run"
+    res = run(*FLAGS, "--out", out, "--json")
+    assert res.exit_code == 0, res.output
+    first = json.loads(res.stdout)
+    files = LyapunovFiles(out)
+    assert json.loads(files.summary.read_text()) == first
+    res = run("--out", out, "--resume", "--json")  # config.toml is read back
+    assert res.exit_code == 0, res.output
+    assert physics(json.loads(res.stdout)) == physics(first)
+    res = run(*FLAGS, "--out", out)  # would overwrite the finished run
+    assert res.exit_code == 2 and "--resume" in res.stderr
+
+
+@pytest.mark.parametrize("args, needle", [
+    (["--k", 65], "lyapunov.k"),
+    (["--thermostat", "hot"], "thermostat"),
+    (["--blocks", 1], "lyapunov.blocks"),
+    (["--phi", 0.1], "phi/density"),          # both given
+    (["--rcrit", 1.0], "rcrit"),             # refused by the engine, before any file
+    (["--thermostat-every", 5], "thermostat_every"),
+    (["--resume"], "--out"),
+])
+def test_bad_input_exits_2_without_traceback_or_files(tmp_path, args, needle):
+    out = tmp_path / "run"
+    extra = [] if "--resume" in args else ["--out", out]
+    res = run(*FLAGS, *args, *extra)
+    assert res.exit_code == 2, res.output
+    assert needle in res.stderr and "Traceback" not in res.output
+    assert not out.exists()
+
+
+def test_unknown_toml_key_names_the_file(tmp_path):
+    cfg = tmp_path / "run.toml"
+    cfg.write_text(TOML.replace("blocks = 4", "blocks = 4\nreortho = 3"))
+    res = run(cfg)
+    assert res.exit_code == 2
+    assert "lyapunov.reortho" in res.stderr and "known keys" in res.stderr
+    assert str(cfg) in res.stderr
+
+
+def test_ctrl_c_exits_130_with_how_to_resume(monkeypatch, tmp_path):
+    def interrupted(config, **kw):
+        raise RunInterrupted("interrupted at core collision 12; resume with --resume",
+                             None, 12, "measure", True)
+
+    monkeypatch.setattr(cli_lyapunov, "_run", interrupted)
+    res = run(*FLAGS)
+    assert res.exit_code == 130 and "--resume" in res.stderr
+
+
+def test_progress_line_renders_the_tangent_phases_with_eta():
+    stream = io.StringIO()
+    bar = ProgressLine(stream=stream, enabled=True, min_interval=0.0)
+    cfg = LyapunovConfig.from_dict({"dim": 2, "n": 16, "density": 0.05, "model": "dry",
+                                    "temperature": 1.0, "seed": 3,
+                                    "lyapunov": {"transient": 40, "collisions": 200,
+                                                 "blocks": 2, "chunk": 20}})
+    run_lyapunov(cfg, progress=bar)
+    text = stream.getvalue()
+    assert "transient" in text and "measure" in text and "done" in text
+    assert "ETA" in text and "100.0%" in text
