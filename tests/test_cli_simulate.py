@@ -68,7 +68,7 @@ def test_toml_file_flags_on_top_and_readable_table(tmp_path):
     res = run(cfg, "--json")
     assert res.exit_code == 0, res.output
     assert physics(json.loads(res.stdout)) == physics(reference())
-    res = run(cfg, "--seed", 6, "--thermostat", "--restitution", 0.8, "--json")
+    res = run(cfg, "--seed", 6, "--thermostat", "rescale", "--restitution", 0.8, "--json")
     assert res.exit_code == 0, res.output
     assert physics(json.loads(res.stdout)) == physics(
         reference(seed=6, thermostat=True, restitution=0.8))
@@ -95,7 +95,7 @@ def test_output_directory_and_resume_from_it(tmp_path):
     assert physics(json.loads(res.stdout)) == physics(first)
     # a fresh run must not overwrite it
     res = run(*FLAGS, "--out", out, "--trajectory-every", 200, "--checkpoint-every", 300)
-    assert res.exit_code == 2 and "invalid output.dir" in res.stderr and res.stdout == ""
+    assert res.exit_code == 2 and "invalid --out" in res.stderr and res.stdout == ""
 
 
 def test_interrupted_run_resumed_from_the_command_line_is_bitwise(tmp_path, monkeypatch):
@@ -122,16 +122,17 @@ def test_interrupted_run_resumed_from_the_command_line_is_bitwise(tmp_path, monk
 
 
 @pytest.mark.parametrize("args, name", [
-    (("--rcrit", 0.9), "rcrit"),
-    (("--eloss", -1), "eloss"),
-    (("--n", 1), "n"),
-    (("--phi", 0.7), "phi"),
-    (("--rcrit", "nan"), "rcrit"),
-    (("--restitution", 1.5), "restitution"),
-    (("--elastic-speed", -0.5), "elastic_speed"),
-    (("--model", "sticky"), "model"),
-    (("--steps", 4), "steps"),          # steps only for extended
-    (("--n", 3, "--phi", 0.3), "n"),    # box too small for the bridges
+    (("--rcrit", 0.9), "--rcrit"),
+    (("--eloss", -1), "--eloss"),
+    (("--n", 1), "--n"),
+    (("--phi", 0.7), "--phi"),
+    (("--rcrit", "nan"), "--rcrit"),
+    (("--restitution", 1.5), "--restitution"),
+    (("--elastic-speed", -0.5), "--elastic-speed"),
+    (("--model", "sticky"), "--model"),
+    (("--steps", 4), "--steps"),          # steps only for extended
+    (("--n", 3, "--phi", 0.3), "--n"),    # box too small for a sphere
+    (("--rcrit", 1000), "--rcrit"),       # box too small for the bridge: not n's fault
 ])
 def test_bad_flags_name_the_parameter(args, name):
     flags = list(FLAGS)
@@ -148,7 +149,7 @@ def test_bad_flags_name_the_parameter(args, name):
 
 def test_missing_flag_nan_in_file_and_bad_files(tmp_path):
     res = run(*[a for a in FLAGS if a not in ("--seed", 5)])
-    assert res.exit_code == 2 and "invalid seed" in res.stderr
+    assert res.exit_code == 2 and "invalid --seed" in res.stderr
     bad = tmp_path / "nan.toml"
     bad.write_text(TOML.replace("eloss = 0.5", "eloss = nan"))
     res = run(bad)
@@ -160,14 +161,15 @@ def test_missing_flag_nan_in_file_and_bad_files(tmp_path):
     res = run(tmp_path / "missing.toml")
     assert res.exit_code == 2 and res.stdout == ""
     res = run("--resume", "--out", tmp_path / "nothing-here")
-    assert res.exit_code == 2 and "invalid out" in res.stderr
+    assert res.exit_code == 2 and "invalid --out" in res.stderr
 
 
 def test_corrupt_or_mismatched_checkpoint_on_resume(tmp_path):
     out = tmp_path / "run"
     assert run(*FLAGS, "--out", out).exit_code == 0
     res = run(*FLAGS, "--seed", 9, "--out", out, "--resume")  # another run's checkpoint
-    assert res.exit_code == 2 and "config_hash" in res.stderr
+    assert res.exit_code == 2 and "seed: 5 in the run, 9 given" in res.stderr
+    assert "resuming" not in res.stderr
     ck = RunFiles(out).checkpoint
     raw = bytearray(ck.read_bytes())
     raw[len(raw) // 3] ^= 0x01

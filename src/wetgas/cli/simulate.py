@@ -18,10 +18,22 @@ from pathlib import Path
 
 import typer
 
-from wetgas.cli.errors import handle_errors
+from wetgas.cli.errors import handle_errors, rename_parameters
 from wetgas.io.text import dumps, key_values
 
-__all__ = ["simulate", "ProgressLine", "build_config"]
+__all__ = ["simulate", "ProgressLine", "build_config", "FLAGS"]
+
+#: The flag of each configuration key (what a message names when the user typed it).
+FLAGS = {"dim": "--dim", "n": "--n", "phi": "--phi", "density": "--density",
+         "model": "--model", "steps": "--steps", "eloss": "--eloss", "rcrit": "--rcrit",
+         "temperature": "--temperature", "restitution": "--restitution",
+         "elastic_speed": "--elastic-speed", "thermostat": "--thermostat",
+         "thermostat_every": "--thermostat-every", "andersen_fraction": "--andersen-fraction",
+         "warmup_collisions": "--warmup-collisions", "collisions": "--collisions",
+         "time": "--time", "seed": "--seed", "output.dir": "--out",
+         "output.trajectory_every": "--trajectory-every",
+         "output.checkpoint_every": "--checkpoint-every", "output.formats": "--formats",
+         "phi/density": "--phi/--density", "collisions/time": "--collisions/--time"}
 
 class ProgressLine:
     """A one-line progress bar with ETA, redrawn in place with carriage returns.
@@ -116,7 +128,8 @@ def build_config(config_file: Path | None, overrides: dict, output: dict):
         TOML file (or ``None``: the flags alone).
     overrides : dict
         Top-level keys given as flags (``None`` values are ignored).  ``phi`` replaces a
-        file's ``density`` and ``collisions`` a file's ``time``.
+        file's ``density`` (and ``density`` its ``phi``), ``collisions`` a file's ``time``
+        (and ``time`` its ``collisions``); both of a pair as flags is an error.
     output : dict
         Keys of the ``[output]`` table given as flags (``None`` ignored).
 
@@ -129,14 +142,18 @@ def build_config(config_file: Path | None, overrides: dict, output: dict):
     ConfigError
         Naming the key (and the file, if there is one).
     """
+    from wetgas.errors import ParameterError
     from wetgas.runs.config import ConfigError, RunConfig, read_toml
 
     data: dict = {} if config_file is None else read_toml(config_file)
     given = {k: v for k, v in overrides.items() if v is not None}
-    if "phi" in given:
-        data.pop("density", None)
-    if "collisions" in given:
-        data.pop("time", None)
+    for a, b in (("phi", "density"), ("collisions", "time")):
+        if a in given and b in given:
+            raise ParameterError(f"--{a}/--{b}", (given[a], given[b]), f"one of --{a} and "
+                                 f"--{b}, not both")
+        for key, other in ((a, b), (b, a)):
+            if key in given:
+                data.pop(other, None)
     data.update(given)
     out = {k: v for k, v in output.items() if v is not None}
     if out:
@@ -159,7 +176,9 @@ def simulate(
         help="run configuration (TOML); flags override its keys"),
     dim: int | None = typer.Option(None, "--dim", help="spatial dimension D: 2 or 3"),
     n: int | None = typer.Option(None, "--n", help="number of particles N >= 2"),
-    phi: float | None = typer.Option(None, "--phi", help="packing fraction"),
+    phi: float | None = typer.Option(None, "--phi", help="packing fraction (or --density)"),
+    density: float | None = typer.Option(None, "--density", help="reduced number density "
+                                         "n sigma^D (or --phi)"),
     model: str | None = typer.Option(None, "--model", help="dry | minimal | extended"),
     steps: int | None = typer.Option(None, "--steps",
                                      help="staircase steps K (extended only; default 8)"),
@@ -185,7 +204,9 @@ def simulate(
     warmup_collisions: int | None = typer.Option(None, "--warmup-collisions",
                                                  help="collisions before measuring"),
     collisions: int | None = typer.Option(None, "--collisions",
-                                          help="collisions in the measured part"),
+                                          help="collisions in the measured part (or --time)"),
+    time: float | None = typer.Option(None, "--time", help="duration of the measured part, "
+                                      "in the engine's time unit (or --collisions)"),
     seed: int | None = typer.Option(None, "--seed", help="root seed >= 0"),
     out: Path | None = typer.Option(None, "--out", help="output directory (files written "
                                     "only with one)"),
@@ -193,6 +214,9 @@ def simulate(
         None, "--trajectory-every", help="collisions between H5MD frames (0: none)"),
     checkpoint_every: int | None = typer.Option(
         None, "--checkpoint-every", help="collisions between checkpoints (0: final only)"),
+    formats: str | None = typer.Option(
+        None, "--formats", help="trajectory formats, comma-separated: h5md,xyz,gsd (the "
+        "H5MD file is always kept)"),
     initial: Path | None = typer.Option(
         None, "--initial", help="start from the last frame of this .h5md trajectory or "
         "this .npz checkpoint"),
@@ -209,42 +233,102 @@ def simulate(
 
     Continue an interrupted run: wetgas simulate --out DIR --resume
     """
-    from wetgas.errors import ParameterError
+    from wetgas.errors import WetgasError
     from wetgas.runs.simulate import RunFiles
 
-    overrides = {"dim": dim, "n": n, "phi": phi, "model": model, "steps": steps,
-                 "eloss": eloss, "rcrit": rcrit, "temperature": temperature,
+    overrides = {"dim": dim, "n": n, "phi": phi, "density": density, "model": model,
+                 "steps": steps, "eloss": eloss, "rcrit": rcrit, "temperature": temperature,
                  "restitution": restitution, "elastic_speed": elastic_speed,
                  "thermostat": thermostat, "thermostat_every": thermostat_every,
                  "andersen_fraction": andersen_fraction,
                  "warmup_collisions": warmup_collisions, "collisions": collisions,
-                 "seed": seed}
+                 "time": time, "seed": seed}
+    fmts = None if formats is None else [f.strip() for f in formats.split(",")]
     output = {"dir": None if out is None else os.fspath(out),
-              "trajectory_every": trajectory_every, "checkpoint_every": checkpoint_every}
-    source = config_file
-    if (resume and config_file is None and out is not None
-            and all(v is None for v in overrides.values())):
-        source = RunFiles(out).config
-        if not source.is_file():
-            raise ParameterError("out", os.fspath(out), "the directory of an earlier run "
-                                 "(with config.toml), or give the configuration too")
-    config = build_config(source, overrides, output)
-    if resume:
-        if config.output.dir is None:
-            raise ParameterError("out", None, "the directory of the run to resume (--out "
-                                 "DIR)")
-        if not RunFiles(config.output.dir).checkpoint.exists():
-            typer.echo(f"wetgas: no checkpoint in {config.output.dir}: starting the run "
-                       "from the beginning", err=True)
-    bar = ProgressLine()
+              "trajectory_every": trajectory_every, "checkpoint_every": checkpoint_every,
+              "formats": fmts}
+    typed = {k for k, v in overrides.items() if v is not None}
+    typed |= {f"output.{k}" for k, v in output.items() if v is not None}
     try:
-        summary = _run(config, progress=bar if bar.enabled else None, resume=resume,
-                       initial=initial)
-    finally:
-        bar.close()
+        config = _configure(config_file, overrides, output, resume, typed)
+        if resume:
+            _say_where_it_continues(config, RunFiles(config.output.dir))
+        bar = ProgressLine()
+        try:
+            summary = _run(config, progress=bar if bar.enabled else None, resume=resume,
+                           initial=initial)
+        finally:
+            bar.close()
+    except WetgasError as exc:
+        # name what the user typed: the flag (all keys are flags without a file)
+        rename_parameters(exc, {k: f for k, f in FLAGS.items()
+                                if config_file is None or k in typed})
+        raise
     if as_json:
         typer.echo(dumps(summary))
         return
     typer.echo(key_values(summary))
     if config.output.dir is not None:
         typer.echo(f"{'files'.ljust(max(len(k) for k in summary))}  {config.output.dir}")
+
+
+def _configure(config_file, overrides, output, resume: bool, typed: set):
+    """The RunConfig of the call, with the checks that need to know what was typed."""
+    from wetgas.errors import ParameterError
+    from wetgas.runs.simulate import RunFiles
+
+    out = output["dir"]
+    source = config_file
+    if resume:
+        if out is None and config_file is None:
+            raise ParameterError("output.dir", None, "the directory of the run to resume: "
+                                 "--resume needs --out DIR")
+        if config_file is None:
+            # the run's own configuration, with the flags on top (run_config then names
+            # every key in which they differ from it)
+            source = RunFiles(out).config
+            if not source.is_file():
+                if not typed - {"output.dir"}:
+                    raise ParameterError("output.dir", out, "the directory of an earlier "
+                                         "run (with config.toml), or give the configuration "
+                                         "too")
+                source = None
+    config = build_config(source, overrides, output)
+    if resume and config.output.dir is None:
+        raise ParameterError("output.dir", None, "the directory of the run to resume "
+                             "(--out DIR)")
+    if config.output.dir is None:
+        # files are written only with an output directory: a cadence without one is a
+        # mistake, not something to ignore
+        o = config.output
+        for key, value, unset in (("trajectory_every", o.trajectory_every, 0),
+                                  ("checkpoint_every", o.checkpoint_every, 0),
+                                  ("formats", o.formats, ["h5md"])):
+            if value != unset or f"output.{key}" in typed:
+                raise ParameterError(f"output.{key}", value, "an output directory to write "
+                                     "to (--out DIR, or dir in the [output] table): "
+                                     "nothing is written without one")
+    return config
+
+
+def _say_where_it_continues(config, files) -> None:
+    """One line on stderr (terminal or not): where a resumed run goes on from, once the
+    checkpoint is known to belong to this configuration (run_config checks again)."""
+    from wetgas.io.checkpoint import read_checkpoint
+    from wetgas.runs.config import load_config
+    from wetgas.runs.simulate import resume_mismatch
+
+    if not files.checkpoint.exists():
+        typer.echo(f"wetgas: no checkpoint in {files.dir}: starting the run from the "
+                   "beginning", err=True)
+        return
+    if files.config.is_file():
+        mismatch = resume_mismatch(files.dir, load_config(files.config), config)
+        if mismatch is not None:
+            raise mismatch
+    state = read_checkpoint(files.checkpoint, expect_config_hash=config.config_hash())
+    info = state.params.get("driver") or {}
+    exact = "" if info.get("exact", True) else (" (not bitwise: the checkpoint was taken "
+                                                "between synchronisation points)")
+    typer.echo(f"wetgas: resuming {files.dir} from its checkpoint at collision "
+               f"{state.counter('collisions'):,} ({info.get('phase', '?')}){exact}", err=True)

@@ -182,7 +182,11 @@ class H5MDWriter:
         self._compression = compression
         cfg, toml_text, chash = _config_parts(config)
         if mode == "a" and os.path.exists(self.path):
-            self._file = h5py.File(self.path, "a")
+            try:
+                self._file = h5py.File(self.path, "a")
+            except OSError as exc:  # truncated or otherwise damaged: HDF5 cannot open it
+                raise H5MDFormatError(f"{self.path} cannot be opened as HDF5, it is damaged "
+                                      f"(truncated?): {exc}") from None
             try:
                 self._open_existing(chash, resume_step)
             except BaseException:
@@ -272,6 +276,10 @@ class H5MDWriter:
         if resume_step is not None:
             steps = part["position/step"][:]
             keep = int(np.searchsorted(steps, resume_step, side="right"))
+            short = [d.name for d in self._datasets() if d.shape[0] < keep]
+            if short:  # a frame half written: growing these would invent data
+                raise H5MDFormatError(f"{self.path} is damaged: {', '.join(short)} hold(s) "
+                                      f"fewer than the {keep} frames up to step {resume_step}")
             self._resize(keep)
             f.flush()
 
@@ -288,6 +296,12 @@ class H5MDWriter:
     def _resize(self, frames: int) -> None:
         for d in self._datasets():
             d.resize(frames, axis=0)
+
+    def set_parameter(self, name: str, value) -> None:
+        """Record one more attribute of the run in ``/parameters`` (e.g. how it was
+        resumed); flushed at once."""
+        _write_attrs(self._file["parameters"], {name: value})
+        self._file.flush()
 
     # ------------------------------------------------------------------ appending
     @property
@@ -447,6 +461,15 @@ class H5MDTrajectory:
         """Number of frames F."""
         return len(self.step)
 
+
+
+def frame_count(path) -> int:
+    """Frames in a wetgas H5MD file; 0 if there is no such file or it cannot be read."""
+    try:
+        with h5py.File(os.fspath(path), "r") as f:
+            return int(f[f"particles/{PARTICLES_GROUP}/position/step"].shape[0])
+    except (OSError, KeyError):
+        return 0
 
 
 def _open_checked(path) -> h5py.File:

@@ -85,15 +85,19 @@ import numpy as np
 
 from wetgas.errors import ParameterError
 from wetgas.io.atomic import atomic_write
-from wetgas.io.checkpoint import read_checkpoint, write_checkpoint
-from wetgas.io.h5md import H5MDWriter, read_h5md_frame
-from wetgas.runs.config import DEFAULT_ANDERSEN_FRACTION, RunConfig
+from wetgas.io.checkpoint import CheckpointMismatchError, read_checkpoint, write_checkpoint
+from wetgas.io.h5md import H5MDFormatError, H5MDWriter, frame_count, read_h5md_frame
+from wetgas.runs.config import DEFAULT_ANDERSEN_FRACTION, RunConfig, load_config
 from wetgas.sim.engine import Simulation
 from wetgas.sim.initial import random_state
 from wetgas.sim.state import SimState, validate_state
 
 __all__ = [
     "run_config",
+    "check_memory",
+    "config_differences",
+    "ResumeMismatch",
+    "resume_mismatch",
     "load_initial",
     "RunInterrupted",
     "RunFiles",
@@ -163,6 +167,123 @@ class RunFiles:
         """Files of an earlier run present in the directory (empty for a fresh one)."""
         return [p for p in (self.checkpoint, self.h5md, self.summary, self.config)
                 if p.exists()]
+
+    def all(self) -> list[Path]:
+        """Every file a run may write."""
+        return [self.checkpoint, self.h5md, self.xyz, self.gsd, self.summary, self.config]
+
+
+class ResumeMismatch(ParameterError, CheckpointMismatchError):
+    """``resume`` with a configuration that differs from the run's own (config.toml).
+
+    A :class:`~wetgas.errors.ParameterError` named after the first key that differs, and
+    a :class:`~wetgas.io.checkpoint.CheckpointMismatchError`.
+
+    Attributes
+    ----------
+    differences : list of str
+        ``'key: A in the run, B given'`` for each key that differs.
+    """
+
+    def __init__(self, directory, differences: list[str], hashes: tuple[str, str]):
+        # both bases' __init__ would call each other's through super(): set the fields
+        self.name = differences[0].split(":", 1)[0]
+        self.value, self.expected = hashes
+        self.allowed = "the run's own configuration"
+        self.differences = list(differences)
+        Exception.__init__(
+            self, f"the run in {os.fspath(directory)} has another configuration: "
+            + "; ".join(differences) + f" (config_hash {hashes[0][:12]}... in the run, "
+            f"{hashes[1][:12]}... given). Resume it as it is (wetgas simulate --out DIR "
+            "--resume, nothing else), or start a new run in another directory")
+
+
+def resume_mismatch(directory, run: RunConfig, given: RunConfig) -> ResumeMismatch | None:
+    """The error to raise when resuming the run ``run`` with ``given`` (None if equal)."""
+    diffs = config_differences(run, given)
+    if not diffs:
+        return None
+    return ResumeMismatch(directory, diffs, (run.config_hash(), given.config_hash()))
+
+
+def _flat(d: dict, prefix: str = "") -> dict:
+    out = {}
+    for k, v in d.items():
+        if isinstance(v, dict):
+            out.update(_flat(v, f"{prefix}{k}."))
+        else:
+            out[prefix + k] = v
+    return out
+
+
+def config_differences(run: RunConfig, given: RunConfig) -> list[str]:
+    """``'key: A in the run, B given'`` for every key in which two configurations differ.
+
+    ``output.dir`` and ``output.formats`` are left out (a resumed run may be found under
+    another path, and the export formats do not change the run).
+    """
+    a, b = _flat(run.normalized()), _flat(given.normalized())
+    out = []
+    for key in sorted(set(a) | set(b)):
+        if key in ("output.dir", "output.formats") or a.get(key) == b.get(key):
+            continue
+        shown = [json.dumps(x.get(key)) if key in x else "(not set)" for x in (a, b)]
+        out.append(f"{key}: {shown[0]} in the run, {shown[1]} given")
+    return out
+
+
+#: Memory a run needs per particle, in bytes: the measured peak is 1.0-1.4 kB (2-D and
+#: 3-D, dry and wet, N = 1e5 - 3e5), doubled for safety; and once, for the interpreter,
+#: numpy and numba.
+BYTES_PER_PARTICLE = 2048
+BYTES_BASE = 300 * 2**20
+
+
+def available_memory() -> int | None:
+    """Bytes of memory available to a new run (psutil, else sysconf), None if unknown."""
+    try:
+        import psutil
+
+        return int(psutil.virtual_memory().available)
+    except ImportError:
+        try:
+            return int(os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE"))
+        except (ValueError, OSError, AttributeError):
+            return None
+
+
+def check_memory(n: int) -> None:
+    """Refuse a run of ``n`` particles that the machine's available memory cannot hold.
+
+    Raises
+    ------
+    ParameterError
+        Named ``n``, with the largest N that fits.
+    """
+    need = BYTES_BASE + BYTES_PER_PARTICLE * int(n)
+    avail = available_memory()
+    if avail is not None and need > avail:
+        most = max(0, (avail - BYTES_BASE) // BYTES_PER_PARTICLE)
+        raise ParameterError("n", n, f"at most about {most:,} particles on this machine (a "
+                             f"run needs ~{BYTES_PER_PARTICLE} bytes per particle: "
+                             f"{need / 2**30:.3g} GiB for n = {n}, and "
+                             f"{avail / 2**30:.3g} GiB are available)")
+
+
+def _discard_failed_start(files: RunFiles, before: set, made_dir: bool) -> None:
+    """After a fresh run failed before it wrote any data (a checkpoint or a trajectory
+    frame): remove what it created, so that the corrected command can run in the same
+    directory.  A run that got further keeps its files (frames up to a collapse, say)."""
+    if files.checkpoint.exists() or (files.h5md not in before
+                                     and frame_count(files.h5md) > 0):
+        return
+    for p in files.all():
+        if p not in before:
+            with contextlib.suppress(OSError):
+                p.unlink(missing_ok=True)
+    if made_dir:
+        with contextlib.suppress(OSError):
+            files.dir.rmdir()  # only if empty
 
 
 # -- initial state from a file -----------------------------------------------------------
@@ -414,9 +535,24 @@ class _Driver:
         if kw["mode"] == "w":
             self.info["last_frame"] = None
         params = {"initial_file": os.fspath(self.initial_path)} if self.initial_path else None
-        self.writer = H5MDWriter(self.files.h5md, n=self.sim.n, dim=self.sim.dim,
-                                 box=self.sim.box, config=self.config, parameters=params,
-                                 **kw)
+        try:
+            self.writer = H5MDWriter(self.files.h5md, n=self.sim.n, dim=self.sim.dim,
+                                     box=self.sim.box, config=self.config, parameters=params,
+                                     **kw)
+        except H5MDFormatError as exc:
+            if kw["mode"] != "a":
+                raise
+            c = _collisions(self.sim)
+            raise ParameterError("resume", os.fspath(self.files.h5md), f"an intact "
+                                 f"trajectory to continue ({exc}). The checkpoint at "
+                                 f"collision {c} is intact: move the damaged file away and "
+                                 "resume again to continue with a new trajectory from "
+                                 "there, or start the run again in another directory") \
+                from None
+        if not self.info["exact"]:  # a second Ctrl-C: say so in the file too
+            self.writer.set_parameter("bitwise_restart", False)
+            self.writer.set_parameter("inexact_resume_at", int(self.info.get("inexact_at",
+                                                                             -1)))
 
     def _frame_due(self, c: int, final: bool = False) -> bool:
         if self.writer is None:
@@ -446,6 +582,7 @@ class _Driver:
     def _interrupt(self, exact: bool):
         if not exact:
             self.info["exact"] = False
+            self.info["inexact_at"] = _collisions(self.sim)
         self._checkpoint()
         c = _collisions(self.sim)
         phase = self.info["phase"]
@@ -544,6 +681,9 @@ class _Driver:
 
     def finish(self) -> dict:
         summary = self.sim.summary()
+        if not self.info["exact"]:  # resumed after a stop between synchronisation points
+            summary["bitwise_restart"] = False
+            summary["inexact_resume_at"] = int(self.info.get("inexact_at", -1))
         if self.files is not None:
             if self.writer is not None:
                 self.writer.close()
@@ -654,12 +794,21 @@ def run_config(config: RunConfig, *, progress=None, resume: bool = False, initia
         init_digest = _state_digest(init_state)
     info = None
     state = None
+    check_memory(config.n)
+    before: set = set()
+    made_dir = False
     if files is not None:
         if files.dir.exists() and not files.dir.is_dir():
             raise ParameterError("output.dir", os.fspath(files.dir), "a directory (this "
                                  "is a file)")
+        made_dir = not files.dir.exists()
         files.dir.mkdir(parents=True, exist_ok=True)
+        before = {p for p in files.all() if p.exists()}
         if resume and files.checkpoint.exists():
+            if files.config.is_file():
+                mismatch = resume_mismatch(files.dir, load_config(files.config), config)
+                if mismatch is not None:
+                    raise mismatch
             state = read_checkpoint(files.checkpoint, expect_config_hash=config.config_hash())
             info = state.params.pop("driver", None)
             if not isinstance(info, dict) or info.get("format") != DRIVER_FORMAT:
@@ -678,37 +827,43 @@ def run_config(config: RunConfig, *, progress=None, resume: bool = False, initia
             raise ParameterError("output.dir", os.fspath(files.dir), "a directory without a "
                                  "previous run: resume it (resume=True, --resume) or choose "
                                  "another directory")
-    if info is None:
-        if init_state is not None:
-            state = init_state
-        else:
-            state = random_state(config.dim, config.n, config.packing_fraction,
-                                 temperature=config.temperature, seed=config.seed,
-                                 rcrit=config.rcrit if config.model != "dry" else 1.0)
-        info = {"format": DRIVER_FORMAT, "phase": "warmup", "mark": None,
-                "mark_collisions": None, "measured_wall_s": 0.0, "last_frame": None, "exact": True,
-                "schedule": schedule, "initial": init_digest}
-        if files is not None:
-            with atomic_write(files.config) as fh:
-                fh.write(config.to_toml().encode("utf-8"))
-    sim = Simulation(state, chunk=chunk, **_engine_kwargs(config))
-    with _catch_sigint(catch_sigint) as sigint:
-        drv = _Driver(config, sim, info, files, progress, sigint, initial)
-        try:
+    fresh = info is None
+    try:
+        if info is None:
+            if init_state is not None:
+                state = init_state
+            else:
+                state = random_state(config.dim, config.n, config.packing_fraction,
+                                     temperature=config.temperature, seed=config.seed,
+                                     rcrit=config.rcrit if config.model != "dry" else 1.0)
+            info = {"format": DRIVER_FORMAT, "phase": "warmup", "mark": None,
+                    "mark_collisions": None, "measured_wall_s": 0.0, "last_frame": None,
+                    "exact": True, "schedule": schedule, "initial": init_digest}
+            if files is not None:
+                with atomic_write(files.config) as fh:
+                    fh.write(config.to_toml().encode("utf-8"))
+        sim = Simulation(state, chunk=chunk, **_engine_kwargs(config))
+        with _catch_sigint(catch_sigint) as sigint:
+            drv = _Driver(config, sim, info, files, progress, sigint, initial)
             try:
-                if info["phase"] == "warmup":
-                    drv.warmup()
-                else:
-                    drv.resume_measure()
-                if info["phase"] == "measure":
-                    drv.measure()
-            except KeyboardInterrupt as exc:
-                if isinstance(exc, RunInterrupted):
-                    raise
-                # outside the engine (which handles its own): between two segments, so
-                # the state is synchronised at a scheduled point
-                drv._interrupt(exact=True)
-            return drv.finish()
-        finally:
-            if drv.writer is not None:
-                drv.writer.close()
+                try:
+                    if info["phase"] == "warmup":
+                        drv.warmup()
+                    else:
+                        drv.resume_measure()
+                    if info["phase"] == "measure":
+                        drv.measure()
+                except KeyboardInterrupt as exc:
+                    if isinstance(exc, RunInterrupted):
+                        raise
+                    # outside the engine (which handles its own): between two segments, so
+                    # the state is synchronised at a scheduled point
+                    drv._interrupt(exact=True)
+                return drv.finish()
+            finally:
+                if drv.writer is not None:
+                    drv.writer.close()
+    except Exception:
+        if fresh and files is not None:
+            _discard_failed_start(files, before, made_dir)
+        raise
