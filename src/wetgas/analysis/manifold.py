@@ -29,8 +29,12 @@ from wetgas.analysis.ensemble import EncounterScanner, jackknife
 from wetgas.errors import ParameterError, check_range
 from wetgas.sim.initial import random_state
 from wetgas.sim.observables import packing_fraction
-from wetgas.tangent.geometry import (block_z, log_volume_in_velocity_space,
-                                     principal_angles, time_since_last_event)
+from wetgas.tangent.geometry import (
+    block_z,
+    log_volume_in_velocity_space,
+    principal_angles,
+    time_since_last_event,
+)
 from wetgas.tangent.spectrum import LyapunovRun
 from wetgas.theory.deviation import det_deviation
 
