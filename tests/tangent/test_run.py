@@ -104,3 +104,14 @@ def test_hooks_and_wrong_resume():
         LyapunovRun.from_state_dict({"vectors": Y}, **WET)
     with pytest.raises(ParameterError, match="collisions"):
         run.advance(-1)
+
+
+def test_blas_thread_limit_is_restored():
+    from wetgas.tangent import _blas
+
+    before = _blas.threads()
+    with _blas.limit(1):
+        assert _blas.threads() in (None, 1)
+    assert _blas.threads() == before
+    with pytest.raises(ParameterError, match="blas_threads"):
+        LyapunovRun(_state(DRY), blas_threads=0, **DRY)

@@ -48,6 +48,7 @@ from scipy.linalg import lapack
 from wetgas.errors import ParameterError, check_range
 from wetgas.sim.engine import EVENT_KINDS, Simulation, check_collapse
 from wetgas.sim.state import SimState
+from wetgas.tangent import _blas
 from wetgas.tangent import _kernels as TK
 
 #: Kernel code of each logged event kind (the engine's LOG_* codes).
@@ -69,9 +70,8 @@ def _radii(log: dict, R: np.ndarray) -> np.ndarray:
 
 
 def _log_arrays(log: dict, R: np.ndarray, t0: float):
-    kind = np.zeros(len(log["kind"]), dtype=np.int64)
-    for name, code in KIND_CODES.items():
-        kind[log["kind"] == name] = code
+    kind = np.fromiter(map(KIND_CODES.__getitem__, log["kind"]), dtype=np.int64,
+                       count=len(log["kind"]))
     return (kind, np.asarray(log["time"], dtype=float) - t0,
             np.asarray(log["i"], dtype=np.int64), np.asarray(log["j"], dtype=np.int64),
             np.ascontiguousarray(log["normal"], dtype=float),
@@ -381,48 +381,49 @@ def _config_json(cfg: dict) -> str:
 
 
 class _QR:
-    """In-place QR of the tangent matrix T (2 D N, k) by LAPACK, without copies.
+    """QR of the tangent matrix T (2 D N, k) by LAPACK (dgeqrf, dorgqr).
 
-    T is C-ordered, so LAPACK sees its transpose A^T (k x 2 D N, column-major).  The RQ
-    factorisation A^T = R' Q' (dgerqf, then dorgrq forms Q' in the same memory) is
-    A = Q'^T R'^T: a Gram-Schmidt of the columns of T taken from the *last* column to
-    the first, with |R_jj| = |R'_jj|.  Which column leads is immaterial to the method.
+    T is C-ordered (the kernels want a particle's rows contiguous), LAPACK wants the
+    columns contiguous: T is copied to Fortran order and Q back.  Measured (one thread,
+    4000 x 20 / 800 x 100 / 400 x 400): 1.0 / 2.9 / 12.6 ms, against 2.7 / 5.5 / 12.1 ms
+    for the copy-free RQ of T's transpose (dgerqf/dorgrq on its rows), whose strided
+    rows cost more than the two copies.
     """
 
     def __init__(self, m: int, k: int):
-        probe = np.zeros((k, m), order="F")
-        self.lw_rq = int(lapack.dgerqf(probe, lwork=-1)[2][0])
-        self.lw_q = int(lapack.dorgrq(probe, np.zeros(k), lwork=-1)[1][0])
-        self.diag = (np.arange(k), m - k + np.arange(k))
+        probe = np.zeros((m, k), order="F")
+        self.lw_qr = int(lapack.dgeqrf(probe, lwork=-1)[2][0])
+        self.lw_q = int(lapack.dorgqr(probe, np.zeros(k), lwork=-1)[1][0])
 
     def __call__(self, T: np.ndarray):
-        """Orthonormalise T's columns; returns (Q as a (2 D N, k) C array, ln |R_jj|)."""
-        rq, tau, _, info = lapack.dgerqf(T.T, lwork=self.lw_rq, overwrite_a=1)
+        """Orthonormalise T's columns: returns (Q, C-ordered (2 D N, k), ln |R_jj|)."""
+        qr, tau, _, info = lapack.dgeqrf(np.asfortranarray(T), lwork=self.lw_qr,
+                                         overwrite_a=1)
         with np.errstate(divide="ignore"):
-            logr = np.log(np.abs(rq[self.diag]))
-        q, _, info2 = lapack.dorgrq(rq, tau, lwork=self.lw_q, overwrite_a=1)
+            logr = np.log(np.abs(np.diagonal(qr)))
+        q, _, info2 = lapack.dorgqr(qr, tau, lwork=self.lw_q, overwrite_a=1)
         if info or info2:  # pragma: no cover - LAPACK argument errors are bugs here
-            raise RuntimeError(f"LAPACK dgerqf/dorgrq info = {info}, {info2}")
-        return np.ascontiguousarray(q.T), logr
+            raise RuntimeError(f"LAPACK dgeqrf/dorgqr info = {info}, {info2}")
+        return np.ascontiguousarray(q), logr
 
 
 def _spread(logr: np.ndarray, skip: int) -> float:
-    """Precision lost by one QR: max_j (max_{i >= j} ln|R_ii| - ln|R_jj|) in nats.
+    """Precision lost by one QR: max_j (max_{i <= j} ln|R_ii| - ln|R_jj|) in nats.
 
-    Column j is Gram-Schmidt-orthogonalised against the columns after it (:class:`_QR`),
-    so its relative error is about eps exp(spread_j).  The first ``skip`` columns (the
-    directions a thermostat kick annihilates, rank-deficient by construction) are left out.
+    Column j is Gram-Schmidt-orthogonalised against the columns before it, so its
+    relative error is about eps exp(spread_j) (Householder QR is backward stable).  The
+    last ``skip`` columns (the directions a thermostat kick annihilates, rank-deficient
+    by construction) are left out.
     """
-    g = logr[skip:]
+    g = logr[:logr.size - skip]
     if g.size == 0:
         return 0.0
-    lead = np.maximum.accumulate(g[::-1])[::-1]
-    return float(np.max(lead - g))
+    return float(np.max(np.maximum.accumulate(g) - g))
 
 
 def _measure(logr: np.ndarray, skip: int) -> tuple[float, float]:
-    """(:func:`_spread`, largest |ln R_jj|) of one QR, the first ``skip`` columns left out."""
-    g = logr[skip:]
+    """(:func:`_spread`, largest |ln R_jj|) of one QR, the last ``skip`` columns left out."""
+    g = logr[:logr.size - skip]
     return _spread(logr, skip), float(np.max(np.abs(g))) if g.size else 0.0
 
 
@@ -443,7 +444,8 @@ class LyapunovRun:
     Parameters
     ----------
     state, model, eloss, rcrit, collisions, k, reortho_every, steps, restitution, blocks,
-    transient, thermostat, seed, andersen_fraction, elastic_speed, chunk, max_spread
+    transient, thermostat, seed, andersen_fraction, elastic_speed, chunk, max_spread,
+    blas_threads
         As for :func:`lyapunov_spectrum`.
 
     Attributes
@@ -475,7 +477,7 @@ class LyapunovRun:
                  restitution: float = 1.0, blocks: int = 10, transient: int = 0,
                  thermostat=False, seed: int = 0, andersen_fraction: float = 0.1,
                  elastic_speed: float = 0.0, chunk: int | None = None,
-                 max_spread: float = MAX_SPREAD):
+                 max_spread: float = MAX_SPREAD, blas_threads: int | None = 1):
         if not isinstance(state, SimState):
             raise ParameterError("state", type(state).__name__, "a SimState")
         N, D = state.n, state.dim
@@ -493,6 +495,8 @@ class LyapunovRun:
         check_range("andersen_fraction", andersen_fraction, 0.0, 1.0, lo_open=True)
         chunk = max(10 * N, 10000) if chunk is None else _check_int("chunk", chunk, 1)
         check_range("max_spread", max_spread, 1.0, 36.0)
+        self.blas_threads = (None if blas_threads is None
+                             else _check_int("blas_threads", blas_threads, 1))
         self._config = {"model": model, "eloss": eloss, "rcrit": rcrit,
                         "collisions": collisions, "k": k, "reortho_every": reortho_every,
                         "steps": steps, "restitution": restitution, "blocks": blocks,
@@ -517,9 +521,9 @@ class LyapunovRun:
         self._sim = Simulation(state, **self._kw)
         self._R = self._sim.R if self._sim.wet else np.array([1.0, 1.0])
         rng = np.random.default_rng(seed)
-        Y, _ = np.linalg.qr(rng.normal(size=(m, k)))
-        self._T = _to_matrix(Y.T, N, D)
         self._qr = _QR(m, k)
+        with _blas.limit(self.blas_threads):
+            self._T = self._qr(rng.normal(size=(m, k)))[0]
         self._w = np.empty((2, k))
         self._rng_kick = np.random.default_rng([seed, 1])  # the Andersen draws (own stream)
         self._n_draw = max(1, int(round(andersen_fraction * N)))
@@ -603,8 +607,9 @@ class LyapunovRun:
         if collisions is not None:
             collisions = _check_int("collisions", collisions, 0)
         target = math.inf if collisions is None else self._done + collisions
-        while not self.finished and self._done < target:
-            self._piece()
+        with _blas.limit(self.blas_threads):
+            while not self.finished and self._done < target:
+                self._piece()
         return self.finished
 
     def _piece(self):
@@ -714,14 +719,13 @@ class LyapunovRun:
             if meas:
                 self._blog[b] += logr
                 self._btime[b] += t_q - t_prev
-                kinds = codes[e0:e1]
-                ncore = int(np.sum(kinds == KIND_CODES["core"]))
-                ncap = int(np.sum(kinds == KIND_CODES["capture"]))
+                nk = np.bincount(codes[e0:e1], minlength=max(KIND_CODES.values()) + 1)
+                ncore, ncap = int(nk[KIND_CODES["core"]]), int(nk[KIND_CODES["capture"]])
                 self._bcoll[b] += ncore + ncap
                 self._benc[b] += ncap if sim.wet else ncore
                 self._nev += e1 - e0
                 for name, code in KIND_CODES.items():
-                    self._counts[name] += int(np.sum(kinds == code))
+                    self._counts[name] += int(nk[code])
             self.last_log_r = logr
             e0, t_prev, c0 = e1, t_q, c0 + c
         if kick:
@@ -895,7 +899,8 @@ def lyapunov_spectrum(state: SimState, model="dry", eloss: float = 0.0, rcrit: f
                       thermostat=False, seed: int = 0,
                       andersen_fraction: float = 0.1,
                       elastic_speed: float = 0.0, chunk: int | None = None,
-                      max_spread: float = MAX_SPREAD) -> LyapunovResult:
+                      max_spread: float = MAX_SPREAD,
+                      blas_threads: int | None = 1) -> LyapunovResult:
     """Lyapunov spectrum by Benettin / QR re-orthonormalisation along an EDMD run.
 
     ``LyapunovRun(...).run().result()``; use :class:`LyapunovRun` directly to checkpoint.
@@ -949,6 +954,10 @@ def lyapunov_spectrum(state: SimState, model="dry", eloss: float = 0.0, rcrit: f
         Largest spread max_j (max_{i before j} ln|R_ii| - ln|R_jj|) one QR may see, in
         nats (1 <= max_spread <= 36; default 30): column j comes out with a relative
         error of about 1e-16 exp(spread), so 36 loses every digit.
+    blas_threads : int or None
+        OpenBLAS threads for the QRs (default 1: busy-waiting threads on a loaded
+        machine made a QR 10-100 times slower); None leaves the process's setting.
+        Not part of the run's definition, but a bitwise resume assumes the same count.
 
     Returns
     -------
@@ -958,6 +967,6 @@ def lyapunov_spectrum(state: SimState, model="dry", eloss: float = 0.0, rcrit: f
                        k=k, reortho_every=reortho_every, steps=steps,
                        restitution=restitution, blocks=blocks, transient=transient,
                        thermostat=thermostat, seed=seed, andersen_fraction=andersen_fraction,
-                       elastic_speed=elastic_speed, chunk=chunk,
-                       max_spread=max_spread).run().result()
+                       elastic_speed=elastic_speed, chunk=chunk, max_spread=max_spread,
+                       blas_threads=blas_threads).run().result()
 

@@ -1,0 +1,136 @@
+"""Lyapunov spectra: the tangent driver of a previous revision beside this tree's, run by run.
+
+The previous revision's ``tangent/spectrum.py`` and ``tangent/_kernels.py`` are taken
+with ``git show REV:path`` into a temporary directory and imported as a package of their
+own (nothing of it enters wetgas).  Each pair runs the same case with the old and the
+new code, alternating which goes first; on a shared machine only the pair-by-pair ratio
+is trustworthy.  The first run of each side (numba compilation, caches) is not timed.
+
+Usage:  python benchmarks/bench_tangent.py [CASE ...] [--pairs 3] [--rev 8c36a86]
+        [--collisions C] [--threads 1] [--new-only]
+Cases:  full100 (N = 100 disks, n sigma^2 = 0.038, k = 2 D N = 400), dn100 (k = D N),
+        full400 / dn400 (N = 400), k20_1000 (N = 1000 disks, n sigma^2 = 0.03, k = 20),
+        k20_512 (N = 512 spheres, n sigma^3 = 0.03, k = 20), dn400_modes (N = 400,
+        k = D N: the slowest positive exponents).
+``--threads`` sets OpenBLAS' and numba's thread counts (before numpy is imported).
+Prints one JSON line per run (case, code, collisions/s, wall, lambda_1, h_KS with block
+errors, QRs, segments redone, worst spread) and one per pair (the ratio), with the
+``uptime`` load average before and after.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+
+CASES = {  # dim, N, n sigma^D, k (None = 2 D N; 'DN' = D N), collisions per run
+    "full100": (2, 100, 0.038, None, 20000),
+    "dn100": (2, 100, 0.038, "DN", 40000),
+    "full400": (2, 400, 0.038, None, 8000),
+    "dn400": (2, 400, 0.038, "DN", 16000),
+    "k20_1000": (2, 1000, 0.03, 20, 300000),
+    "k20_512": (3, 512, 0.03, 20, 300000),
+}
+
+
+def _args(argv):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("cases", nargs="*", default=["full100", "dn100", "k20_1000", "k20_512"])
+    ap.add_argument("--pairs", type=int, default=3)
+    ap.add_argument("--rev", default="8c36a86", help="the old revision (git)")
+    ap.add_argument("--collisions", type=int, default=None, help="override per run")
+    ap.add_argument("--threads", type=int, default=1)
+    ap.add_argument("--new-only", action="store_true")
+    a = ap.parse_args(argv)
+    for c in a.cases:
+        if c not in CASES:
+            ap.error(f"unknown case {c!r}: one of {', '.join(CASES)}")
+    return a
+
+
+def _old_package(rev: str, root: str):
+    """Import the old revision's tangent driver as package ``wetgas_tangent_old``."""
+    import importlib
+    import subprocess
+    import tempfile
+
+    tmp = tempfile.mkdtemp(prefix="bench_tangent_")
+    pkg = os.path.join(tmp, "wetgas_tangent_old")
+    os.mkdir(pkg)
+    for name in ("spectrum.py", "_kernels.py"):
+        src = subprocess.run(["git", "-C", root, "show", f"{rev}:src/wetgas/tangent/{name}"],
+                             check=True, capture_output=True, text=True).stdout
+        src = src.replace("from wetgas.tangent import _kernels", "from wetgas_tangent_old "
+                          "import _kernels")
+        with open(os.path.join(pkg, name), "w") as fh:
+            fh.write(src)
+    open(os.path.join(pkg, "__init__.py"), "w").close()
+    sys.path.insert(0, tmp)
+    return importlib.import_module("wetgas_tangent_old.spectrum")
+
+
+def main(argv=None):
+    a = _args(argv)
+    for var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS",
+                "NUMBA_NUM_THREADS"):
+        os.environ[var] = str(a.threads)
+    import json
+    import time
+
+    from wetgas.sim.initial import random_state
+    from wetgas.sim.observables import packing_fraction
+    from wetgas.tangent import spectrum as new
+
+    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    old = None if a.new_only else _old_package(a.rev, root)
+
+    def load():
+        return os.getloadavg()[0]
+
+    def one(code, mod, case, warm=False):
+        D, N, dens, k, C = CASES[case]
+        C = a.collisions or C
+        k = 2 * D * N if k is None else (D * N if k == "DN" else k)
+        st = random_state(D, N, packing_fraction(D, dens), seed=1)
+        if warm:
+            C = max(200, N)
+        t0 = time.perf_counter()
+        r = mod.lyapunov_spectrum(st, collisions=C, k=k, blocks=4)
+        wall = time.perf_counter() - t0
+        rec = {"case": case, "code": code, "dim": D, "n": N, "n_sigma_D": dens, "k": k,
+               "collisions": C, "threads": a.threads, "wall_s": wall,
+               "coll_per_s": C / wall, "lambda_1": float(r.exponents[0]),
+               "lambda_1_err": float(r.errors[0]), "h_ks": r.ks_entropy,
+               "h_ks_err": r.ks_error,
+               "qrs": getattr(r, "reorthonormalisations", None),
+               "redone": getattr(r, "redone", None),
+               "max_spread": getattr(r, "max_spread", None)}
+        if k == 2 * D * N:
+            rec["sum_over_lambda1"] = float(r.exponents.sum() / r.exponents[0])
+        return rec
+
+    for case in a.cases:
+        sides = [("new", new)] + ([] if old is None else [("old", old)])
+        for code, mod in sides:
+            one(code, mod, case, warm=True)
+        for p in range(a.pairs):
+            order = sides if p % 2 == 0 else sides[::-1]
+            recs = {}
+            l0 = load()
+            for code, mod in order:
+                rec = one(code, mod, case)
+                rec["load_before"], rec["load_after"] = l0, load()
+                recs[code] = rec
+                print(json.dumps(rec), flush=True)
+            if old is not None:
+                ratio = recs["new"]["coll_per_s"] / recs["old"]["coll_per_s"]
+                print(json.dumps({"case": case, "pair": p, "first": order[0][0],
+                                  "speedup_new_over_old": ratio,
+                                  "seconds_per_1e6_new": 1e6 / recs["new"]["coll_per_s"],
+                                  "seconds_per_1e6_old": 1e6 / recs["old"]["coll_per_s"],
+                                  "load": [l0, load()]}), flush=True)
+
+
+if __name__ == "__main__":
+    main()
