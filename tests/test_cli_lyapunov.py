@@ -100,6 +100,8 @@ def test_out_and_resume_from_the_directory_alone(tmp_path):
     assert physics(json.loads(res.stdout)) == physics(first)
     res = run(*FLAGS, "--out", out)  # would overwrite the finished run
     assert res.exit_code == 2 and "--resume" in res.stderr
+    res = run("--out", out, "--resume", "--eloss", 0.2)  # a flag that changes the run
+    assert res.exit_code == 2 and "eloss: 0.1 in the run, 0.2 given" in res.stderr
 
 
 @pytest.mark.parametrize("args, needle", [
@@ -150,3 +152,32 @@ def test_progress_line_renders_the_tangent_phases_with_eta():
     text = stream.getvalue()
     assert "transient" in text and "measure" in text and "done" in text
     assert "ETA" in text and "100.0%" in text
+
+
+def test_a_real_ctrl_c_checkpoints_and_exits_130(tmp_path):
+    """The CLI in its own process, interrupted by SIGINT while it runs."""
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    out = tmp_path / "run"
+    args = [str(a) for a in FLAGS] + ["--model", "dry", "--collisions", 2_000_000,
+                                      "--out", out]
+    proc = subprocess.Popen([sys.executable, "-c", "from wetgas.cli.main import app; app()",
+                             "lyapunov", *map(str, args)], stderr=subprocess.PIPE)
+    files = LyapunovFiles(out)
+    try:
+        deadline = time.monotonic() + 60
+        while not files.config.exists() and time.monotonic() < deadline:
+            time.sleep(0.05)
+        time.sleep(0.3)  # past the handler's installation, inside the run
+        proc.send_signal(signal.SIGINT)
+        _, err = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    err = err.decode()
+    assert proc.returncode == 130, err
+    assert "--resume" in err and "Traceback" not in err
+    assert files.checkpoint.exists() and not files.summary.exists()

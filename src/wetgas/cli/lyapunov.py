@@ -168,11 +168,14 @@ def lyapunov(
         raise ParameterError("--out", None, "the directory of the run to resume (--out "
                              "DIR)")
     source = config_file
-    if resume and config_file is None and all(v is None for v in overrides.values()):
-        source = LyapunovFiles(out).config
+    if resume and config_file is None:  # the run's own configuration, flags on top (a
+        source = LyapunovFiles(out).config  # flag that changes it is then named)
         if not source.is_file():
-            raise ParameterError("--out", os.fspath(out), "the directory of an earlier "
-                                 "run (with config.toml), or give the configuration too")
+            if all(v is None for v in overrides.values()):
+                raise ParameterError("--out", os.fspath(out), "the directory of an "
+                                     "earlier run (with config.toml), or give the "
+                                     "configuration too")
+            source = None
     config = build_config(source, overrides)
     if resume and not LyapunovFiles(out).checkpoint.exists():
         typer.echo(f"wetgas: no checkpoint in {out}: starting the run from the beginning",
