@@ -33,11 +33,11 @@ def test_vcrit_readable_table():
 @pytest.mark.parametrize(
     "args, name",
     [
-        (("theory", "vcrit", "--model", "minimal", "--rcrit", 0.9, "--b", 0.5), "r_crit"),
-        (("theory", "vcrit", "--model", "minimal", "--rcrit", 1.5, "--b", 1.2), "b"),
-        (("theory", "vcrit", "--model", "minimal", "--rcrit", 1.5, "--b", -0.1), "b"),
-        (("theory", "vcrit", "--model", "sticky", "--rcrit", 1.5, "--b", 0.5), "model"),
-        (("theory", "vcrit", "--model", "minimal", "--rcrit", "nan", "--b", 0.5), "r_crit"),
+        (("theory", "vcrit", "--model", "minimal", "--rcrit", 0.9, "--b", 0.5), "--rcrit"),
+        (("theory", "vcrit", "--model", "minimal", "--rcrit", 1.5, "--b", 1.2), "--b"),
+        (("theory", "vcrit", "--model", "minimal", "--rcrit", 1.5, "--b", -0.1), "--b"),
+        (("theory", "vcrit", "--model", "sticky", "--rcrit", 1.5, "--b", 0.5), "--model"),
+        (("theory", "vcrit", "--model", "minimal", "--rcrit", "nan", "--b", 0.5), "--rcrit"),
     ],
 )
 def test_vcrit_bad_input_names_the_parameter(args, name):
@@ -143,7 +143,7 @@ def test_pair_json():
          "--measure"),
         (("theory", "kse", "--dim", 2, "--eps", 0.1, "--rcrit", 1.0, "--density", 0),
          "--density"),
-        (("theory", "pair", "--dim", 0), "dim"),
+        (("theory", "pair", "--dim", 0), "--dim"),
         (("theory", "kse", "--dim", 2, "--eps", 0.1, "--rcrit", 1.0, "--bound-time", "x"),
          "--bound-time"),
         (("theory", "kse", "--dim", 2, "--eps", 0.1, "--rcrit", 1.0, "--convention", "x"),

@@ -193,7 +193,7 @@ def test_overlapping_initial_state_file(tmp_path):
     res = run("--dim", 2, "--n", 16, "--phi", 0.1, "--model", "dry", "--temperature", 1,
               "--collisions", 10, "--seed", 1, "--initial", tmp_path / "init.h5md")
     assert res.exit_code == 2
-    assert "invalid initial" in res.stderr and "particles 2 and 5 overlap" in res.stderr
+    assert "invalid --initial" in res.stderr and "particles 2 and 5 overlap" in res.stderr
 
 
 def test_progress_line():

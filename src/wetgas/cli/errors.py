@@ -9,6 +9,7 @@ end with ``error: ...`` on stderr and status 2, without a traceback; the global 
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import os
 import traceback
@@ -54,6 +55,16 @@ def rename_parameters(exc: WetgasError, names: dict[str, str]) -> None:
     exc.args = (text, *exc.args[1:])
     if getattr(exc, "name", None) in names:
         exc.name = names[exc.name]
+
+
+@contextlib.contextmanager
+def flags_named(names: dict[str, str]):
+    """Inside the block, WetgasErrors name the flags (:func:`rename_parameters`)."""
+    try:
+        yield
+    except WetgasError as exc:
+        rename_parameters(exc, names)
+        raise
 
 
 def _fail(message: str, code: int = EXIT_BAD_INPUT, hint: bool = False):

@@ -14,12 +14,12 @@ from pathlib import Path
 import typer
 
 from wetgas.cli.ensemble import ensemble
-from wetgas.cli.errors import handle_errors, rename_parameters, set_debug
+from wetgas.cli.errors import flags_named, handle_errors, set_debug
 from wetgas.cli.lyapunov import lyapunov
 from wetgas.cli.simulate import simulate
 from wetgas.cli.sweep import sweep_app
 from wetgas.cli.tables import fitted_table
-from wetgas.errors import ParameterError, WetgasError, check_dimension, check_range
+from wetgas.errors import ParameterError, check_dimension, check_range
 from wetgas.io.text import dumps, key_values
 
 app = typer.Typer(add_completion=False, no_args_is_help=True,
@@ -77,9 +77,11 @@ def theory_vcrit(
     from wetgas.models.bridge import model_from_name
     from wetgas.models.critical import v_crit
 
-    check_range("b", b, 0.0, 1.0)
-    mod = model_from_name(model, rcrit)
-    value = float(v_crit(mod, b))
+    with flags_named({"b": "--b", "model": "--model", "r_crit": "--rcrit",
+                      "rcrit": "--rcrit"}):
+        check_range("b", b, 0.0, 1.0)
+        mod = model_from_name(model, rcrit)
+        value = float(v_crit(mod, b))
     result = {"model": model, "r_crit": rcrit, "b": b, "v_crit": value,
               "units": "v_crit in v_loss, b and r_crit in sigma"}
     _emit(result, as_json, key_values)
@@ -95,9 +97,10 @@ def theory_pair(
     """Moments of the free distance x_i of colliding pairs, in units of the mean free path l."""
     from wetgas.theory import pair
 
-    check_dimension(dim)
-    _check_measure(measure)
-    stats = pair.free_distance_stats(dim, measure=measure)
+    with flags_named({"dim": "--dim", "measure": "--measure"}):
+        check_dimension(dim)
+        _check_measure(measure)
+        stats = pair.free_distance_stats(dim, measure=measure)
     result = {"dim": dim, "measure": measure, "mean_xi_over_l": float(stats.mean),
               "mean_ln_xi_over_l": float(stats.mean_log)}
     _emit(result, as_json, key_values)
@@ -168,7 +171,7 @@ def theory_kse(
     """Density-expansion coefficients of the KS entropy: h_KS/(N nu) = -A ln(n s^D) + B."""
     from wetgas.theory import kse
 
-    try:
+    with flags_named(_KSE_FLAGS):
         check_dimension(dim)
         check_range("eps", eps, 0.0)
         check_range("rcrit", rcrit, 1.0)
@@ -187,9 +190,6 @@ def theory_kse(
               "c_eps": c_eps, "convention": convention}
         res = kse.kse_coefficients(dim, eps, rcrit, quadrature=q, **kw)
         finer = kse.kse_coefficients(dim, eps, rcrit, quadrature=kse.refined(q), **kw)
-    except WetgasError as exc:
-        rename_parameters(exc, _KSE_FLAGS)
-        raise
     a, b = float(res.A), float(res.B)
     b_err = abs(float(finer.B) - b)
     result = {"dim": dim, "eps": eps, "r_crit": rcrit, "model": model, **res.choices,
@@ -237,8 +237,11 @@ def figures(
     only: list[str] | None = typer.Option(None, help="render only these figures"),
 ):
     """Regenerate every theory figure as PNG and PDF."""
-    from wetgas.figures import render
+    from wetgas.figures import figure_function, render
 
+    for name in only or ():
+        figure_function(name)  # every name checked before anything is written
+    out.mkdir(parents=True, exist_ok=True)  # an unusable --out fails before any drawing
     for path in render(out, only=only, progress=lambda m: typer.echo(m, err=True)):
         typer.echo(str(path))
 
@@ -246,14 +249,43 @@ def figures(
 @app.command("reproduce")
 @handle_errors
 def reproduce(
-    quick: bool = typer.Option(False, "--quick", help="the fast subset (minutes on a laptop)"),
+    quick: bool = typer.Option(False, "--quick", help="every figure, the paper check, the "
+                               "theory tables, three small simulations and the quick KSE "
+                               "map: about a minute on a quiet 2-core machine"),
+    full: bool = typer.Option(False, "--full", help="finer tables, longer simulations and "
+                              "the full KSE maps (hours here: use --executor / --scheduler; "
+                              "run again to continue an interrupted one)"),
     out: Path = typer.Option(Path("out"), help="output directory"),
+    executor: str = typer.Option("serial", "--executor", help="where the KSE map's tasks "
+                                 "run: serial | processes | dask"),
+    workers: int | None = typer.Option(None, "--workers", help="worker processes "
+                                       "(processes / dask; default: the CPU count)"),
+    scheduler: str | None = typer.Option(None, "--scheduler", help="a running dask "
+                                         "scheduler, tcp://HOST:PORT (implies dask)"),
 ):
-    """The main job: figures, paper check, theory tables and two small simulations, into OUT."""
+    """The main job into OUT: figures, paper check, theory tables, simulations, KSE map.
+
+    Every phase is reported on stderr as it starts; stdout gets what was found (OUT/
+    summary.txt); OUT/manifest.json lists the files.
+    """
     from wetgas.reproduce import reproduce as run
 
-    for path in run(out, quick=quick, progress=lambda m: typer.echo(m, err=True)):
-        typer.echo(str(path))
+    if quick == full:
+        raise ParameterError("--quick/--full", "both" if quick else "neither",
+                             "exactly one: --quick (about a minute) or --full (hours)")
+    if scheduler is not None and executor == "serial":
+        executor = "dask"
+    try:
+        res = run(out, quick=quick, executor=executor, workers=workers, scheduler=scheduler,
+                  progress=lambda m: typer.echo(m, err=True))
+    except KeyboardInterrupt:
+        typer.echo(f"wetgas: reproduce interrupted; run the same command again: the KSE "
+                   f"maps continue from the tasks kept in {out / 'sweeps'}", err=True)
+        raise typer.Exit(code=130) from None
+    for line in res["summary"]:
+        typer.echo(line)
+    typer.echo(f"{len(res['files'])} files in {out} ({res['wall_s']:.0f} s; "
+               "manifest.json lists them)")
 
 
 def main():  # pragma: no cover - console entry point

@@ -33,7 +33,8 @@ FLAGS = {"dim": "--dim", "n": "--n", "phi": "--phi", "density": "--density",
          "time": "--time", "seed": "--seed", "output.dir": "--out",
          "output.trajectory_every": "--trajectory-every",
          "output.checkpoint_every": "--checkpoint-every", "output.formats": "--formats",
-         "phi/density": "--phi/--density", "collisions/time": "--collisions/--time"}
+         "phi/density": "--phi/--density", "collisions/time": "--collisions/--time",
+         "initial": "--initial"}
 
 class ProgressLine:
     """A one-line progress bar with ETA, redrawn in place with carriage returns.

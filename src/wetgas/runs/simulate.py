@@ -323,7 +323,11 @@ def load_initial(path, config: RunConfig, frame: int = -1) -> SimState:
                              "or checkpoint (.npz) file")
     suffix = p.name.lower()
     if suffix.endswith((".h5md", ".h5", ".hdf5")):
-        fr = read_h5md_frame(p, frame)
+        try:
+            fr = read_h5md_frame(p, frame)
+        except H5MDFormatError as exc:
+            raise ParameterError("initial", os.fspath(path), f"a readable wetgas H5MD "
+                                 f"trajectory ({exc})") from None
         bs = np.asarray(fr["bond_step"], dtype=np.int64)
         if len(bs) and np.any(bs < 0):
             if config.model == "extended":
