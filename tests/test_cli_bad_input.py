@@ -247,3 +247,25 @@ def test_sweep_with_a_missing_or_truncated_file(tmp_path):
     bad.write_text("[grid\n")
     assert_refused(invoke("sweep", "run", bad, "--store", store), "sweep.toml")
     assert not store.exists()
+
+
+def test_a_half_written_frame_is_not_grown_into_fill_values(tmp_path):
+    import h5py
+    import numpy as np
+
+    from wetgas.io.h5md import H5MDFormatError, H5MDWriter, frame_count
+
+    path = tmp_path / "t.h5md"
+    pos = np.random.default_rng(0).uniform(0, 4, size=(8, 2))
+    with H5MDWriter(path, n=8, dim=2, box=[4.0, 4.0]) as w:
+        for step in (0, 10, 20):
+            w.append(step=step, pos=pos, vel=pos, time=float(step))
+        w.set_parameter("note", "three frames")
+    assert frame_count(path) == 3 and frame_count(tmp_path / "none.h5md") == 0
+    with h5py.File(path, "a") as f:  # the velocities of the last frame never arrived
+        f["particles/all/velocity/value"].resize(2, axis=0)
+        assert f["parameters"].attrs["note"] == "three frames"
+    with pytest.raises(H5MDFormatError, match="velocity"):
+        H5MDWriter(path, n=8, dim=2, box=[4.0, 4.0], mode="a", resume_step=20)
+    with H5MDWriter(path, n=8, dim=2, box=[4.0, 4.0], mode="a", resume_step=10) as w:
+        assert w.n_frames == 2  # cutting back before the damage is safe

@@ -223,3 +223,60 @@ def test_inelastic_collapse_exits_with_the_remedy_and_the_threshold_flag_runs():
     res = run(*flags, "--elastic-speed", 0.01, "--json")
     assert res.exit_code == 0, res.output
     assert json.loads(res.stdout)["collisions"] == 100_000
+
+
+def test_a_non_bitwise_resume_is_recorded_and_a_resume_says_where(tmp_path, monkeypatch):
+    import h5py
+
+    from wetgas.sim.engine import Simulation
+
+    out = tmp_path / "run"
+    args = [*FLAGS, "--out", out, "--trajectory-every", 200]
+    real = Simulation.run
+    calls = {"n": 0}
+
+    def second_ctrl_c(self, collisions=None, **kw):
+        # the engine stopped inside a batch, as after a second Ctrl-C: between
+        # synchronisation points, 37 collisions into the second segment
+        calls["n"] += 1
+        if calls["n"] == 2:
+            real(self, collisions=37, **kw)
+            return "interrupted"
+        return real(self, collisions=collisions, **kw)
+
+    monkeypatch.setattr(Simulation, "run", second_ctrl_c)
+    res = run(*args)
+    monkeypatch.undo()
+    assert res.exit_code == EXIT_INTERRUPTED and "not bitwise" in res.stderr
+    res = run("--out", out, "--resume", "--json")
+    assert res.exit_code == 0, res.output
+    # stderr is not a terminal here: the run still says where it goes on from
+    assert "resuming" in res.stderr and "not bitwise" in res.stderr
+    summary = json.loads(res.stdout)
+    stopped = summary["inexact_resume_at"]
+    assert summary["bitwise_restart"] is False and stopped > 0
+    assert f"collision {stopped:,}" in res.stderr
+    assert json.loads(RunFiles(out).summary.read_text())["bitwise_restart"] is False
+    with h5py.File(RunFiles(out).h5md, "r") as f:
+        assert not f["parameters"].attrs["bitwise_restart"]
+        assert f["parameters"].attrs["inexact_resume_at"] == stopped
+    # a bitwise run has neither key
+    assert "bitwise_restart" not in json.loads(run(*FLAGS, "--json").stdout)
+
+
+def test_resume_api_names_every_differing_key(tmp_path):
+    from wetgas.runs.simulate import ResumeMismatch, config_differences
+
+    a = RunConfig.from_dict({"dim": 2, "n": 16, "phi": 0.1, "model": "minimal", "eloss": 0.1,
+                             "rcrit": 1.1, "temperature": 1.0, "collisions": 10, "seed": 1,
+                             "output": {"dir": "x", "trajectory_every": 5}})
+    b = RunConfig.from_dict({"dim": 2, "n": 16, "phi": 0.1, "model": "minimal", "eloss": 0.2,
+                             "rcrit": 1.1, "temperature": 1.0, "collisions": 10, "seed": 1,
+                             "thermostat": "rescale",
+                             "output": {"dir": "elsewhere", "trajectory_every": 5}})
+    diffs = config_differences(a, b)
+    assert diffs == ["eloss: 0.1 in the run, 0.2 given",
+                     "thermostat: false in the run, true given"]
+    assert config_differences(a, a) == []
+    err = ResumeMismatch("x", diffs, (a.config_hash(), b.config_hash()))
+    assert err.name == "eloss" and "thermostat: false in the run" in str(err)
