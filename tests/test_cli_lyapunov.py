@@ -105,12 +105,13 @@ def test_out_and_resume_from_the_directory_alone(tmp_path):
 
 
 @pytest.mark.parametrize("args, needle", [
-    (["--k", 65], "lyapunov.k"),
-    (["--thermostat", "hot"], "thermostat"),
-    (["--blocks", 1], "lyapunov.blocks"),
-    (["--phi", 0.1], "phi/density"),          # both given
-    (["--rcrit", 1.0], "rcrit"),             # refused by the engine, before any file
-    (["--thermostat-every", 5], "thermostat_every"),
+    (["--k", 65], "invalid --k = 65"),        # messages name the flag typed
+    (["--thermostat", "hot"], "invalid --thermostat = 'hot'"),
+    (["--blocks", 1], "invalid --blocks = 1"),
+    (["--phi", 0.1], "--phi/--density"),      # both given
+    (["--rcrit", 1.0], "invalid --rcrit = 1"),  # refused by the engine, before any file
+    (["--thermostat-every", 5], "invalid --thermostat-every = 5"),
+    (["--checkpoint-every", 0], "invalid --checkpoint-every = 0"),
     (["--resume"], "--out"),
 ])
 def test_bad_input_exits_2_without_traceback_or_files(tmp_path, args, needle):

@@ -16,7 +16,8 @@ from pathlib import Path
 
 import typer
 
-from wetgas.cli.errors import handle_errors
+from wetgas.cli.errors import handle_errors, rename_parameters
+from wetgas.cli.simulate import FLAGS as SIMULATE_FLAGS
 from wetgas.cli.simulate import ProgressLine
 from wetgas.io.text import dumps, key_values
 
@@ -24,6 +25,14 @@ __all__ = ["lyapunov", "build_config", "render"]
 
 #: Flags that set keys of the ``[lyapunov]`` table.
 TABLE_KEYS = ("k", "reortho_every", "transient", "collisions", "blocks")
+
+#: The flag of each configuration key (what a message names when the user typed it).
+FLAGS = {**{k: f for k, f in SIMULATE_FLAGS.items()
+            if k not in ("warmup_collisions", "collisions", "time", "collisions/time")
+            and not k.startswith("output.") and k != "initial"},
+         **{f"lyapunov.{k}": "--" + k.replace("_", "-") for k in TABLE_KEYS},
+         "out": "--out", "checkpoint_seconds": "--checkpoint-seconds",
+         "checkpoint_every": "--checkpoint-every"}
 
 
 def _run(config, **kwargs):
@@ -154,8 +163,7 @@ def lyapunov(
     From a file: wetgas lyapunov run.toml --out DIR; continue it: wetgas lyapunov --out
     DIR --resume
     """
-    from wetgas.errors import ParameterError
-    from wetgas.runs.lyapunov import LyapunovFiles
+    from wetgas.errors import WetgasError
 
     overrides = {"dim": dim, "n": n, "phi": phi, "density": density, "model": model,
                  "steps": steps, "eloss": eloss, "rcrit": rcrit, "temperature": temperature,
@@ -164,6 +172,29 @@ def lyapunov(
                  "andersen_fraction": andersen_fraction, "k": k,
                  "reortho_every": reortho_every, "transient": transient,
                  "collisions": collisions, "blocks": blocks, "seed": seed}
+    typed = {("lyapunov." + k if k in TABLE_KEYS else k) for k, v in overrides.items()
+             if v is not None} | {"checkpoint_seconds", "checkpoint_every", "out"}
+    try:
+        summary = _configure_and_run(config_file, overrides, out, resume, checkpoint_seconds,
+                                     checkpoint_every)
+    except WetgasError as exc:
+        # name what the user typed: the flag (every key is a flag without a file)
+        rename_parameters(exc, {k: f for k, f in FLAGS.items()
+                                if (config_file is None and not resume) or k in typed})
+        raise
+    if as_json:
+        typer.echo(dumps(summary))
+        return
+    typer.echo(render(summary, files=out))
+
+
+def _configure_and_run(config_file, overrides, out, resume, checkpoint_seconds,
+                       checkpoint_every):
+    """The configuration of the call (file, or the run's own on resume, flags on top),
+    then the run with a progress line; returns the summary."""
+    from wetgas.errors import ParameterError
+    from wetgas.runs.lyapunov import LyapunovFiles
+
     if resume and out is None:
         raise ParameterError("--out", None, "the directory of the run to resume (--out "
                              "DIR)")
@@ -187,7 +218,4 @@ def lyapunov(
                        checkpoint_every=checkpoint_every)
     finally:
         bar.close()
-    if as_json:
-        typer.echo(dumps(summary))
-        return
-    typer.echo(render(summary, files=out))
+    return summary

@@ -80,6 +80,8 @@ MAX_N = 2**31 - 1
 #: Largest staircase step count and seed.
 MAX_STEPS = 10**6
 MAX_SEED = 2**63 - 1
+#: Most error-bar blocks of a tangent run (each holds k accumulators).
+MAX_BLOCKS = 10**5
 
 
 class ConfigError(ParameterError):
@@ -660,7 +662,7 @@ class LyapunovTable(_Model):
     collisions : int
         Core collisions measured, ``>= blocks``.
     blocks : int
-        Blocks for the error bars, ``>= 2`` (default 10).
+        Blocks for the error bars, ``2 <= blocks <=`` :data:`MAX_BLOCKS` (default 10).
     chunk : int, optional
         Core collisions between the engine's synchronisation points, ``>= 1`` (default
         ``max(10 N, 10000)``).  Part of the trajectory's definition; a run can be
@@ -677,31 +679,32 @@ class LyapunovTable(_Model):
     @field_validator("k", "reortho_every", "chunk")
     @classmethod
     def _at_least_one(cls, v, info):
-        if v is not None and v < 1:
-            raise ParameterError(f"lyapunov.{info.field_name}", v, "an integer >= 1")
+        if v is not None and not 1 <= v <= MAX_COLLISIONS:
+            raise ParameterError(f"lyapunov.{info.field_name}", v,
+                                 f"an integer >= 1 and <= {MAX_COLLISIONS:.0e}")
         return v
 
     @field_validator("transient")
     @classmethod
     def _transient(cls, v):
-        if v < 0:
-            raise ParameterError("lyapunov.transient", v, "an integer >= 0 (core "
-                                 "collisions)")
+        if not 0 <= v <= MAX_COLLISIONS:
+            raise ParameterError("lyapunov.transient", v, "an integer >= 0 and <= "
+                                 f"{MAX_COLLISIONS:.0e} (core collisions)")
         return v
 
     @field_validator("collisions")
     @classmethod
     def _lyap_collisions(cls, v):
-        if v < 1:
-            raise ParameterError("lyapunov.collisions", v, "an integer > 0 (core "
-                                 "collisions)")
+        if not 1 <= v <= MAX_COLLISIONS:
+            raise ParameterError("lyapunov.collisions", v, "an integer > 0 and <= "
+                                 f"{MAX_COLLISIONS:.0e} (core collisions)")
         return v
 
     @field_validator("blocks")
     @classmethod
     def _blocks(cls, v):
-        if v < 2:
-            raise ParameterError("lyapunov.blocks", v, "an integer >= 2")
+        if not 2 <= v <= MAX_BLOCKS:
+            raise ParameterError("lyapunov.blocks", v, f"an integer >= 2 and <= {MAX_BLOCKS}")
         return v
 
 
