@@ -157,11 +157,13 @@ def lyapunov(
 ):
     """Lyapunov spectrum and KS entropy of the wet granular gas, with the theory beside.
 
-    From flags: wetgas lyapunov --dim 2 --n 36 --density 0.05 --model minimal --eloss 0.1
-    --rcrit 1.1 --temperature 1 --transient 2000 --collisions 20000 --seed 1 --json
+    From flags: wetgas lyapunov --dim 2 --n 36 --density 0.05 --model minimal
+    --eloss 0.1 --rcrit 1.1 --temperature 1 --transient 2000 --collisions 20000
+    --seed 1 --json
 
-    From a file: wetgas lyapunov run.toml --out DIR; continue it: wetgas lyapunov --out
-    DIR --resume
+    From a file: wetgas lyapunov run.toml --out DIR
+
+    Continue an interrupted run: wetgas lyapunov --out DIR --resume
     """
     from wetgas.errors import WetgasError
 
