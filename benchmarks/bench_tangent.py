@@ -12,7 +12,8 @@ Cases:  full100 (N = 100 disks, n sigma^2 = 0.038, k = 2 D N = 400), dn100 (k = 
         full400 / dn400 (N = 400), k20_1000 (N = 1000 disks, n sigma^2 = 0.03, k = 20),
         k20_512 (N = 512 spheres, n sigma^3 = 0.03, k = 20), dn400_modes (N = 400,
         k = D N: the slowest positive exponents).
-``--threads`` sets OpenBLAS' and numba's thread counts (before numpy is imported).
+``--threads`` sets OpenBLAS' thread count (environment, before numpy is imported; the
+new code's ``blas_threads`` too).
 Prints one JSON line per run (case, code, collisions/s, wall, lambda_1, h_KS with block
 errors, QRs, segments redone, worst spread) and one per pair (the ratio), with the
 ``uptime`` load average before and after.
@@ -96,7 +97,8 @@ def main(argv=None):
         if warm:
             C = max(200, N)
         t0 = time.perf_counter()
-        r = mod.lyapunov_spectrum(st, collisions=C, k=k, blocks=4)
+        extra = {"blas_threads": a.threads} if code == "new" else {}
+        r = mod.lyapunov_spectrum(st, collisions=C, k=k, blocks=4, **extra)
         wall = time.perf_counter() - t0
         rec = {"case": case, "code": code, "dim": D, "n": N, "n_sigma_D": dens, "k": k,
                "collisions": C, "threads": a.threads, "wall_s": wall,
