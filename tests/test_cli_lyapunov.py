@@ -20,7 +20,7 @@ pytestmark = pytest.mark.usefixtures("warm_engine")
 
 runner = CliRunner()
 
-FLAGS = ["--dim", 2, "--n", 16, "--density", 0.05, "--model", "minimal", "--eloss", 0.1,
+FLAGS = ["--dim", 2, "--n", 16, "--density", 0.05, "--model", "minimal", "--eloss", 0.005,
          "--rcrit", 1.1, "--temperature", 1, "--transient", 100, "--collisions", 600,
          "--blocks", 4, "--seed", 3]
 
@@ -29,7 +29,7 @@ dim = 2
 n = 16
 phi = 0.1
 model = "minimal"
-eloss = 0.1
+eloss = 0.005
 rcrit = 1.1
 temperature = 1.0
 seed = 3
@@ -50,7 +50,7 @@ def physics(d):
 
 
 def reference(**over):
-    base = dict(dim=2, n=16, density=0.05, model="minimal", eloss=0.1, rcrit=1.1,
+    base = dict(dim=2, n=16, density=0.05, model="minimal", eloss=0.005, rcrit=1.1,
                 temperature=1.0, seed=3)
     lyap = {"transient": 100, "collisions": 600, "blocks": 4, **over.pop("lyapunov", {})}
     return run_lyapunov(LyapunovConfig.from_dict({**base, **over, "lyapunov": lyap}))
@@ -101,7 +101,7 @@ def test_out_and_resume_from_the_directory_alone(tmp_path):
     res = run(*FLAGS, "--out", out)  # would overwrite the finished run
     assert res.exit_code == 2 and "--resume" in res.stderr
     res = run("--out", out, "--resume", "--eloss", 0.2)  # a flag that changes the run
-    assert res.exit_code == 2 and "eloss: 0.1 in the run, 0.2 given" in res.stderr
+    assert res.exit_code == 2 and "eloss: 0.005 in the run, 0.2 given" in res.stderr
 
 
 @pytest.mark.parametrize("args, needle", [
@@ -182,3 +182,14 @@ def test_a_real_ctrl_c_checkpoints_and_exits_130(tmp_path):
     assert proc.returncode == 130, err
     assert "--resume" in err and "Traceback" not in err
     assert files.checkpoint.exists() and not files.summary.exists()
+
+
+def test_a_gas_that_cooled_away_is_flagged_on_stderr():
+    """E_loss/T0 = 0.5 without a thermostat: the captures drain the kinetic energy."""
+    res = run(*FLAGS, "--eloss", 0.5, "--json")
+    assert res.exit_code == 0, res.output
+    out = json.loads(res.stdout)  # stdout stays the JSON alone
+    assert out["temperature_end"] < 0.5
+    assert "warning: the gas cooled" in res.stderr
+    res = run(*FLAGS, "--eloss", 0.5, "--thermostat", "rescale", "--json")
+    assert res.exit_code == 0 and "warning" not in res.stderr

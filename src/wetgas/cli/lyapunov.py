@@ -184,10 +184,22 @@ def lyapunov(
         rename_parameters(exc, {k: f for k, f in FLAGS.items()
                                 if (config_file is None and not resume) or k in typed})
         raise
+    _warn_if_cooled(summary)
     if as_json:
         typer.echo(dumps(summary))
         return
     typer.echo(render(summary, files=out))
+
+
+def _warn_if_cooled(summary: dict) -> None:
+    """On stderr: a free-cooling run whose gas lost more than half of T0 (E_loss/T grew
+    during the run, so the theory's line, computed at T0, no longer describes it)."""
+    T0 = summary["config"]["temperature"]
+    T = min(summary["temperature_start"], summary["temperature_end"])
+    if summary["thermostat"] == "none" and T < 0.5 * T0:
+        typer.echo(f"wetgas: warning: the gas cooled to T = {T:.3g} (T0 = {T0:g}) during "
+                   "the run; the theory's line is for T0 (use --thermostat to hold T)",
+                   err=True)
 
 
 def _configure_and_run(config_file, overrides, out, resume, checkpoint_seconds,
