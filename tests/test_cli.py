@@ -201,3 +201,25 @@ def test_paper_check_fits_the_terminal():
         for row in rows:
             assert set(row["quantity"].split()) <= words
             assert set(row["note"].split()) <= words
+
+
+def test_figures_render_and_the_kse_figure_names_its_offset(tmp_path):
+    res = run("figures", "--out", tmp_path, "--only", "fig2_effective_potential",
+              "--only", "fig_relative_motion", "--only", "fig_delta_A")
+    assert res.exit_code == 0, res.output
+    assert len(list(tmp_path.glob("*.png"))) == 3 and len(list(tmp_path.glob("*.pdf"))) == 3
+    # fig_kse_measured on synthetic data 1.2 above the theory: the note says +1.20 and the
+    # grey line is labelled as the literature's, not these data
+    from wetgas.figures.simulation import kse_measured
+
+    x = np.log(1 / np.array([0.03, 0.1]))
+    theory = {m: {"A": [0.5, 0.55], "B": [-0.5, -0.6]} for m in ("paper", "flux")}
+    h = [list(0.5 * x - 0.5 + 1.2), list(0.55 * x - 0.6 + 1.3)]
+    fig = kse_measured({"eps": [0.0, 0.1], "density": [0.03, 0.1], "h": h,
+                        "h_err": [[0.01, 0.01]] * 2, "theory": theory,
+                        "dry_literature": {"A": 0.5, "B": 0.679},
+                        "params": {"dim": 2, "n": 36, "rcrit": 1.1}})
+    texts = [t.get_text() for leg in fig.legends for t in leg.get_texts()]
+    assert any("+1.20 above the theory" in t for t in texts)
+    assert any("literature" in t and "not these data" in t for t in texts)
+    assert "wet" in fig.axes[1].get_ylabel() and "h_" in fig.axes[1].get_ylabel()

@@ -18,7 +18,7 @@ FIGURES: dict[str, tuple[str, str, str]] = {
                         "Radial bridge forces after contact (Minimal, Extended, Willett)."),
     "fig2_effective_potential": ("twobody", "effective_potential",
                                  "Effective potentials at critical/bound/scattering b; "
-                                 "inset: the v_crit(b) plane."),
+                                 "right: the v_crit(b) plane."),
     "fig_relative_motion": ("twobody", "relative_motion",
                             "Relative motion for (a) sticking and (b) scattering."),
     "fig_xi_distribution": ("theory", "xi_distribution",

@@ -56,7 +56,11 @@ def free_cooling(result: dict):
 
 def kse_measured(result: dict):
     """Measured h_KS/(N nu_enc) against the dilute theory: absolute values (left) and the
-    wet - dry increment at equal density and seed (right), paper and flux measure."""
+    wet - dry increment at equal density and seed (right), paper and flux measure.
+
+    The grey line is the literature's simulation of dry hard disks (van Beijeren et al.),
+    not these data; a note gives the mean offset of the measured dry points from the
+    theory (the velocity-space assumption, docs/paper-notes.md 22)."""
     eps = np.array(result["eps"], float)
     dens = np.array(result["density"], float)
     h, err = np.array(result["h"]), np.array(result["h_err"])
@@ -64,26 +68,41 @@ def kse_measured(result: dict):
     xs = np.linspace(x.min() - 0.2, x.max() + 0.2, 50)
     par = result["params"]
     dry = int(np.flatnonzero(eps == 0)[0]) if np.any(eps == 0) else None
+    styles = (("paper", "--"), ("flux", ":"))
     with style():
-        fig, (ax, inc) = plt.subplots(1, 2, figsize=(6.8, 2.8))
+        fig, (ax, inc) = plt.subplots(1, 2, figsize=(7.0, 3.9))
         for k, e in enumerate(eps):
             c = f"C{k}"
             lab = "dry" if e == 0 else rf"$E_{{\rm loss}}/T={e:g}$"
-            ax.errorbar(x, h[k], yerr=err[k], fmt="o", ms=3, capsize=2, color=c,
-                        label=f"{lab}, EDMD")
-            for measure, ls in (("paper", "--"), ("flux", ":")):
+            ax.errorbar(x, h[k], yerr=err[k], fmt="o", ms=3, capsize=2, color=c, label=lab)
+            for measure, ls in styles:
                 A, B = (result["theory"][measure][q][k] for q in ("A", "B"))
-                ax.plot(xs, A * xs + B, ls, color=c, lw=0.9,
-                        label=f"{lab}, theory ({measure})" if k == 0 or e else None)
+                ax.plot(xs, A * xs + B, ls, color=c, lw=0.9)
         lit = result.get("dry_literature")
         if lit:
-            ax.plot(xs, lit["A"] * xs + lit["B"], "-", color="0.5", lw=0.8, zorder=0,
-                    label=rf"dry, simulations ($B={lit['B']:g}$)")
+            ax.plot(xs, lit["A"] * xs + lit["B"], "-", color="0.6", lw=0.9, zorder=0)
         ax.set_xlabel(rf"$\ln\,(1/n\sigma^{par['dim']})$")
         ax.set_ylabel(r"$h_{\rm KS}/(N\nu_{\rm enc})$")
         ax.set_title(rf"$D={par['dim']}$, $N={par['n']}$, square well "
                      rf"$r_{{\rm crit}}={par['rcrit']:g}\sigma$")
-        ax.legend(fontsize=5.5, loc="upper left")
+        first = ax.legend(fontsize=7, loc="upper left", title="points: this EDMD",
+                          title_fontsize=7)
+        ax.add_artist(first)
+        keys = [plt.Line2D([], [], ls=ls, color="0.2", lw=0.9) for _, ls in styles]
+        names = [f"theory, {m} measure" for m, _ in styles]
+        if lit:
+            keys.append(plt.Line2D([], [], color="0.6", lw=0.9))
+            names.append(f"dry hard disks, literature simulations (B = {lit['B']:g}), "
+                         "not these data")
+        if dry is not None:
+            th = result["theory"]["paper"]
+            offset = h[dry] - (th["A"][dry] * x + th["B"][dry])
+            keys.append(plt.Line2D([], [], ls="none"))
+            names.append(f"note: the dry points lie {offset.mean():+.2f} above the theory "
+                         "(paper measure) at every\ndensity, the theory's velocity-space "
+                         "assumption (docs/paper-notes.md, 22)")
+        fig.legend(keys, names, fontsize=7, loc="outside lower center", ncol=2,
+                   handlelength=1.6)
         if dry is not None:
             inc.axhline(0.0, color="0.4", lw=0.8)
             for k, e in enumerate(eps):
@@ -94,13 +113,14 @@ def kse_measured(result: dict):
                 de = np.hypot(err[k], err[dry])
                 inc.errorbar(x, d, yerr=de, fmt="o", ms=3, capsize=2, color=c,
                              label=rf"$E_{{\rm loss}}/T={e:g}$, EDMD")
-                for measure, ls in (("paper", "--"), ("flux", ":")):
-                    th = result["theory"][measure]
-                    dA = th["A"][k] - th["A"][dry]
-                    dB = th["B"][k] - th["B"][dry]
+                for measure, ls in styles:
+                    t = result["theory"][measure]
+                    dA = t["A"][k] - t["A"][dry]
+                    dB = t["B"][k] - t["B"][dry]
                     inc.plot(xs, dA * xs + dB, ls, color=c, lw=0.9,
                              label=rf"$E_{{\rm loss}}/T={e:g}$, theory ({measure})")
             inc.set_xlabel(rf"$\ln\,(1/n\sigma^{par['dim']})$")
-            inc.set_ylabel("wet $-$ dry")
-            inc.legend(fontsize=5.5, loc="upper left")
+            inc.set_ylabel(r"$h_{\rm KS}/(N\nu_{\rm enc})$: wet $-$ dry")
+            inc.set_title("wet $-$ dry, same density and seed")
+            inc.legend(fontsize=7, loc="best")
     return fig

@@ -39,15 +39,24 @@ def delta_a(r_crit: float = 1.0):
     with style():
         fig, ax = plt.subplots()
         for dim, ls in ((2, "-"), (3, "--")):
-            for measure, lw, alpha in (("paper", 1.4, 1.0), ("flux", 0.9, 0.6)):
-                a = leading_coefficient(dim, eps, r_crit, model="minimal", measure=measure)
-                ax.plot(eps, a - (dim - 1) / 2, ls=ls, lw=lw, alpha=alpha,
-                        color="C0" if dim == 2 else "C1", label=f"D={dim}, {measure}")
+            a = leading_coefficient(dim, eps, r_crit, model="minimal", measure="paper")
+            ax.plot(eps, a - (dim - 1) / 2, ls=ls, lw=1.4, color=f"C{dim - 2}",
+                    label=f"D={dim}, paper measure")
+        flux = {dim: leading_coefficient(dim, eps, r_crit, model="minimal", measure="flux")
+                - (dim - 1) / 2 for dim in (2, 3)}
+        ax.plot(eps, flux[2], "-", lw=0.9, color="C2", label="D=2, flux measure")
+        ax.plot(eps[::12], flux[3][::12], "x", ms=4, color="C2", label="D=3, flux measure")
+        if r_crit == 1.0 and np.allclose(flux[2], flux[3], rtol=1e-9, atol=1e-12):
+            # at r_crit = sigma a flux-weighted pair binds iff v_n < v_loss, and v_n has
+            # the same density in every D: the two curves are one (paper-notes 15)
+            ax.text(0.97, 0.6, "flux: D = 2 and 3 coincide,\n"
+                    r"$\Delta A=(1-e^{-E_{\rm loss}/T})/2$ exactly", transform=ax.transAxes,
+                    ha="right", va="top", fontsize=6.5, color="C2")
         ax.set_xlabel(r"$E_{\rm loss}/T$")
         ax.set_ylabel(r"$\Delta A_D = P_{\rm bound}/2$")
         ax.set_xlim(0, 2)
         ax.set_ylim(0, 0.5)
-        ax.legend(loc="lower right")
+        ax.legend(loc="lower right", fontsize=6.5)
         ax.set_title(rf"leading KSE coefficient, $r_{{\rm crit}}={r_crit:g}\sigma$")
     return fig
 
@@ -62,15 +71,15 @@ def b2_coefficient():
     with style():
         fig, ax = plt.subplots()
         for rc, ls in ((1.0, "-"), (1.07, "--")):
-            for conv, lw in (("paper", 1.4), ("best", 0.9)):
+            for conv, lw, color in (("paper", 1.4, "C0"), ("best", 1.0, "C1")):
                 b2 = np.ravel(kse_coefficients(2, eps, rc, model="minimal",
                                                convention=conv).B)
-                ax.plot(eps, b2, ls=ls, lw=lw,
+                ax.plot(eps, b2, ls=ls, lw=lw, color=color,
                         label=rf"$r_{{\rm crit}}={rc:g}\sigma$, {names[conv]}")
         ax.set_xlabel(r"$E_{\rm loss}/T$")
         ax.set_ylabel(r"$B_2$")
         ax.set_xlim(0, 2)
-        ax.legend(loc="best")
+        ax.legend(loc="upper right", fontsize=6)
         ax.set_title("density-independent KSE coefficient, D = 2")
     return fig
 
