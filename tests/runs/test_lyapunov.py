@@ -18,7 +18,7 @@ import pytest
 
 from wetgas.errors import ParameterError
 from wetgas.io.checkpoint import CheckpointCorruptError, read_checkpoint
-from wetgas.runs.config import ConfigError, LyapunovConfig, load_config
+from wetgas.runs.config import ConfigError, LyapunovConfig, RunConfig, load_config
 from wetgas.runs.lyapunov import (
     SUMMARY_KEYS,
     WALL_KEYS,
@@ -27,7 +27,7 @@ from wetgas.runs.lyapunov import (
     run_lyapunov,
     theory_prediction,
 )
-from wetgas.runs.simulate import RunInterrupted
+from wetgas.runs.simulate import RunInterrupted, run_config
 from wetgas.sim.initial import random_state
 from wetgas.tangent.spectrum import lyapunov_spectrum
 from wetgas.theory.kse import kse_coefficients
@@ -251,6 +251,14 @@ def test_resume_refuses_another_configuration_and_a_damaged_checkpoint(tmp_path)
     with pytest.raises(ParameterError) as e:
         run_lyapunov(make({"chunk": 100}, eloss=0.2), out=tmp_path / "run", resume=True)
     assert e.value.name == "config" and "eloss: 0.1 in the run, 0.2 given" in str(e.value)
+    sim_dir = tmp_path / "simulate"  # a directory holding another command's run
+    run_config(RunConfig.from_dict({**{k: BASE[k] for k in ("dim", "n", "density", "model",
+                                                           "eloss", "rcrit", "temperature",
+                                                           "seed")},
+                                    "collisions": 100, "output": {"dir": str(sim_dir)}}))
+    with pytest.raises(ParameterError) as e:
+        run_lyapunov(cfg, out=sim_dir, resume=True)
+    assert "not a tangent run's: lyapunov: a required key" in str(e.value)
     ck = LyapunovFiles(tmp_path / "run").checkpoint
     raw = bytearray(ck.read_bytes())
     raw[len(raw) // 2] ^= 0xFF

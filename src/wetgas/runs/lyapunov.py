@@ -221,8 +221,10 @@ def _differences(files: LyapunovFiles, config: LyapunovConfig) -> str:
     """'key: a in the run, b given' for every key where DIR/config.toml differs."""
     try:
         old = LyapunovConfig.from_dict(read_toml(files.config)).normalized()
-    except (OSError, ConfigError):
+    except OSError:
         return "its config.toml is missing or unreadable"
+    except ConfigError as exc:
+        return f"its config.toml is not a tangent run's: {exc.name}: {exc.allowed}"
 
     def flat(d, prefix=""):
         out = {}
