@@ -1,13 +1,16 @@
-"""The main job and the figures: every file is written, complete and readable."""
+"""The main job and the figures: every file is written, complete and readable; every phase
+is reported as it runs; the summary says what was found; the KSE map resumes."""
 
 import json
 
 import numpy as np
 import pytest
+import xarray as xr
 from typer.testing import CliRunner
 
 from wetgas.cli.main import app
 from wetgas.figures import FIGURES
+from wetgas.reproduce import kse_maps
 
 
 def test_reproduce_quick_writes_everything(tmp_path):
@@ -19,7 +22,8 @@ def test_reproduce_quick_writes_everything(tmp_path):
             path = tmp_path / "figures" / f"{name}.{ext}"
             assert path.stat().st_size > 5000, path
             assert f"figures/{name}.{ext}" in manifest["files"]
-    for name in ("fig_bond_numbers", "fig_free_cooling", "fig_kse_measured"):
+    for name in ("fig_bond_numbers", "fig_free_cooling", "fig_kse_measured",
+                 "fig_kse_map_quick"):
         assert (tmp_path / "figures" / f"{name}.png").stat().st_size > 5000
     bond = json.loads((tmp_path / "data" / "bond_numbers.json").read_text())
     assert np.allclose(np.sum(bond["p"], axis=1), 1.0)
@@ -37,7 +41,57 @@ def test_reproduce_quick_writes_everything(tmp_path):
                           names=True, skip_header=1)
     # the table's own columns obey A = (D-1)/2 + P_bound/2
     assert np.allclose(table["A"], 0.5 + table["P_bound"] / 2, rtol=1e-10)
+
+    # the quick KSE map went through the sweep machinery: a store, a gathered file, a fit
+    with xr.open_dataset(tmp_path / "data" / "kse_map_quick.nc", engine="h5netcdf") as ds:
+        assert {"rcrit", "eloss_over_t", "density", "seed"} <= set(ds.dims)
+        assert np.all(ds["task_status"].values == "done")
+        y = ds["h_per_encounter"].values
+        assert np.all(np.isfinite(y)) and np.all(ds["h_per_encounter_error"].values > 0)
+        mean = ds["h_per_encounter"].mean("seed")
+        assert np.all(mean.diff("density") < 0)  # -A ln n
+        assert np.all(mean.sel(eloss_over_t=0.1) > mean.sel(eloss_over_t=0.0))
+    fit = (tmp_path / "tables" / "kse_map_quick_fit.csv").read_text()
+    assert fit.startswith("rcrit,eloss_over_t,A,A_err")
+
+    # what was found, on stdout (not a list of paths); every phase on stderr with its time
+    disagree = sum(r["agrees"] is False for r in rows)
+    assert f"paper check: {disagree} of {len(rows)} rows disagree" in res.stdout
+    assert "KSE map kse_map_quick [rcrit = 1.1, eloss_over_t = 0.1]: dA = " in res.stdout
+    assert "figures/" not in res.stdout and len(res.stdout.splitlines()) <= 6
+    phases = [ln for ln in res.stderr.splitlines() if ln.startswith("[")]
+    for words in ("paper check", "theory tables", "bond numbers", "free cooling",
+                  "KS entropy", "KSE map kse_map_quick: 12/12 tasks", "fit and figure"):
+        assert any(words in ln for ln in phases), words
+    assert (tmp_path / "summary.txt").read_text().splitlines() == manifest["summary"]
     assert not list(tmp_path.rglob(".*"))  # no temporary files left behind
+
+    # run again (as after an interrupt): the map's finished tasks are not run again
+    said = []
+    files, lines = kse_maps(tmp_path, quick=True, progress=said.append)
+    assert any("12 tasks, 12 done before, 0 to run" in s for s in said)
+    assert lines and (tmp_path / "data" / "kse_map_quick.nc") in files
+
+
+@pytest.mark.parametrize("args, words", [
+    ([], "exactly one: --quick"),
+    (["--quick", "--full"], "exactly one: --quick"),
+    (["--quick", "--executor", "mpi"], "invalid executor"),
+    (["--quick", "--workers", "3"], "with executor serial"),
+])
+def test_reproduce_bad_flags_exit_2_before_writing(tmp_path, args, words):
+    out = tmp_path / "out"
+    res = CliRunner().invoke(app, ["reproduce", *args, "--out", str(out)])
+    assert res.exit_code == 2 and words in res.stderr, res.output
+    assert "Traceback" not in res.output and not out.exists()
+
+
+def test_reproduce_into_a_file_is_refused(tmp_path):
+    afile = tmp_path / "afile"
+    afile.write_text("keep")
+    res = CliRunner().invoke(app, ["reproduce", "--quick", "--out", str(afile)])
+    assert res.exit_code == 2 and "this is a file" in res.stderr
+    assert afile.read_text() == "keep"
 
 
 def test_unknown_figure_is_rejected_before_writing(tmp_path):

@@ -1,20 +1,39 @@
-"""The main job, ``wetgas reproduce``: every figure, the paper check and the theory tables.
+"""The main job, ``wetgas reproduce``: every figure, the paper check, the theory tables, the
+simulation experiments and the measured KSE map.
 
-``quick`` keeps everything a laptop does in about a minute; the full run uses finer
-tables.  All files are written atomically into one output directory with a manifest.
+Two sizes.  ``quick``: coarse tables, small simulations and the quick KSE map
+(``sweeps/kse_map_quick.toml``); about a minute on a quiet 2-core machine.  ``full``:
+fine tables, longer simulations and the full maps (``sweeps/kse_map_2d.toml``,
+``sweeps/kse_map_3d.toml``): hours on one machine, minutes on a cluster
+(docs/sweeps.md).  The maps run through the sweep machinery (:func:`wetgas.sweep.run_sweep`:
+any executor, a dask scheduler, a store under ``OUT/sweeps/NAME``), so an interrupted
+reproduce, run again, continues them where it stopped.
+
+Every phase is reported as it starts, with the seconds since the job began, so a busy
+machine does not look hung.  Everything is written atomically into one output directory
+with a manifest; :func:`reproduce` returns the files and a short summary of what was
+found (the paper check's disagreements, the measured KSE map against the theory).
 """
 
 from __future__ import annotations
 
 import json
+import math
+import os
 import time
 from pathlib import Path
 
 import numpy as np
 
 import wetgas
+from wetgas.errors import ParameterError
 from wetgas.io.atomic import atomic_write
 from wetgas.io.text import dumps, table
+
+__all__ = ["reproduce", "kse_table", "kse_maps", "sweep_file", "MAPS", "write_text"]
+
+#: The sweep files of the KSE maps, per size.
+MAPS = {"quick": ("kse_map_quick",), "full": ("kse_map_2d", "kse_map_3d")}
 
 
 def write_text(path: Path, text: str) -> Path:
@@ -59,6 +78,8 @@ def simulation_figures(out: Path, *, quick: bool, progress=None) -> list[Path]:
         kse = experiments.kse_density(eps=(0.0, 0.05, 0.1),
                                       densities=(0.0255, 0.0403, 0.0637, 0.101, 0.127),
                                       collisions=40_000, transient=4_000, progress=progress)
+    if progress:
+        progress("figures of the simulation experiments")
     written = [write_text(out / "data" / "bond_numbers.json", dumps(bond) + "\n"),
                write_text(out / "data" / "free_cooling.json", dumps(cool) + "\n"),
                write_text(out / "data" / "kse_measured.json", dumps(kse) + "\n")]
@@ -68,14 +89,180 @@ def simulation_figures(out: Path, *, quick: bool, progress=None) -> list[Path]:
     return written
 
 
-def reproduce(out, *, quick: bool = True, progress=None) -> list[Path]:
-    """Run the main job into ``out``; return the files written."""
+# ----------------------------------------------------------------------------- KSE maps
+def sweep_file(name: str) -> Path:
+    """The shipped sweep file ``NAME.toml``: ``sweeps/`` of the source tree (an editable
+    install, as the README's) or of the installed package.
+
+    Raises
+    ------
+    ParameterError
+        Named ``sweep file`` when neither exists.
+    """
+    pkg = Path(wetgas.__file__).resolve().parent
+    places = [pkg.parents[1] / "sweeps", pkg / "sweeps"]
+    for d in places:
+        if (d / f"{name}.toml").is_file():
+            return d / f"{name}.toml"
+    raise ParameterError("sweep file", f"{name}.toml", "a file in " + " or ".join(
+        os.fspath(d) for d in places) + " (the sweep files ship with the source tree: "
+        "install with pip install -e from a clone)")
+
+
+def _sweep_progress(name: str, say):
+    def report(info):
+        if info.get("last") is None:
+            say(f"KSE map {name}: {info['tasks']} tasks, {info['skipped']} done before, "
+                f"{info['to_run']} to run")
+            return
+        k = info["done"] + info["failed"]
+        eta = info["eta_s"]
+        fail = f", {info['failed']} failed" if info["failed"] else ""
+        say(f"KSE map {name}: {k}/{info['to_run']} tasks{fail}, ETA "
+            f"{'?' if eta is None else f'{eta:.0f} s'}")
+
+    return report
+
+
+def _fit_table(fit) -> str:
+    """CSV of a KSE-map fit: one row per grid point."""
+    flat = fit.drop_vars([c for c in fit.coords if c not in fit.dims]).to_dataframe()
+    return flat.to_csv(float_format="%.6g")
+
+
+def _map_line(name: str, fit) -> list[str]:
+    """What a KSE map found, in a line or two: the wet increment of A against the theory."""
+    from wetgas.analysis.kse_map import verdict
+
+    if "dA" not in fit:
+        return [f"KSE map {name}: no dry reference in the grid; fit in tables/"]
+    flat = fit.stack(_p=list(fit["dA"].dims)) if fit["dA"].dims else fit.expand_dims(_p=[0])
+    rows = []
+    for i in range(flat.sizes["_p"]):
+        p = flat.isel(_p=i)
+        if float(p["eloss_over_t"]) == 0.0:
+            continue
+        rows.append((p, verdict(float(p["dA"]), float(p["dA_err"]), float(p["dA_paper"]),
+                                float(p["dA_flux"]), name="dA")))
+    if len(rows) <= 2:
+        return [f"KSE map {name} [" + ", ".join(f"{d} = {float(p[d]):g}"
+                                                for d in fit["dA"].dims) + f"]: {v}"
+                for p, v in rows]
+    tally = {"flux measure is confirmed": 0, "paper measure is confirmed": 0,
+             "cannot tell them apart": 0, "excluded by both": 0, "no measurement": 0}
+    for _, v in rows:
+        for key in tally:
+            if key in v:
+                tally[key] += 1
+    return [f"KSE map {name}: wet increment dA at {len(rows)} (E_loss/T, r_crit) points: "
+            + ", ".join(f"{n} {k}" for k, n in tally.items() if n)
+            + " (3 sigma; tables/" + f"{name}_fit.csv)"]
+
+
+def kse_maps(out: Path, *, quick: bool, executor="serial", workers=None, scheduler=None,
+             progress=None) -> tuple[list[Path], list[str]]:
+    """Run the KSE map sweeps into ``OUT/sweeps``, gather, fit and draw them.
+
+    Returns
+    -------
+    (list of Path, list of str)
+        The files written (``data/NAME.nc``, ``tables/NAME_fit.csv``,
+        ``figures/fig_NAME.{png,pdf}``) and the summary lines.
+    """
+    from wetgas.figures.base import save
+    from wetgas.sweep import gather, load_sweep, open_store, run_sweep
+
+    say = progress or (lambda msg: None)
+    written, lines = [], []
+    for name in MAPS["quick" if quick else "full"]:
+        say(f"KSE map {name}: {sweep_file(name)}")
+        spec = load_sweep(sweep_file(name))
+        store = out / "sweeps" / name
+        counts = run_sweep(spec, store, executor=executor, workers=workers,
+                           scheduler=scheduler, progress=_sweep_progress(name, say))
+        nc = out / "data" / f"{name}.nc"
+        written.append(Path(gather(store, nc)))
+        ds = open_store(store)
+        if counts["failed"]:
+            lines.append(f"KSE map {name}: {counts['failed']} tasks failed (wetgas sweep "
+                         f"status {store})")
+        try:
+            from wetgas.analysis.kse_map import fit_map
+            from wetgas.figures.kse_map import kse_map
+        except ImportError:  # pragma: no cover - the fit and figure ship with wetgas
+            lines.append(f"KSE map {name}: gathered into {nc} (no fit installed)")
+            continue
+        say(f"KSE map {name}: fit and figure")
+        fit = fit_map(ds)
+        written.append(write_text(out / "tables" / f"{name}_fit.csv", _fit_table(fit)))
+        written += save(kse_map(ds, fit), out / "figures", f"fig_{name}")
+        lines += _map_line(name, fit)
+    return written, lines
+
+
+def _check_start(out: Path, quick: bool, executor, workers, scheduler) -> None:
+    """Everything that can be refused before any work: OUT, the executor, the maps."""
+    from wetgas.sweep import load_sweep
+    from wetgas.sweep.executors import check_executor
+    from wetgas.sweep.spec import SweepError
+    from wetgas.sweep.store import Store
+
+    if out.exists() and not out.is_dir():
+        raise ParameterError("out", os.fspath(out), "a directory (this is a file)")
+    check_executor(executor, workers, scheduler)
+    for name in MAPS["quick" if quick else "full"]:
+        store = out / "sweeps" / name
+        try:
+            Store.check(store, load_sweep(sweep_file(name)))
+        except SweepError as exc:
+            if exc.name != "store":
+                raise
+            raise ParameterError("out", os.fspath(out), f"an output directory whose "
+                                 f"{store.relative_to(out)} holds this wetgas's {name} map "
+                                 f"({exc.allowed}); remove {store} or choose another "
+                                 "--out") from None
+
+
+def reproduce(out, *, quick: bool = True, executor="serial", workers: int | None = None,
+              scheduler: str | None = None, progress=None) -> dict:
+    """Run the main job into ``out``.
+
+    Parameters
+    ----------
+    out : path-like
+        Output directory (created).
+    quick : bool
+        The quick size (default) or the full one (see the module docstring).
+    executor, workers, scheduler
+        Where the KSE map's tasks run (:func:`wetgas.sweep.run_sweep`).
+    progress : callable, optional
+        ``progress(line)`` at the start of every phase; each line begins with the seconds
+        since the job began.
+
+    Returns
+    -------
+    dict
+        ``files`` (list of Path, also in ``OUT/manifest.json``), ``summary`` (list of str:
+        what was found, also in ``OUT/summary.txt``) and ``wall_s``.
+
+    Raises
+    ------
+    ParameterError
+        ``out`` (a file, or holding a map store of another wetgas version), the executor
+        arguments, a sweep file that is missing -- before anything is written.
+    """
     from wetgas.figures import render
     from wetgas.theory.paper_check import paper_check
 
-    say = progress or (lambda msg: None)
     out = Path(out)
     t0 = time.perf_counter()
+
+    def say(msg: str) -> None:
+        if progress is not None:
+            progress(f"[{time.perf_counter() - t0:7.1f} s] {msg}")
+
+    _check_start(out, quick, executor, workers, scheduler)
+    say(f"reproduce ({'quick' if quick else 'full'}) into {out}")
     written = render(out / "figures", progress=say)
 
     say("paper check")
@@ -84,22 +271,54 @@ def reproduce(out, *, quick: bool = True, progress=None) -> list[Path]:
     written.append(write_text(out / "paper_check.txt",
                               table(rows, ["quantity", "paper", "computed", "agrees", "note"])
                               + "\n"))
+    verdicts = [r.get("agrees") for r in rows]
+    summary = [f"paper check: {verdicts.count(False)} of {len(rows)} rows disagree with the "
+               f"paper ({verdicts.count(True)} agree, "
+               f"{len(rows) - verdicts.count(True) - verdicts.count(False)} not comparable):"
+               f" {out / 'paper_check.txt'}"]
 
     n_eps = 9 if quick else 41
     eps = np.concatenate([[0.0], np.logspace(-3, 1, n_eps - 1)])
     r_crits = [1.0, 1.07, 1.5] if quick else [1.0, 1.05, 1.07, 1.1, 1.2, 1.5, 2.0]
+    say("theory tables (D = 2, 3; minimal, extended; paper and flux measures)")
     for dim in (2, 3):
         for model in ("minimal", "extended"):
             for measure in ("paper", "flux"):
-                say(f"table D={dim} {model} {measure}")
                 name = f"kse_D{dim}_{model}_{measure}.csv"
                 written.append(write_text(out / "tables" / name,
                                           kse_table(dim, model, measure, eps, r_crits)))
 
     written += simulation_figures(out, quick=quick, progress=say)
+    kse = json.loads((out / "data" / "kse_measured.json").read_text())
+    summary.append(_kse_density_line(kse))
 
-    manifest = {"wetgas": wetgas.__version__, "quick": quick,
-                "wall_s": round(time.perf_counter() - t0, 2),
-                "files": [str(p.relative_to(out)) for p in written]}
+    files, lines = kse_maps(out, quick=quick, executor=executor, workers=workers,
+                            scheduler=scheduler, progress=say)
+    written += files
+    summary += lines
+
+    wall = round(time.perf_counter() - t0, 2)
+    written.append(write_text(out / "summary.txt", "\n".join(summary) + "\n"))
+    manifest = {"wetgas": wetgas.__version__, "quick": quick, "wall_s": wall,
+                "summary": summary, "files": [str(p.relative_to(out)) for p in written]}
     written.append(write_text(out / "manifest.json", json.dumps(manifest, indent=2) + "\n"))
-    return written
+    say(f"done: {len(written)} files (manifest.json lists them)")
+    return {"files": written, "summary": summary, "wall_s": wall}
+
+
+def _kse_density_line(kse: dict) -> str:
+    """The wet - dry increment of h/(N nu_enc) of fig_kse_measured at its lowest density."""
+    h, err = np.asarray(kse["h"], float), np.asarray(kse["h_err"], float)
+    d = kse["density"][0]
+    inc = h[-1, 0] - h[0, 0]
+    inc_err = math.hypot(err[-1, 0], err[0, 0])
+    e = kse["eps"][-1]
+    lines = []
+    for measure in ("flux", "paper"):
+        th = kse["theory"][measure]
+        t_inc = (th["A"][-1] - th["A"][0]) * -math.log(d) + th["B"][-1] - th["B"][0]
+        lines.append(f"{measure} {t_inc:.3f}")
+    return (f"KS entropy (fig_kse_measured): wet - dry h/(N nu_enc) at E_loss/T = {e:g}, "
+            f"n sigma^{kse['params']['dim']} = {d:g}: {inc:.3f} +- {inc_err:.3f} measured, "
+            f"theory {', '.join(lines)}")
+

@@ -125,3 +125,23 @@ def test_a_value_out_of_range_names_its_grid_point():
         parse_sweep(sweep("grid = { density = [0.01], eloss_over_t = [-0.1, 0.1] }\n"
                           "seeds = [1]\n", base=DRYLESS))
     assert err.value.name == "eloss_over_t" and "-0.1" in err.value.point
+
+
+def test_several_zip_groups_are_one_dimension_each():
+    text = DRYLESS.replace("collisions = 100\n", "") + """[sweep]
+seeds = [1]
+[[sweep.zip]]
+density = [0.01, 0.1]
+collisions = [400, 100]
+[[sweep.zip]]
+eloss = [0.1, 0.2, 0.3]
+restitution = [1.0, 1.0, 0.9]
+"""
+    spec = parse_sweep(text)
+    assert [d.name for d in spec.dims] == ["density", "eloss", "seed"]
+    assert spec.shape == (2, 3, 1)
+    cfg = spec.tasks[spec.point_hash[3]].config
+    assert (cfg["density"], cfg["collisions"], cfg["eloss"]) == (0.1, 100, 0.1)
+    with pytest.raises(SweepError) as err:  # the first key of a zip labels the dimension
+        parse_sweep(text.replace("eloss = [0.1, 0.2, 0.3]", "eloss = [0.1, 0.1, 0.3]"))
+    assert err.value.name == "sweep.zip[1].eloss" and "distinct" in str(err.value)

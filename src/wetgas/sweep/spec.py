@@ -15,7 +15,8 @@ Keys of ``grid`` and ``zip`` are the command's run keys, dotted for its tables
 (``lyapunov.k``), or a derived key (:data:`DERIVED`: ``eloss_over_t`` sets
 ``eloss = eloss_over_t * temperature``).  Each ``grid`` key is one dimension of the
 gathered data; the ``zip`` keys share one dimension, named after the first of them (the
-others are coordinates along it); ``seed`` is the last dimension.  An integer ``seeds``
+others are coordinates along it; ``[[sweep.zip]]`` tables give one such dimension each);
+``seed`` is the last dimension.  An integer ``seeds``
 draws that many seeds from ``numpy.random.SeedSequence(root_seed)`` (the i-th seed
 depends on ``root_seed`` and ``i`` only, never on the order tasks run in); a list is used
 as given; without ``seeds`` the base's ``seed`` is the only one.
@@ -85,7 +86,7 @@ def config_class(command: str):
 
 class _SweepTable(_Model):
     grid: dict[str, list[Any]] = {}
-    zip: dict[str, list[Any]] = {}
+    zip: dict[str, list[Any]] | list[dict[str, list[Any]]] = {}
     seeds: list[int] | int | None = None
     root_seed: int | None = None
 
@@ -365,7 +366,12 @@ def parse_sweep(text: str, source: str | None = None) -> SweepSpec:
             raise SweepError(f"base.{key}", base[key], FORBIDDEN_TABLES[key])
     dims: list[Dimension] = []
     seen: dict[str, str] = {}
-    for where, group in (("sweep.grid", table.grid), ("sweep.zip", table.zip)):
+    zips = table.zip if isinstance(table.zip, list) else [table.zip] if table.zip else []
+    groups = [("sweep.grid", table.grid)] + [
+        ("sweep.zip" if len(zips) == 1 else f"sweep.zip[{i}]", z) for i, z in enumerate(zips)]
+    for where, group in groups:
+        if where != "sweep.grid" and not group:
+            raise SweepError(where, group, "a table of lists varied together")
         for key, values in group.items():
             _check_key(cls, key, where)
             if key in seen:
@@ -376,24 +382,21 @@ def parse_sweep(text: str, source: str | None = None) -> SweepSpec:
             if not all(_scalar(v) for v in values):
                 raise SweepError(f"{where}.{key}", values, "a list of numbers, strings or "
                                  "booleans")
-            if len({json.dumps(v) for v in values}) != len(values) and where == "sweep.grid":
-                raise SweepError(f"{where}.{key}", values, "distinct values")
+            index = where == "sweep.grid" or key == next(iter(group))  # a dimension's values
+            if index and len({json.dumps(v) for v in values}) != len(values):
+                raise SweepError(f"{where}.{key}", values, "distinct values (they label a "
+                                 "dimension)")
             if _has(base, key) or (key in DERIVED and _has(base, DERIVED[key][0])):
                 name = key if _has(base, key) else DERIVED[key][0]
                 raise SweepError(f"base.{name}", _get(base, name), f"left out of [base]: "
                                  f"{where} sets {key}")
         if where == "sweep.grid":
             dims += [Dimension(k, {k: list(v)}) for k, v in group.items()]
-    if table.zip:
-        lengths = {k: len(v) for k, v in table.zip.items()}
+            continue
+        lengths = {k: len(v) for k, v in group.items()}
         if len(set(lengths.values())) != 1:
-            raise SweepError("sweep.zip", lengths, "lists of equal length (they vary "
-                             "together)")
-        first = next(iter(table.zip))
-        keys = [json.dumps([v[i] for v in table.zip.values()]) for i in range(lengths[first])]
-        if len(set(keys)) != len(keys):
-            raise SweepError("sweep.zip", table.zip, "distinct combinations")
-        dims.append(Dimension(first, {k: list(v) for k, v in table.zip.items()}))
+            raise SweepError(where, lengths, "lists of equal length (they vary together)")
+        dims.append(Dimension(next(iter(group)), {k: list(v) for k, v in group.items()}))
     for key in ("phi", "density"):
         other = "density" if key == "phi" else "phi"
         if key in seen and (other in seen or _has(base, other)):
