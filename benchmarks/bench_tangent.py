@@ -8,10 +8,17 @@ is trustworthy.  The first run of each side (numba compilation, caches) is not t
 
 Usage:  python benchmarks/bench_tangent.py [CASE ...] [--pairs 3] [--rev 8c36a86]
         [--collisions C] [--threads 1] [--new-only]
+        python benchmarks/bench_tangent.py --check [--rev 8c36a86]
 Cases:  full100 (N = 100 disks, n sigma^2 = 0.038, k = 2 D N = 400), dn100 (k = D N),
         full400 / dn400 (N = 400), k20_1000 (N = 1000 disks, n sigma^2 = 0.03, k = 20),
         k20_512 (N = 512 spheres, n sigma^3 = 0.03, k = 20), dn400_modes (N = 400,
         k = D N: the slowest positive exponents).
+``--check`` runs both codes on one and the same trajectory (the new code's engine
+pieces and QRs every 4 collisions, as the old code synchronised; states whose collision
+counter is a multiple of 4): dry, wet, both thermostats, a 3-D staircase; it prints the
+largest exponent difference (round-off, 1e-13, is expected) and whether the event counts
+agree.
+
 ``--threads`` sets OpenBLAS' thread count (environment, before numpy is imported; the
 new code's ``blas_threads`` too).
 Prints one JSON line per run (case, code, collisions/s, wall, lambda_1, h_KS with block
@@ -43,6 +50,7 @@ def _args(argv):
     ap.add_argument("--collisions", type=int, default=None, help="override per run")
     ap.add_argument("--threads", type=int, default=1)
     ap.add_argument("--new-only", action="store_true")
+    ap.add_argument("--check", action="store_true", help="old = new on one trajectory")
     a = ap.parse_args(argv)
     for c in a.cases:
         if c not in CASES:
@@ -85,6 +93,9 @@ def main(argv=None):
 
     root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
     old = None if a.new_only else _old_package(a.rev, root)
+    if a.check:
+        _check(old, new, json)
+        return
 
     def load():
         return os.getloadavg()[0]
@@ -132,6 +143,39 @@ def main(argv=None):
                                   "seconds_per_1e6_new": 1e6 / recs["new"]["coll_per_s"],
                                   "seconds_per_1e6_old": 1e6 / recs["old"]["coll_per_s"],
                                   "load": [l0, load()]}), flush=True)
+
+
+def _check(old, new, json):
+    import numpy as np
+
+    from wetgas.sim.initial import random_state
+
+    wet = {"model": "squarewell", "rcrit": 1.5, "eloss": 0.5}
+    cases = [
+        ("dry", random_state(2, 16, 0.05, seed=3), {"collisions": 2000, "transient": 200}),
+        ("wet E/T=0.003", random_state(2, 16, 0.05, seed=12, rcrit=1.1),
+         {"model": "squarewell", "eloss": 0.003, "rcrit": 1.1, "collisions": 3000,
+          "transient": 400}),
+        ("wet rescale", random_state(2, 16, 0.05, seed=6, rcrit=1.5),
+         {**wet, "collisions": 400, "thermostat": "rescale"}),
+        ("wet andersen", random_state(2, 16, 0.05, seed=6, rcrit=1.5),
+         {**wet, "collisions": 400, "thermostat": "andersen", "andersen_fraction": 0.25}),
+        ("3-D staircase e=0.9", random_state(3, 27, 0.05, seed=2, rcrit=1.5),
+         {"model": "extended", "eloss": 0.5, "rcrit": 1.5, "steps": 3, "collisions": 300,
+          "restitution": 0.9}),
+    ]
+    for name, st, kw in cases:
+        assert st.counter("collisions") % 4 == 0
+        ra = old.lyapunov_spectrum(st, reortho_every=4, blocks=2, **kw)
+        rb = new.lyapunov_spectrum(st, reortho_every=4, chunk=4, blocks=2, **kw)
+        # the directions the Andersen kicks annihilate (below -1: round-off in both) left out
+        ok = np.isfinite(ra.exponents) & (ra.exponents > -1.0)
+        print(json.dumps({"case": name, "same_counts": ra.counts == rb.counts,
+                          "same_temperatures": ra.temperature == rb.temperature,
+                          "h_old": ra.ks_entropy, "h_new": rb.ks_entropy,
+                          "max_abs_dlambda": float(np.max(np.abs(ra.exponents
+                                                                 - rb.exponents)[ok]))}),
+              flush=True)
 
 
 if __name__ == "__main__":

@@ -522,8 +522,8 @@ class LyapunovRun:
         self._R = self._sim.R if self._sim.wet else np.array([1.0, 1.0])
         rng = np.random.default_rng(seed)
         self._qr = _QR(m, k)
-        with _blas.limit(self.blas_threads):
-            self._T = self._qr(rng.normal(size=(m, k)))[0]
+        with _blas.limit(self.blas_threads):  # the vectors are the columns, (dq, dp) rows
+            self._T = _to_matrix(self._qr(rng.normal(size=(m, k)))[0].T, N, D)
         self._w = np.empty((2, k))
         self._rng_kick = np.random.default_rng([seed, 1])  # the Andersen draws (own stream)
         self._n_draw = max(1, int(round(andersen_fraction * N)))
