@@ -2,30 +2,50 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from wetgas.figures.base import plt, style
 
 
+def _pm(x: float, err: float) -> str:
+    """``x \\pm err`` in fixed decimals, to the first digit of the error."""
+    d = max(0, math.ceil(-math.log10(err))) if err > 0 else 3
+    return rf"{x:.{d}f}\pm{err:.{d}f}"
+
+
 def bond_numbers(result: dict):
-    """The paper's bond-number figure: P(k) at n sigma^3 = 0.074 for several T/E_loss."""
+    """The paper's bond-number figure: P(k) at n sigma^3 = 0.074 for several T/E_loss,
+    with P(2)/P(1) and P(2)/P(0) (two bridges against one and against none: the paper's
+    "suppressed by three orders of magnitude" does not say against which)."""
     k = np.array(result["k"])
     seen = np.flatnonzero(np.max(result["p"], axis=0) > 0)
     kshow = k[: seen[-1] + 2]
+    nt = len(result["t_over_e"])
+    r20 = result.get("ratio_20", [None] * nt)  # older data files have P(2)/P(1) only
+    r20_err = result.get("ratio_20_err", [None] * nt)
     with style():
-        fig, ax = plt.subplots()
-        for t_e, p, err, r, r_err in zip(result["t_over_e"], result["p"], result["p_err"],
-                                         result["ratio_21"], result["ratio_21_err"],
-                                         strict=True):
+        fig, ax = plt.subplots(figsize=(3.6, 3.6))
+        lowest = 1.0
+        for t_e, p, err, r, r_err, q, q_err in zip(
+                result["t_over_e"], result["p"], result["p_err"], result["ratio_21"],
+                result["ratio_21_err"], r20, r20_err, strict=True):
             p, err = np.array(p), np.array(err)
             ok = p > 0
-            ax.errorbar(k[ok], p[ok], yerr=err[ok], marker="o", ms=3, capsize=2,
-                        label=rf"$T/E_{{\rm loss}}={t_e:g}$: $P(2)/P(1)={r:.3f}\pm{r_err:.3f}$")
+            lowest = min(lowest, p[ok].min())
+            label = rf"$T/E_{{\rm loss}}={t_e:g}$: $P_2/P_1={_pm(r, r_err)}$"
+            if q is not None:
+                label += rf", $P_2/P_0={_pm(q, q_err)}$"
+            # a lower error bar past zero has no place on a log axis: clip it
+            yerr = np.vstack([np.minimum(err[ok], 0.9 * p[ok]), err[ok]])
+            ax.errorbar(k[ok], p[ok], yerr=yerr, marker="o", ms=3, capsize=2, label=label)
         ax.set_yscale("log")
+        ax.set_ylim(lowest / 5, 2.0)
         ax.set_xlabel("liquid bonds per particle $k$")
         ax.set_ylabel("$P(k)$")
         ax.set_xticks(kshow)
-        ax.legend(loc="upper right", fontsize=6.5)
+        fig.legend(loc="outside lower center", fontsize=6.5, ncol=1)
         par = result["params"]
         ax.set_title(rf"3-D, $n\sigma^3={par['n_sigma3']:g}$, $N={par['n']}$, "
                      rf"$r_{{\rm crit}}={par['rcrit']:g}\sigma$")

@@ -31,14 +31,14 @@ def bond_numbers(t_over_e=(10.0, 5.0, 2.0), *, n: int = 2000, n_sigma3: float = 
     -------
     dict
         ``t_over_e`` (list), ``k`` (0..kmax), ``p`` and ``p_err`` (lists of lists),
-        ``ratio_21`` and ``ratio_21_err`` (P(2)/P(1) per temperature), and the run
-        parameters.
+        ``ratio_21`` and ``ratio_21_err`` (P(2)/P(1) per temperature), ``ratio_20`` and
+        ``ratio_20_err`` (P(2)/P(0): two bridges against none), and the run parameters.
     """
     phi = ob.packing_fraction(3, n_sigma3)
     kmax = 13  # at most 13 bridges end on a sphere for r_crit < 1.0709 sigma
     if rcrit >= 1.0709:
         raise ValueError("bond_numbers assumes r_crit < 1.0709 sigma (kissing number 13)")
-    p_mean, p_err, ratio, ratio_err = [], [], [], []
+    p_mean, p_err, ratio, ratio_err, r20, r20_err = [], [], [], [], [], []
     for i, t_e in enumerate(t_over_e):
         if progress:
             progress(f"bond numbers: T/E_loss = {t_e:g}")
@@ -56,9 +56,13 @@ def bond_numbers(t_over_e=(10.0, 5.0, 2.0), *, n: int = 2000, n_sigma3: float = 
         r = block[:, 2] / block[:, 1]
         ratio.append(float(r.mean()))
         ratio_err.append(float(r.std(ddof=1) / np.sqrt(blocks)))
+        r = block[:, 2] / block[:, 0]
+        r20.append(float(r.mean()))
+        r20_err.append(float(r.std(ddof=1) / np.sqrt(blocks)))
     return {"t_over_e": list(t_over_e), "k": list(range(kmax + 1)),
             "p": np.array(p_mean).tolist(), "p_err": np.array(p_err).tolist(),
-            "ratio_21": ratio, "ratio_21_err": ratio_err,
+            "ratio_21": ratio, "ratio_21_err": ratio_err, "ratio_20": r20,
+            "ratio_20_err": r20_err,
             "params": {"dim": 3, "n": n, "n_sigma3": n_sigma3, "phi": phi, "rcrit": rcrit,
                        "model": "minimal (square well)", "thermostat": "rescale",
                        "warmup": warmup, "samples": samples, "every": every,
