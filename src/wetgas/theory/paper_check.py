@@ -252,8 +252,9 @@ def misc_rows() -> list[dict]:
                  "phi = pi n sigma^3 / 6"),
             _row("P(2 bridges) suppressed by > 3 orders of magnitude (bond-number figure)",
                  "> 1e3", None, None,
-                 "a simulation claim: `wetgas reproduce` measures it (data/bond_numbers.json);"
-                 " at r_crit = 1.07 sigma, T = 10 E_loss, P(1)/P(2) = 32 (paper-notes 21)")]
+                 "a simulation claim, relative to an unnamed quantity: `wetgas reproduce` "
+                 "measures it (data/bond_numbers.json); at r_crit = 1.07 sigma, T = 10 "
+                 "E_loss, P(1)/P(2) = 31 and P(0)/P(2) = 370 (paper-notes 21)")]
 
 
 def paper_check() -> list[dict]:
