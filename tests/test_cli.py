@@ -125,10 +125,13 @@ def test_kse_flux_measure_capture_probability_at_short_bridges():
 
 
 def test_pair_json():
-    res = run("theory", "pair", "--dim", 2, "--json")
+    res = run("theory", "pair", "--dim", 2, "--measure", "paper", "--json")
     out = json.loads(res.stdout)
     assert out["mean_xi_over_l"] == pytest.approx(0.71, abs=0.005)
     assert out["mean_ln_xi_over_l"] == pytest.approx(-1.016, abs=0.001)
+    out = json.loads(run("theory", "pair", "--dim", 2, "--json").stdout)  # flux default
+    assert out["measure"] == "flux" and out["mean_xi_over_l"] == pytest.approx(0.7993,
+                                                                              abs=1e-4)
 
 
 @pytest.mark.parametrize(

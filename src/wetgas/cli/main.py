@@ -91,7 +91,8 @@ def theory_vcrit(
 @handle_errors
 def theory_pair(
     dim: int = typer.Option(..., help="spatial dimension D >= 2"),
-    measure: str = typer.Option("paper", help="paper (Maxwell pairs) | flux (collision-weighted)"),
+    measure: str = typer.Option("flux", help="flux (collision-weighted, as in a gas; the "
+                                "default, as for theory kse) | paper (Maxwell pairs)"),
     as_json: bool = typer.Option(False, "--json", help="print JSON"),
 ):
     """Moments of the free distance x_i of colliding pairs, in units of the mean free path l."""
