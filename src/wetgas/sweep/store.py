@@ -11,14 +11,20 @@ Layout::
       failed/HASH.json    the error of a task whose last attempt failed (removed when it
                           succeeds)
 
-A task file is netCDF-4 (xarray, h5netcdf engine): every scalar summary key a 0-d
-variable (nested tables flattened with "_": ``theory_paper_A``; JSON null as NaN), every
-list a 1-d variable along ``exponent`` (``exponents``, ``errors``) or along
-``KEY_index``; attributes ``command``, ``config_hash``, ``config_toml`` (the task's full
-configuration) and the provenance (``wetgas_version``, ``git_commit``, ``numba_version``,
-``host``, ``started``, ``task_wall_s``, ``seed``, ...).  Every file is written to a
-temporary name in its directory and renamed (:func:`wetgas.io.atomic.atomic_path`), so a
-store never holds half a file, and a retried task replaces its file, never duplicates it.
+A task file is netCDF-4 (xarray, h5netcdf engine), read back by :meth:`Store.read_result`
+as a Dataset with every scalar summary key a 0-d variable (nested tables flattened with
+"_": ``theory_paper_A``; JSON null as NaN) and every list a 1-d variable along
+``exponent`` (``exponents``, ``errors``) or along ``KEY_index``; attributes ``command``,
+``config_hash``, ``config_toml`` (the task's full configuration) and the provenance
+(``wetgas_version``, ``git_commit``, ``numba_version``, ``host``, ``started``,
+``task_wall_s``, ...).  On disk the scalars are packed into three variables,
+``real`` / ``integer`` / ``text`` along ``real_key`` / ``integer_key`` / ``text_key``
+(their names, space-separated, in the attributes ``real_keys``, ``integer_keys``,
+``text_keys``; ``bool_keys`` lists the booleans among the integers):
+netCDF costs ~2 ms per variable, and a summary has ~40 scalars.  Every file is written
+to a temporary name in its directory and renamed (:func:`wetgas.io.atomic.atomic_path`),
+so a store never holds half a file, and a retried task replaces its file, never
+duplicates it.
 """
 
 from __future__ import annotations
@@ -32,7 +38,8 @@ import numpy as np
 from wetgas.io.atomic import atomic_path, atomic_write
 from wetgas.sweep.spec import SweepError, SweepSpec
 
-__all__ = ["Store", "STORE_FORMAT", "summary_dataset", "flatten", "LIST_DIMS"]
+__all__ = ["Store", "STORE_FORMAT", "summary_dataset", "pack", "unpack", "flatten",
+           "LIST_DIMS"]
 
 STORE_FORMAT = 1
 
@@ -103,6 +110,52 @@ def summary_dataset(result: dict, command: str, config_toml: str):
     attrs = {"command": command, "config_hash": result["hash"], "config_toml": config_toml,
              **{k: _attr(v) for k, v in result["provenance"].items()}}
     return xr.Dataset(data, attrs=attrs)
+
+
+_PACKED = {"real": "f", "integer": "i", "text": "U"}
+
+
+def pack(ds):
+    """The on-disk layout of a task Dataset: scalars packed by kind (module docstring)."""
+    import xarray as xr
+
+    groups = {name: {} for name in _PACKED}
+    bools = []
+    data = {}
+    for k, da in ds.data_vars.items():
+        if da.ndim:
+            data[k] = da
+            continue
+        kind = da.dtype.kind
+        if kind == "b":
+            bools.append(k)
+        group = "real" if kind == "f" else "integer" if kind in "biu" else "text"
+        groups[group][k] = da.values.item()
+    names = {}
+    for name, values in groups.items():
+        if values:
+            dtype = {"real": np.float64, "integer": np.int64, "text": object}[name]
+            data[name] = (f"{name}_key", np.array(list(values.values()), dtype=dtype))
+            names[f"{name}_keys"] = " ".join(values)
+    return xr.Dataset(data, attrs={**ds.attrs, **names, "bool_keys": " ".join(bools)})
+
+
+def unpack(packed):
+    """A task Dataset from its on-disk layout (:func:`pack` reversed)."""
+    import xarray as xr
+
+    bools = set(str(packed.attrs.get("bool_keys", "")).split())
+    data = {}
+    for name in _PACKED:
+        if name in packed:
+            keys = str(packed.attrs[f"{name}_keys"]).split()
+            for k, v in zip(keys, packed[name].values, strict=True):
+                data[k] = ((), bool(v) if k in bools else v)
+    for k, da in packed.data_vars.items():
+        if k not in _PACKED:
+            data[k] = da
+    skip = {"bool_keys"} | {f"{name}_keys" for name in _PACKED}
+    return xr.Dataset(data, attrs={k: v for k, v in packed.attrs.items() if k not in skip})
 
 
 class Store:
@@ -241,7 +294,7 @@ class Store:
 
     def write_result(self, result: dict, command: str, config_toml: str) -> Path:
         """Store a finished task (atomic) and drop an earlier error record of it."""
-        ds = summary_dataset(result, command, config_toml)
+        ds = pack(summary_dataset(result, command, config_toml))
         path = self.task_path(result["hash"])
         with atomic_path(path) as tmp:
             ds.to_netcdf(tmp, engine="h5netcdf")
@@ -263,5 +316,5 @@ class Store:
         import xarray as xr
 
         with xr.open_dataset(self.task_path(h), engine="h5netcdf") as ds:
-            return ds.load()
+            return unpack(ds.load())
 
