@@ -230,9 +230,13 @@ def test_other_commands_refuse_bad_numbers(base, flag, value, key):
     assert f"invalid {flag} = " in res.stderr or f"{key} = " in res.stderr, res.stderr
 
 
-@pytest.mark.xfail(reason="lyapunov and ensemble (other helpers' commands) name the "
-                   "configuration key, not the flag typed", strict=False)
-@pytest.mark.parametrize("base, flag, value, key", OTHERS, ids=IDS)
+_KEY_NAMED = pytest.mark.xfail(reason="ensemble (another helper's command) names the "
+                               "configuration key, not the flag typed", strict=False)
+
+
+@pytest.mark.parametrize("base, flag, value, key", [
+    pytest.param(*row, marks=_KEY_NAMED) if row[0] is ENSEMBLE else row for row in OTHERS],
+    ids=IDS)
 def test_other_commands_name_the_flag(base, flag, value, key):
     assert_refused(_other(base, flag, value), flag)
 
