@@ -775,7 +775,10 @@ def kse_coefficients(dim: int, eps, r_crit, model="minimal", measure: str | None
         r_crit in {1, 1.1, 2} (Minimal, Extended, square well): ``FAST`` median error
         1.3e-4 to 1.6e-4, worst 1.2e-3; ``MEDIUM`` median 7e-5, worst 1.8e-3 (square
         well; the worst cases: D = 3, r_crit = 1.1, where ln|sin theta| has interior
-        zeros).  ``ACCURATE`` gives the exact dry values to 3e-10.
+        zeros).  ``ACCURATE`` gives the exact dry values to 3e-10; wet, against a finer
+        rule (same grid, flux measure), within 1.2e-7 in 2-D and 8.5e-4 in 3-D (Extended
+        and square well at r_crit = 2; the rules converge slowly there).  ``wetgas theory
+        kse`` reports |B(q) - B(refined(q))| as its error estimate.
     """
     ch = resolve_convention(convention, measure=measure, bound_time=bound_time, dimer=dimer,
                             c_eps=c_eps, velocity=velocity)
