@@ -280,3 +280,27 @@ def test_resume_api_names_every_differing_key(tmp_path):
     assert config_differences(a, a) == []
     err = ResumeMismatch("x", diffs, (a.config_hash(), b.config_hash()))
     assert err.name == "eloss" and "thermostat: false in the run" in str(err)
+
+
+def test_density_time_and_formats_flags(tmp_path):
+    from wetgas.runs.config import unit_volume
+
+    # --density is the same run as the --phi it converts to (the box is the same)
+    flags = list(FLAGS)
+    i = flags.index("--phi")
+    by_density = flags[:i] + ["--density", 0.1 / unit_volume(3)] + flags[i + 2:]
+    a = json.loads(run(*FLAGS, "--json").stdout)
+    b = json.loads(run(*by_density, "--json").stdout)
+    assert b["collisions"] == a["collisions"]
+    assert b["collision_frequency"] == pytest.approx(a["collision_frequency"], rel=1e-9)
+    # --time replaces --collisions (and a file's collisions); both at once is refused
+    j = flags.index("--collisions")
+    timed = flags[:j] + flags[j + 2:] + ["--time", 2.0]
+    res = run(*timed, "--out", tmp_path / "t", "--formats", "h5md,xyz",
+              "--trajectory-every", 300, "--json")
+    assert res.exit_code == 0, res.output
+    assert (tmp_path / "t" / "trajectory.xyz").stat().st_size > 0
+    cfg = (tmp_path / "t" / "config.toml").read_text()
+    assert "time = 2.0" in cfg and 'formats = ["h5md", "xyz"]' in cfg
+    res = run(*FLAGS, "--time", 2.0)
+    assert res.exit_code == 2 and "--collisions/--time" in res.stderr
