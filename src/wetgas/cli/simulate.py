@@ -206,7 +206,7 @@ def simulate(
                                                  help="collisions before measuring"),
     collisions: int | None = typer.Option(None, "--collisions",
                                           help="collisions in the measured part (or --time)"),
-    time: float | None = typer.Option(None, "--time", help="duration of the measured part, "
+    duration: float | None = typer.Option(None, "--time", help="duration of the measured part, "
                                       "in the engine's time unit (or --collisions)"),
     seed: int | None = typer.Option(None, "--seed", help="root seed >= 0"),
     out: Path | None = typer.Option(None, "--out", help="output directory (files written "
@@ -243,13 +243,15 @@ def simulate(
                  "thermostat": thermostat, "thermostat_every": thermostat_every,
                  "andersen_fraction": andersen_fraction,
                  "warmup_collisions": warmup_collisions, "collisions": collisions,
-                 "time": time, "seed": seed}
+                 "time": duration, "seed": seed}
     fmts = None if formats is None else [f.strip() for f in formats.split(",")]
     output = {"dir": None if out is None else os.fspath(out),
               "trajectory_every": trajectory_every, "checkpoint_every": checkpoint_every,
               "formats": fmts}
     typed = {k for k, v in overrides.items() if v is not None}
     typed |= {f"output.{k}" for k, v in output.items() if v is not None}
+    if initial is not None:
+        typed.add("initial")
     try:
         config = _configure(config_file, overrides, output, resume, typed)
         if resume:
