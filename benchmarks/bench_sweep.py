@@ -2,13 +2,14 @@
 
 Usage::
 
-    python benchmarks/bench_sweep.py throughput --tasks 16 --workers 2 --collisions 600000
+    python benchmarks/bench_sweep.py throughput --tasks 16 --workers 2 --collisions 200000
     python benchmarks/bench_sweep.py overhead --tasks 200 --workers 2
 
 ``throughput``: the same sweep of equal simulate tasks (one configuration, different
-seeds) serially in this process, on a dask LocalCluster of W single-threaded workers
-(timed with the cluster started and warm, and cold: cluster start included), and on a
-process pool (cold).  The speed-up is serial wall / parallel wall.
+seeds) serially in this process and on a warm dask LocalCluster of W single-threaded
+workers, alternated pair by pair for ``--rounds`` rounds (the speed-up of a round is
+serial wall / dask wall, with the CPU seconds each used); then once cold (cluster start
+included) on dask and on a process pool.
 
 ``overhead``: near-empty tasks (N = 2, one collision) through the whole machinery -- the
 submission, the run, the result's transfer, the driver's atomic netCDF write -- minus
@@ -75,31 +76,49 @@ def _warm_workers(client, spec) -> None:
     client.run(run_task, "simulate", task.config, task.hash)
 
 
+def _cpu(client) -> float:
+    return sum(client.run(time.process_time).values())
+
+
 def throughput(args) -> dict:
     from wetgas.sweep.executors import open_executor
 
     spec = _sweep(args.tasks, args.collisions, args.n, args.density)
     warm = _sweep(args.workers, 1000, args.n, args.density)
     load0 = _load()
+    rounds = []
     with tempfile.TemporaryDirectory() as tmp:
         d = Path(tmp)
         _timed(warm, d / "warm-serial")  # numba kernels loaded in this process
-        serial = _timed(spec, d / "serial")
         t0 = time.perf_counter()
         with open_executor("dask", workers=args.workers) as client:
             started = time.perf_counter() - t0
             _warm_workers(client, warm)  # and in every worker
-            dask_warm = _timed(spec, d / "dask", executor=client)
+            # serial and dask alternated, pair by pair: on a shared machine the load
+            # drifts between runs, only the ratio within a pair is trustworthy
+            for r in range(args.rounds):
+                one = {}
+                for mode in (("serial", "dask") if r % 2 == 0 else ("dask", "serial")):
+                    c0 = time.process_time() if mode == "serial" else _cpu(client)
+                    wall = _timed(spec, d / f"{mode}{r}",
+                                  executor=client if mode == "dask" else "serial")
+                    c1 = time.process_time() if mode == "serial" else _cpu(client)
+                    one[f"{mode}_s"] = round(wall, 2)
+                    one[f"{mode}_cpu_s"] = round(c1 - c0, 2)
+                one["speedup"] = round(one["serial_s"] / one["dask_s"], 3)
+                one["load"] = _load()
+                rounds.append(one)
         dask_cold = _timed(spec, d / "dask-cold", executor="dask", workers=args.workers)
         pool = _timed(spec, d / "pool", executor="processes", workers=args.workers)
+    serial = min(r["serial_s"] for r in rounds)
     return {"bench": "throughput", "tasks": args.tasks, "workers": args.workers,
             "n": args.n, "density": args.density, "collisions": args.collisions,
-            "serial_s": round(serial, 2), "task_s": round(serial / args.tasks, 3),
-            "dask_warm_s": round(dask_warm, 2), "dask_cold_s": round(dask_cold, 2),
-            "cluster_start_s": round(started, 2), "processes_cold_s": round(pool, 2),
-            "speedup_dask_warm": round(serial / dask_warm, 3),
-            "speedup_dask_cold": round(serial / dask_cold, 3),
-            "speedup_processes_cold": round(serial / pool, 3),
+            "rounds": rounds,
+            "speedup_median": sorted(r["speedup"] for r in rounds)[len(rounds) // 2],
+            "task_s": round(serial / args.tasks, 3), "cluster_start_s": round(started, 2),
+            "dask_cold_s": round(dask_cold, 2), "processes_cold_s": round(pool, 2),
+            "speedup_dask_cold_vs_best_serial": round(serial / dask_cold, 3),
+            "speedup_processes_cold_vs_best_serial": round(serial / pool, 3),
             "load_before": load0, "load_after": _load(), "cpus": os.cpu_count(),
             "machine": platform.processor() or platform.machine()}
 
@@ -137,9 +156,10 @@ def main():
     t = sub.add_parser("throughput")
     t.add_argument("--tasks", type=int, default=16)
     t.add_argument("--workers", type=int, default=2)
-    t.add_argument("--collisions", type=int, default=600_000)
+    t.add_argument("--collisions", type=int, default=200_000)
     t.add_argument("--n", type=int, default=100)
     t.add_argument("--density", type=float, default=0.05)
+    t.add_argument("--rounds", type=int, default=3)
     o = sub.add_parser("overhead")
     o.add_argument("--tasks", type=int, default=200)
     o.add_argument("--workers", type=int, default=2)

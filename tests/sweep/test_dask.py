@@ -84,6 +84,8 @@ def test_a_worker_killed_mid_sweep_loses_nothing_and_duplicates_nothing(client, 
         if info.get("last") is None or killed:
             return
         busy = [w for w, keys in client.processing().items() if keys]
+        if not busy:  # between two tasks: try at the next result
+            return
         pids = client.run(os.getpid, workers=busy[:1])
         ((addr, pid),) = pids.items()
         os.kill(pid, signal.SIGKILL)

@@ -197,3 +197,25 @@ def test_cli_scheduler_that_does_not_answer(tmp_path, monkeypatch):
                               str(tmp_path / "s"), "--scheduler", "tcp://127.0.0.1:9"])
     assert res.exit_code == 2 and "no answer within 1 s" in res.stderr, res.output
     assert time.perf_counter() - t0 < 10 and not (tmp_path / "s").exists()
+
+
+def test_task_files_round_trip_every_kind_of_summary_value(tmp_path):
+    spec = parse_sweep(TEXT)
+    h, task = next(iter(spec.tasks.items()))
+    summary = {"flag": True, "off": False, "count": 2**40 + 1, "x": 0.1 + 0.2, "none": None,
+               "neg": -np.inf, "name": "rescale", "spectrum": [1.5, -np.inf, np.nan],
+               "theory": {"flux": {"A": 0.5247}}, "config": {"n": 20}, "config_hash": h,
+               "provenance": {"host": "copied"}}
+    st = Store.create_or_open(tmp_path / "s", spec)
+    st.write_result({"hash": h, "summary": summary, "provenance": {"host": "w", "pid": 7}},
+                    "simulate", RunConfig.from_dict(task.config).to_toml())
+    ds = st.read_result(h)
+    assert ds["flag"].dtype == bool and bool(ds["flag"]) and not bool(ds["off"])
+    assert ds["count"].dtype == np.int64 and int(ds["count"]) == 2**40 + 1
+    assert float(ds["x"]) == 0.1 + 0.2 and np.isnan(ds["none"]) and float(ds["neg"]) == -np.inf
+    assert str(ds["name"].values) == "rescale" and float(ds["theory_flux_A"]) == 0.5247
+    assert np.array_equal(ds["spectrum"].values, [1.5, -np.inf, np.nan], equal_nan=True)
+    assert ds["spectrum"].dims == ("spectrum_index",)
+    # the summary's own copies of the configuration and provenance are not variables
+    assert not {"config_n", "config_hash", "provenance_host"} & set(ds.data_vars)
+    assert ds.attrs["host"] == "w" and ds.attrs["pid"] == 7 and ds.attrs["config_hash"] == h
