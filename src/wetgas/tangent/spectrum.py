@@ -3,7 +3,7 @@
 The engine (:class:`wetgas.sim.engine.Simulation`, ``log_events=True``) logs every
 physical event with its time, pair, contact normal and both velocities before and after.
 That is all a linearised event map needs: this module *replays* the log, rebuilding the
-positions from the state at the start of a segment plus the logged velocities and event
+positions from the state at the start of an engine piece plus the logged velocities and event
 times (no re-simulation, so the replay cannot drift chaotically; its residuals are
 checked at every event), and carries k tangent vectors through free flights and the
 linearised pair maps of :mod:`wetgas.tangent._kernels`.
@@ -11,12 +11,16 @@ linearised pair maps of :mod:`wetgas.tangent._kernels`.
 Phase-space ordering of a tangent vector (units sigma = m = 1): ``(dq, dp)`` with
 ``dq = dq.reshape(N * D)`` in particle-id order, then ``dp`` likewise, 2 D N entries.
 
-Lyapunov exponents follow Benettin et al. / Shimada-Nagashima: every ``reortho_every``
-collisions the k vectors are QR-decomposed (Gram-Schmidt), the logarithms of |R_ii|
-accumulated and the vectors replaced by Q.  Exponents are in units of inverse time
+Lyapunov exponents follow Benettin et al. / Shimada-Nagashima: every few collisions the
+k vectors are QR-decomposed (Householder), the logarithms of |R_ii| accumulated and the
+vectors replaced by Q.  The interval is chosen from the growth seen (or fixed by
+``reortho_every``) and guarded: a QR whose spread of ln |R_ii| would cost more than
+``max_spread`` nats of precision is undone and its segment replayed in halves
+(:class:`LyapunovRun`, docs/tangent.md).  Exponents are in units of inverse time
 (sigma / sqrt(T_unit / m)); error bars are standard errors of block averages.
 
-Thermostat ``'rescale'`` (optional): at every re-orthonormalisation the (round-off) mean
+Thermostat ``'rescale'`` (optional): at every kick (every ``reortho_every`` core
+collisions, default N // 4) the (round-off) mean
 velocity is removed and the velocities are multiplied by f = sqrt(K0 / K) (K the kinetic
 energy, K0 the initial one), and the
 tangent vectors by the exact linearisation of that kick,
@@ -25,7 +29,7 @@ kinetic-energy direction (p . dp' = 0), so one exponent is -inf (reported as suc
 it also breaks the pairing of the spectrum.  The positive exponents are those of the
 kicked (thermostatted) dynamics.
 
-Thermostat ``'andersen'``: at every re-orthonormalisation a fraction of the particles
+Thermostat ``'andersen'``: at every kick a fraction of the particles
 (drawn with a generator seeded from ``seed``) get fresh Maxwell velocities at the start
 temperature, the mean velocity is removed and the kinetic energy rescaled to K0, as the
 engine's Andersen-like thermostat does.  Given the draws this is a deterministic map,
@@ -935,7 +939,7 @@ def lyapunov_spectrum(state: SimState, model="dry", eloss: float = 0.0, rcrit: f
         Collisions run (with the tangent vectors) before measuring, to let the vectors
         align with the Lyapunov directions, >= 0.
     thermostat : {False, 'rescale', 'andersen'}
-        At every re-orthonormalisation: rescale the kinetic energy to its start value,
+        At every kick (see ``reortho_every``): rescale the kinetic energy to its start value,
         or re-draw a fraction of the velocities first (Andersen-like); both with their
         exact linearisation (see the module docstring).
     seed : int
