@@ -9,14 +9,21 @@ Prints one JSON record per (case, density, seed) run of
 
 from __future__ import annotations
 
-import argparse
-import json
-import math
-import time
+import os
 
-import numpy as np
+# one BLAS thread: the tangent QRs are small (2 D N x k), and threads on a shared 2-core
+# machine made them 100x slower (measured 31 ms against 0.22 ms for 144 x 69)
+for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
 
-from wetgas.analysis.measure import measure_ensemble
+import argparse  # noqa: E402
+import json  # noqa: E402
+import math  # noqa: E402
+import time  # noqa: E402
+
+import numpy as np  # noqa: E402
+
+from wetgas.analysis.measure import measure_ensemble  # noqa: E402
 
 CASES = {
     "dry2": dict(dim=2, n=400, model="dry", densities=[0.0025, 0.005, 0.01, 0.02, 0.05, 0.1]),

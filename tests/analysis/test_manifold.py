@@ -26,7 +26,7 @@ def test_increments_add_up_to_the_ks_entropy(warm_engine):
     inc = r["increments"]
     assert inc["collisions"] > 1100
     # 2 h/(N nu) per collision; the projected log volume changes by O(k) over the run
-    bound = 2 * r["k"] * 8.0 / inc["collisions"]
+    bound = 0.05  # measured: 0.004 (ln-volume change of about 5 over 1200 collisions)
     assert abs(inc["mean_measured"] - 2 * r["h_per_collision"]) < bound
     assert r["k_positive"] == r["k"] == 15
     assert 0 < r["min_cos"] < 1  # E^u is a graph over velocity space, far from it

@@ -311,15 +311,17 @@ class EncounterScanner:
             self._pairs = np.concatenate([self._pairs, np.zeros((cap - self._pairs.shape[0],
                                                                   len(PAIR_FIELDS)))])
 
-    def records(self) -> dict:
-        """The encounter records so far: dict of arrays, keys FLOAT_FIELDS + INT_FIELDS.
+    def records(self, start: int = 0) -> dict:
+        """The encounter records so far (from record ``start`` on): dict of arrays, keys
+        FLOAT_FIELDS + INT_FIELDS.
 
         ``t_free``, ``tau_i``, ``tau_j`` are inf where a grain had no past in the log;
         ``chi``, ``t_cycle``, ``v_rel_final`` are 0 for cycles still open
         (``outcome`` 0).  ``outcome`` is 1 for every dry encounter.
         """
-        out = {name: self._recf[:self.nrec, k].copy() for k, name in enumerate(FLOAT_FIELDS)}
-        out.update({name: self._reci[:self.nrec, k].copy() for k, name in enumerate(INT_FIELDS)})
+        r = slice(start, self.nrec)
+        out = {name: self._recf[r, k].copy() for k, name in enumerate(FLOAT_FIELDS)}
+        out.update({name: self._reci[r, k].copy() for k, name in enumerate(INT_FIELDS)})
         return out
 
     def consecutive_pairs(self) -> dict:

@@ -135,8 +135,8 @@ def measure_manifold(dim: int, n: int, density: float, *, model: str = "dry",
         V = run.vectors
         if per_collision:
             lv = log_volume_in_velocity_space(V, N, D)
-            rec = scanner.records()
-            r = slice(n0, scanner.nrec)
+            rec = scanner.records(n0)  # this piece's collision only
+            r = slice(0, scanner.nrec - n0)
             tf, b = rec["t_free"][r], rec["b"][r]
             if lvol_prev is not None and len(tf) == 1 and np.isfinite(tf[0]) and b[0] < 1:
                 i, j = rec["i"][r][0], rec["j"][r][0]

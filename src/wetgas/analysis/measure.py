@@ -182,3 +182,32 @@ def histograms(scanner: EncounterScanner, stats: dict, bins: int = 60):
     attrs = {k: v for k, v in stats.items() if isinstance(v, int | float | str)}
     return xr.Dataset({k: xr.DataArray(v[1], dims=v[0]) for k, v in data.items()},
                       coords=coords, attrs=attrs)
+
+
+def assumptions_figure_data(quick: bool = True, seed: int = 1) -> dict:
+    """Data of :func:`wetgas.figures.assumptions.collision_ensemble` (JSON-able).
+
+    A dry 2-D run at n sigma^2 = 0.01 for the histogram and dry runs over density in
+    D = 2 and 3 for <ln x_i/l>.  ``quick``: N = 100/125 and 20 000 collisions per point
+    (seconds); otherwise N = 400/512 and 200 000 (minutes).
+    """
+    C = 20_000 if quick else 200_000
+    n2, n3 = (100, 125) if quick else (400, 512)
+    st, sc = measure_ensemble(2, n2, density=0.01, collisions=C, seed=seed)
+    ds = histograms(sc, st)
+    hist = {"x": ds["x_over_l"].values.tolist(), "pdf": ds["pdf_x_over_l"].values.tolist(),
+            "pdf_paper": ds["pdf_x_paper"].values.tolist(),
+            "pdf_collision": ds["pdf_x_collision"].values.tolist(),
+            "label": rf"D = 2, $n\sigma^2$ = 0.01, N = {n2}"}
+    scan = []
+    for dim, n, dens in ((2, n2, (0.0025, 0.01, 0.05)), (3, n3, (0.003, 0.01, 0.1))):
+        pred = predictions(dim)
+        for x in dens:
+            s, _ = measure_ensemble(dim, n, density=x, collisions=C, seed=seed)
+            scan.append({"dim": dim, "density": x,
+                         "mean_ln_xi_over_l": s["mean_ln_xi_over_l"],
+                         "mean_ln_xi_over_l_error": s["mean_ln_xi_over_l_error"],
+                         "chaos": pred["collision_ensemble_prediction"]["mean_ln_xi_over_l"],
+                         "paper": pred["paper_prediction"]["mean_ln_xi_over_l"]})
+    return {"histogram": hist, "density_scan": scan,
+            "params": {"quick": quick, "collisions": C, "seed": seed}}
