@@ -120,7 +120,7 @@ def test_output_paths(tmp_path, which):
     assert_refused(invoke(*SIM, "--out", bad), str(bad))
     assert_refused(invoke("figures", "--out", bad, "--only", "fig_delta_A"), str(bad))
     out = tmp_path / "figs"
-    assert_refused(invoke("figures", "--out", out, "--only", "fig99"), "--only", "fig99")
+    assert_refused(invoke("figures", "--out", out, "--only", "fig99"), "figure", "fig99")
     assert not out.exists()
 
 

@@ -240,9 +240,8 @@ def figures(
     """Regenerate every theory figure as PNG and PDF."""
     from wetgas.figures import figure_function, render
 
-    with flags_named({"figure": "--only"}):
-        for name in only or ():
-            figure_function(name)  # every name checked before anything is written
+    for name in only or ():
+        figure_function(name)  # every name checked before anything is written
     out.mkdir(parents=True, exist_ok=True)  # an unusable --out fails before any drawing
     for path in render(out, only=only, progress=lambda m: typer.echo(m, err=True)):
         typer.echo(str(path))
