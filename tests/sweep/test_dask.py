@@ -3,6 +3,7 @@ process pool): results bitwise equal per task to the serial executor; a worker k
 SIGKILL mid-sweep, and the sweep still completes with every task exactly once; a second
 run of a complete sweep runs nothing."""
 
+import gc
 import os
 import signal
 
@@ -29,6 +30,12 @@ grid = { eloss_over_t = [0.05, 0.2] }
 seeds = 3
 """
 
+#: distributed, starting a cluster on the loaded 2-core machine, now and then drops a
+#: socket of a connection attempt it retried without closing it; the garbage collector
+#: reports it as an unraisable ResourceWarning (collected below, within this module)
+pytestmark = pytest.mark.filterwarnings(
+    "ignore:Exception ignored in. <socket.socket:pytest.PytestUnraisableExceptionWarning")
+
 #: summary entries that are wall-clock measurements, not results
 TIMING = {"wall_s", "collisions_per_s", "events_per_s"}
 
@@ -36,7 +43,9 @@ TIMING = {"wall_s", "collisions_per_s", "events_per_s"}
 @pytest.fixture(scope="module")
 def client():
     with open_executor("dask", workers=2) as c:
+        gc.collect()
         yield c
+    gc.collect()
 
 
 @pytest.fixture(scope="module")
