@@ -129,8 +129,9 @@ def test_summary_is_the_spectrum_of_the_same_run_and_the_theory_of_the_same_gas(
     # the engine's 'minimal' is the hysteretic square well: its theory, -A ln n + B
     th = got["theory"]
     assert th["model"] == "squarewell" and th["eps"] == 0.1 and th["r_crit"] == 1.1
-    for measure in ("paper", "flux"):
-        k = kse_coefficients(2, 0.1, 1.1, model="squarewell", measure=measure)
+    for measure, convention in (("paper", "paper"), ("flux", "best")):
+        k = kse_coefficients(2, 0.1, 1.1, model="squarewell", convention=convention)
+        assert th[measure]["choices"]["measure"] == measure
         assert th[measure]["A"] == float(k.A) and th[measure]["B"] == float(k.B)
         assert th[measure]["h_per_collision"] == pytest.approx(
             -float(k.A) * math.log(0.05) + float(k.B), rel=1e-14)

@@ -135,10 +135,12 @@ def theory_prediction(config: LyapunovConfig) -> dict:
     Returns
     -------
     dict
-        ``paper`` and ``flux`` (the pair measure: Maxwell pairs, or pairs weighted by
-        their relative speed as collisions are), each ``{A, B, h_per_collision,
-        P_bound}``; and ``model``, ``eps`` (E_loss/T), ``r_crit``, ``density``, and the
-        theory's other choices (``bound_time``, ``dimer``, ``c_eps``) as it reports them.
+        ``paper``: the theory as the paper published it (``convention='paper'``: Maxwell
+        pair measure and the paper's bound time, dimer cross-section and c_eps);
+        ``flux``: the best estimate (``convention='best'``: pairs weighted by their
+        relative speed as collisions are, and the corrected choices of
+        docs/paper-notes.md); each ``{A, B, h_per_collision, P_bound, choices}``; and
+        ``model``, ``eps`` (E_loss/T), ``r_crit``, ``density``.
     """
     from wetgas.theory.kse import kse_coefficients
 
@@ -148,17 +150,12 @@ def theory_prediction(config: LyapunovConfig) -> dict:
     rcrit = config.rcrit if wet else 1.0
     n = config.number_density
     out = {"model": model if wet else "dry", "eps": eps, "r_crit": rcrit, "density": n}
-    choices = {}
-    for measure in ("paper", "flux"):
-        res = kse_coefficients(config.dim, eps, rcrit, model=model, measure=measure)
+    for key, convention in (("paper", "paper"), ("flux", "best")):
+        res = kse_coefficients(config.dim, eps, rcrit, model=model, convention=convention)
         a, b = float(res.A), float(res.B)
-        out[measure] = {"A": a, "B": b, "h_per_collision": -a * math.log(n) + b,
-                        "P_bound": float(res.P_bound)}
-        for key in ("bound_time", "dimer", "c_eps"):  # the same for both measures
-            value = getattr(res, key, None)
-            if value is not None:
-                choices[key] = value.item() if hasattr(value, "item") else value
-    return {**out, **choices}
+        out[key] = {"A": a, "B": b, "h_per_collision": -a * math.log(n) + b,
+                    "P_bound": float(res.P_bound), "choices": res.choices}
+    return out
 
 
 def _provenance() -> dict:
