@@ -1,0 +1,24 @@
+"""figures.assumptions draws a small stored result (no simulation in the test)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from wetgas.analysis.chaos import free_distance_pdf_prediction
+from wetgas.figures.assumptions import collision_ensemble
+from wetgas.figures.base import save
+from wetgas.theory.pair import free_distance_pdf
+
+
+def test_collision_ensemble_figure(tmp_path):
+    x = np.linspace(0.05, 3.95, 40)
+    hist = {"x": x.tolist(), "pdf": (1.2 * np.exp(-1.2 * x)).tolist(),
+            "pdf_paper": free_distance_pdf(x, 2, "paper").tolist(),
+            "pdf_collision": free_distance_pdf_prediction(x, 2, n_nodes=16).tolist(),
+            "label": "test"}
+    scan = [{"dim": d, "density": n, "mean_ln_xi_over_l": -0.8 + n, "mean_ln_xi_over_l_error":
+             0.002, "chaos": -0.83, "paper": -1.016} for d in (2, 3) for n in (0.01, 0.1)]
+    fig = collision_ensemble({"histogram": hist, "density_scan": scan})
+    assert len(fig.axes) == 2
+    paths = save(fig, tmp_path, "fig_assumptions")
+    assert all(p.stat().st_size > 1000 for p in paths)
