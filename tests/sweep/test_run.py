@@ -219,3 +219,16 @@ def test_task_files_round_trip_every_kind_of_summary_value(tmp_path):
     # the summary's own copies of the configuration and provenance are not variables
     assert not {"config_n", "config_hash", "provenance_host"} & set(ds.data_vars)
     assert ds.attrs["host"] == "w" and ds.attrs["pid"] == 7 and ds.attrs["config_hash"] == h
+
+
+def test_any_concurrent_futures_executor_is_used_and_left_running(tmp_path):
+    from concurrent.futures import ThreadPoolExecutor
+
+    spec = parse_sweep(TEXT.replace("[1.0, 0.1]", "[1.0]"))
+    run_sweep(spec, tmp_path / "serial")
+    with ThreadPoolExecutor(max_workers=2) as pool:
+        assert run_sweep(spec, tmp_path / "threads", executor=pool)["done"] == 2
+        assert pool.submit(lambda: 1).result() == 1  # still usable
+    for h in spec.tasks:
+        a, b = Store(tmp_path / "serial").read_result(h), Store(tmp_path / "threads").read_result(h)
+        assert float(a["temperature"]) == float(b["temperature"])
