@@ -86,7 +86,7 @@ def test_adaptive_interval_keeps_the_trajectory_and_the_positive_half():
     _close(r, ref)
     assert r.ks_entropy == pytest.approx(ref.ks_entropy, rel=1e-10)
     # the engine's trajectory, untouched by the tangent space
-    sim = Simulation(st, chunk=max(10 * st.n, 10000))
+    sim = Simulation(st, chunk=10000)  # the driver's default chunk at N = 16
     sim.run(collisions=1650)
     run = LyapunovRun(st, **common).run()
     assert np.array_equal(sim.state().pos, run.state.pos)

@@ -369,6 +369,9 @@ MAX_SPREAD = 30.0
 #: The adaptive interval aims at this fraction of ``max_spread`` per re-orthonormalisation.
 TARGET_FRACTION = 0.6
 
+#: Longest default engine piece, core collisions (its event log: ~160 bytes an event).
+MAX_CHUNK = 100_000
+
 #: Largest |ln R_ii| one re-orthonormalisation may see (overflow of double is at 709).
 MAX_GROWTH = 300.0
 
@@ -497,7 +500,9 @@ class LyapunovRun:
         if thermostat not in (False, None, "rescale", "andersen"):
             raise ParameterError("thermostat", thermostat, "False, 'rescale' or 'andersen'")
         check_range("andersen_fraction", andersen_fraction, 0.0, 1.0, lo_open=True)
-        chunk = max(10 * N, 10000) if chunk is None else _check_int("chunk", chunk, 1)
+        # the engine's default, capped so that one piece's event log stays ~20 MB
+        chunk = (min(max(10 * N, 10000), MAX_CHUNK) if chunk is None
+                 else _check_int("chunk", chunk, 1))
         check_range("max_spread", max_spread, 1.0, 36.0)
         self.blas_threads = (None if blas_threads is None
                              else _check_int("blas_threads", blas_threads, 1))
@@ -952,7 +957,8 @@ def lyapunov_spectrum(state: SimState, model="dry", eloss: float = 0.0, rcrit: f
         restitution off the logged velocities.
     chunk : int, optional
         Engine synchronisation points every ``chunk`` core collisions of its counter
-        (default max(10 N, 10000)): the boundaries where :class:`LyapunovRun` can stop
+        (default min(max(10 N, 10000), 100000)): the boundaries where
+        :class:`LyapunovRun` can stop
         and checkpoint; part of the run's definition (the trajectory's last bits).
     max_spread : float
         Largest spread max_j (max_{i before j} ln|R_ii| - ln|R_jj|) one QR may see, in
