@@ -472,3 +472,11 @@ def test_rescaling_a_dissipating_gas_does_not_amplify_its_momentum():
     assert np.abs(sim.state().momentum()).max() < 1e-12
     c = sim.counters()
     assert c["events"] < 10 * c["collisions"]
+
+
+def test_wet_model_without_its_bridge_names_both_parameters():
+    """model='minimal' with the default rcrit = 1: the message asks for rcrit and eloss."""
+    st = random_state(2, 16, 0.05, seed=12, rcrit=1.1)
+    with pytest.raises(ParameterError, match="needs its bridge.*eloss") as e:
+        Simulation(st, model="minimal")
+    assert e.value.name == "rcrit"

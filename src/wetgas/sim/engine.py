@@ -223,6 +223,10 @@ class Simulation:
             bridge = None
             if model != "dry":
                 check_range("rcrit", rcrit, 1.0)
+                if rcrit == 1.0:  # the default: the user gave a wet model without its bridge
+                    raise ParameterError("rcrit", rcrit, f"> 1 (sigma): model {model!r} needs "
+                                         "its bridge, a rupture distance rcrit > 1 and a "
+                                         f"bridge energy eloss (given: eloss = {eloss:g})")
                 kind = "squarewell" if model in ("minimal", "squarewell") else "extended"
                 bridge = BridgeModel(kind, float(rcrit))
         else:
