@@ -169,7 +169,9 @@ def kse_maps(out: Path, *, quick: bool, executor="serial", workers=None, schedul
         The files written (``data/NAME.nc``, ``tables/NAME_fit.csv``,
         ``figures/fig_NAME.{png,pdf}``) and the summary lines.
     """
+    from wetgas.analysis.kse_map import fit_map
     from wetgas.figures.base import save
+    from wetgas.figures.kse_map import kse_map
     from wetgas.sweep import gather, load_sweep, open_store, run_sweep
 
     say = progress or (lambda msg: None)
@@ -186,12 +188,6 @@ def kse_maps(out: Path, *, quick: bool, executor="serial", workers=None, schedul
         if counts["failed"]:
             lines.append(f"KSE map {name}: {counts['failed']} tasks failed (wetgas sweep "
                          f"status {store})")
-        try:
-            from wetgas.analysis.kse_map import fit_map
-            from wetgas.figures.kse_map import kse_map
-        except ImportError:  # pragma: no cover - the fit and figure ship with wetgas
-            lines.append(f"KSE map {name}: gathered into {nc} (no fit installed)")
-            continue
         say(f"KSE map {name}: fit and figure")
         fit = fit_map(ds)
         written.append(write_text(out / "tables" / f"{name}_fit.csv", _fit_table(fit)))

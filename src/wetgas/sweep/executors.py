@@ -33,10 +33,8 @@ CONNECT_TIMEOUT_S = 5
 
 
 def _is_client(obj) -> bool:
-    try:
-        from distributed import Client
-    except ImportError:  # pragma: no cover - distributed is a dependency
-        return False
+    from distributed import Client
+
     return isinstance(obj, Client)
 
 

@@ -78,10 +78,7 @@ def config_class(command: str):
 
     if command not in COMMANDS:
         raise SweepError("command", command, f"one of {sorted(COMMANDS)}")
-    cls = getattr(rc, COMMANDS[command], None)
-    if cls is None:  # pragma: no cover - only while a command is not installed
-        raise SweepError("command", command, "a command this wetgas version has")
-    return cls
+    return getattr(rc, COMMANDS[command])
 
 
 class _SweepTable(_Model):
