@@ -43,11 +43,13 @@ def test_wet_summary_has_the_cycle_classes(tmp_path, warm_engine):
     assert wet["captures"] >= wet["closed_cycles"] > 0
 
 
-@pytest.mark.parametrize("extra, name", [(["--model", "wet"], "model"),
-                                         (["--model", "dry", "--phi", "0.1"], "phi/density"),
-                                         (["--model", "minimal"], "eloss"),
+@pytest.mark.parametrize("extra, name", [(["--model", "wet"], "--model"),
+                                         (["--model", "dry", "--phi", "0.1"], "--phi/--density"),
+                                         (["--model", "minimal"], "--eloss"),
                                          (["--model", "dry", "--thermostat", "hot"],
-                                          "thermostat")])
+                                          "--thermostat"),
+                                         (["--model", "dry", "--seed", "-1"], "--seed"),
+                                         (["--model", "dry", "--n", "-3"], "--n")])
 def test_bad_input_exit_2_nothing_written(tmp_path, extra, name):
     res = runner.invoke(app, BASE + extra + ["--out", str(tmp_path / "o")])
     assert res.exit_code == 2

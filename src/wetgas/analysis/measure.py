@@ -86,6 +86,10 @@ def measure_ensemble(dim: int, n: int, *, phi: float | None = None,
         raise ParameterError("phi/density", (phi, density), "exactly one of them")
     if dim not in (2, 3):
         raise ParameterError("dim", dim, "2 or 3")
+    if isinstance(n, bool) or int(n) != n or n < 2:
+        raise ParameterError("n", n, "an integer N >= 2")
+    if isinstance(seed, bool) or int(seed) != seed or seed < 0:
+        raise ParameterError("seed", seed, "an integer >= 0")
     if density is not None:
         check_range("density", density, 0.0, lo_open=True)
         phi = packing_fraction(dim, density)

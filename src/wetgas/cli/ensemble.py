@@ -15,10 +15,18 @@ from pathlib import Path
 
 import typer
 
-from wetgas.cli.errors import handle_errors
+from wetgas.cli.errors import flags_named, handle_errors
 from wetgas.io.text import dumps, key_values, to_jsonable
 
-__all__ = ["ensemble"]
+__all__ = ["ensemble", "FLAGS"]
+
+#: The flag of every parameter the analysis may refuse (messages name what was typed).
+FLAGS = {"dim": "--dim", "n": "--n", "phi": "--phi", "density": "--density",
+         "phi/density": "--phi/--density", "model": "--model", "eloss": "--eloss",
+         "rcrit": "--rcrit", "steps": "--steps", "thermostat": "--thermostat",
+         "temperature": "--temperature", "warmup_collisions": "--warmup-collisions",
+         "collisions": "--collisions", "seed": "--seed", "blocks": "--blocks",
+         "out": "--out"}
 
 
 @handle_errors
@@ -53,12 +61,13 @@ def ensemble(
     from wetgas.io.atomic import atomic_path, atomic_write
 
     if out is not None and out.exists() and not out.is_dir():
-        raise ParameterError("out", str(out), "a directory (or a path to create one)")
-    stats, scanner = measure_ensemble(
-        dim, n, phi=phi, density=density, model=model, eloss=eloss, rcrit=rcrit,
-        steps=steps, thermostat=thermostat, temperature=temperature,
-        warmup_collisions=warmup_collisions, collisions=collisions, seed=seed,
-        blocks=blocks)
+        raise ParameterError("--out", str(out), "a directory (or a path to create one)")
+    with flags_named(FLAGS):
+        stats, scanner = measure_ensemble(
+            dim, n, phi=phi, density=density, model=model, eloss=eloss, rcrit=rcrit,
+            steps=steps, thermostat=thermostat, temperature=temperature,
+            warmup_collisions=warmup_collisions, collisions=collisions, seed=seed,
+            blocks=blocks)
     doc = {k: stats[k] for k in JSON_KEYS}
     if out is not None:
         out.mkdir(parents=True, exist_ok=True)  # only once the run has succeeded
