@@ -232,3 +232,26 @@ def test_any_concurrent_futures_executor_is_used_and_left_running(tmp_path):
     for h in spec.tasks:
         a, b = Store(tmp_path / "serial").read_result(h), Store(tmp_path / "threads").read_result(h)
         assert float(a["temperature"]) == float(b["temperature"])
+
+
+def test_task_files_of_the_earlier_layouts_are_read(tmp_path):
+    from wetgas.sweep.store import summary_dataset, unpack
+
+    result = {"hash": "h", "summary": {"x": 0.5, "k": 3, "on": True, "name": "rescale",
+                                       "exponents": [1.0, -1.0]},
+              "provenance": {"host": "w"}}
+    plain = summary_dataset(result, "lyapunov", "dim = 2\n")
+    keys_in_attrs = xr.Dataset(
+        {"real": ("real_key", [0.5]), "integer": ("integer_key", [3, 1]),
+         "text": ("text_key", np.array(["rescale"], dtype=object)),
+         "exponents": ("exponent", [1.0, -1.0])},
+        attrs={**plain.attrs, "real_keys": "x", "integer_keys": "k on", "text_keys": "name",
+               "bool_keys": "on"})
+    for layout in (plain, keys_in_attrs):
+        path = tmp_path / "t.nc"
+        layout.to_netcdf(path, engine="h5netcdf")
+        with xr.open_dataset(path, engine="h5netcdf") as ds:
+            back = unpack(ds.load())
+        assert float(back["x"]) == 0.5 and int(back["k"]) == 3 and bool(back["on"])
+        assert str(back["name"].values) == "rescale" and back.attrs["host"] == "w"
+        assert list(back["exponents"].values) == [1.0, -1.0]

@@ -17,14 +17,14 @@ as a Dataset with every scalar summary key a 0-d variable (nested tables flatten
 ``exponent`` (``exponents``, ``errors``) or along ``KEY_index``; attributes ``command``,
 ``config_hash``, ``config_toml`` (the task's full configuration) and the provenance
 (``wetgas_version``, ``git_commit``, ``numba_version``, ``host``, ``started``,
-``task_wall_s``, ...).  On disk the scalars are packed into three variables,
-``real`` / ``integer`` / ``text`` along ``real_key`` / ``integer_key`` / ``text_key``
-(their names, space-separated, in the attributes ``real_keys``, ``integer_keys``,
-``text_keys``; ``bool_keys`` lists the booleans among the integers):
-netCDF costs ~2 ms per variable, and a summary has ~40 scalars.  Every file is written
-to a temporary name in its directory and renamed (:func:`wetgas.io.atomic.atomic_path`),
-so a store never holds half a file, and a retried task replaces its file, never
-duplicates it.
+``task_wall_s``, ...).  On disk the numbers are packed into two variables, ``real`` and
+``integer`` along ``real_key`` / ``integer_key``, and the strings, the key names and the
+attributes other than ``command``, ``config_hash`` and ``config_toml`` into one JSON
+attribute, ``packed`` (``bool_keys`` in it lists the booleans among the integers):
+netCDF costs ~2 ms per variable and ~1 ms per attribute, and a summary has ~40
+scalars.  Every file is written to a temporary name in its directory and renamed
+(:func:`wetgas.io.atomic.atomic_path`), so a store never holds half a file, and a retried
+task replaces its file, never duplicates it.
 """
 
 from __future__ import annotations
@@ -112,50 +112,84 @@ def summary_dataset(result: dict, command: str, config_toml: str):
     return xr.Dataset(data, attrs=attrs)
 
 
-_PACKED = {"real": "f", "integer": "i", "text": "U"}
+#: Attributes kept as they are on disk (what ``ncdump -h`` should show); the others go
+#: into the one JSON attribute ``packed``.
+_PLAIN_ATTRS = ("command", "config_hash", "config_toml")
+
+
+def _plain(v):
+    return v.item() if isinstance(v, np.generic) else v
 
 
 def pack(ds):
-    """The on-disk layout of a task Dataset: scalars packed by kind (module docstring)."""
+    """The on-disk layout of a task Dataset (module docstring): numbers packed into two
+    variables by kind, strings and the other attributes into one JSON attribute."""
     import xarray as xr
 
-    groups = {name: {} for name in _PACKED}
-    bools = []
+    real, integer, text, bools = {}, {}, {}, []
     data = {}
     for k, da in ds.data_vars.items():
         if da.ndim:
             data[k] = da
             continue
-        kind = da.dtype.kind
+        kind, v = da.dtype.kind, da.values.item()
         if kind == "b":
             bools.append(k)
-        group = "real" if kind == "f" else "integer" if kind in "biu" else "text"
-        groups[group][k] = da.values.item()
-    names = {}
-    for name, values in groups.items():
-        if values:
-            dtype = {"real": np.float64, "integer": np.int64, "text": object}[name]
-            data[name] = (f"{name}_key", np.array(list(values.values()), dtype=dtype))
-            names[f"{name}_keys"] = " ".join(values)
-    return xr.Dataset(data, attrs={**ds.attrs, **names, "bool_keys": " ".join(bools)})
+        (real if kind == "f" else integer if kind in "biu" else text)[k] = v
+    if real:
+        data["real"] = ("real_key", np.array(list(real.values()), dtype=np.float64))
+    if integer:
+        data["integer"] = ("integer_key", np.array(list(integer.values()), dtype=np.int64))
+    meta = {"real_keys": list(real), "integer_keys": list(integer), "bool_keys": bools,
+            "text": text,
+            "attrs": {k: _plain(v) for k, v in ds.attrs.items() if k not in _PLAIN_ATTRS}}
+    attrs = {k: ds.attrs[k] for k in _PLAIN_ATTRS if k in ds.attrs}
+    return xr.Dataset(data, attrs={**attrs, "packed": json.dumps(meta)})
 
 
-def unpack(packed):
-    """A task Dataset from its on-disk layout (:func:`pack` reversed)."""
+def _unpack_keys_in_attrs(packed):
+    """The layout of 52ce99b (key names as space-separated attributes): stores written
+    by it are read as they are."""
     import xarray as xr
 
     bools = set(str(packed.attrs.get("bool_keys", "")).split())
     data = {}
-    for name in _PACKED:
+    for name in ("real", "integer", "text"):
         if name in packed:
             keys = str(packed.attrs[f"{name}_keys"]).split()
             for k, v in zip(keys, packed[name].values, strict=True):
                 data[k] = ((), bool(v) if k in bools else v)
     for k, da in packed.data_vars.items():
-        if k not in _PACKED:
+        if k not in ("real", "integer", "text"):
             data[k] = da
-    skip = {"bool_keys"} | {f"{name}_keys" for name in _PACKED}
+    skip = {"bool_keys", "real_keys", "integer_keys", "text_keys"}
     return xr.Dataset(data, attrs={k: v for k, v in packed.attrs.items() if k not in skip})
+
+
+def unpack(packed):
+    """A task Dataset from its on-disk layout (:func:`pack` reversed).
+
+    Files of the two earlier layouts of this store format (one variable per summary key,
+    as in 5c2022f; key names in attributes, 52ce99b) are read too.
+    """
+    import xarray as xr
+
+    if "packed" not in packed.attrs:
+        return _unpack_keys_in_attrs(packed) if "bool_keys" in packed.attrs else packed
+    meta = json.loads(packed.attrs["packed"])
+    bools = set(meta["bool_keys"])
+    data = {}
+    for name in ("real", "integer"):
+        if name in packed:
+            for k, v in zip(meta[f"{name}_keys"], packed[name].values, strict=True):
+                data[k] = ((), bool(v) if k in bools else v)
+    for k, v in meta["text"].items():
+        data[k] = ((), v)
+    for k, da in packed.data_vars.items():
+        if k not in ("real", "integer"):
+            data[k] = da
+    attrs = {k: v for k, v in packed.attrs.items() if k != "packed"}
+    return xr.Dataset(data, attrs={**attrs, **meta["attrs"]})
 
 
 class Store:
