@@ -24,9 +24,9 @@ from wetgas.analysis.manifold import measure_manifold  # noqa: E402
 CASES = {
     "dry2": dict(dim=2, n=36, per_collision=True, densities=[0.005, 0.01, 0.02, 0.05, 0.1]),
     "dry3": dict(dim=3, n=27, per_collision=True, densities=[0.01, 0.03, 0.1]),
-    "wet2_e0.1": dict(dim=2, n=36, model="minimal", eloss=0.1, rcrit=1.1,
+    "wet2_e0.1": dict(dim=2, n=36, model="minimal", eloss=0.1, rcrit=1.1, per_collision=True,
                       thermostat="rescale", densities=[0.0255, 0.0637]),
-    "wet2_e0.5": dict(dim=2, n=36, model="minimal", eloss=0.5, rcrit=1.1,
+    "wet2_e0.5": dict(dim=2, n=36, model="minimal", eloss=0.5, rcrit=1.1, per_collision=True,
                       thermostat="rescale", densities=[0.0255, 0.0637]),
 }
 

@@ -38,7 +38,21 @@ def test_increments_add_up_to_the_ks_entropy(warm_engine):
 
 
 def test_bad_input():
-    with pytest.raises(ParameterError, match="per_collision"):
-        measure_manifold(2, 9, 0.03, model="minimal", eloss=0.1, rcrit=1.1, per_collision=True)
+    with pytest.raises(ParameterError, match="density"):
+        measure_manifold(2, 9, 0.0)
     with pytest.raises(ParameterError, match="eloss"):
         measure_manifold(2, 9, 0.03, eloss=0.1)
+
+
+def test_wet_increments_by_class_partition_the_growth(warm_engine):
+    r = measure_manifold(2, 16, 0.05, model="minimal", eloss=0.3, rcrit=1.1,
+                         thermostat="rescale", transient=400, collisions=900,
+                         per_collision=True, blocks=4, seed=2)
+    c = r["increments_by_class"]
+    assert abs(c["mean_measured"] - 2 * r["h_per_collision"]) < 0.05
+    shares = sum(c[k]["share_of_growth"] for k in c if isinstance(c[k], dict))
+    fractions = sum(c[k]["fraction"] for k in c if isinstance(c[k], dict))
+    # disjoint classes; only captures whose cycle is still open at the end are in none
+    assert 0.97 < fractions <= 1.0 + 1e-12
+    assert 0.9 < shares < 1.1
+    assert c["core_in_bridge"]["count"] > 0 and c["capture_free_scatter"]["count"] > 0

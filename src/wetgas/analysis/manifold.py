@@ -16,7 +16,10 @@ against the paper's ln|det M| of that collision (exact dry form of
 :func:`wetgas.theory.deviation.det_deviation`, with the collision's logged b and
 x_i = v_i t_free from :class:`~wetgas.analysis.ensemble.EncounterScanner`): the
 mean difference is the per-collision gap of the velocity-space conjecture with the
-cycle factorisation, free of any ensemble assumption.  Dry gas only for this part.
+cycle factorisation, free of any ensemble assumption.  In the wet gas the increments
+are sorted by the class of the piece's one collision (captures of two free grains that
+scatter or bind, captures on a bridged grain or on a grain of a bound pair, cores inside
+a bridge, pieces with a thermostat kick); the paper's wet ln|det M| is not evaluated.
 """
 
 from __future__ import annotations
@@ -78,7 +81,8 @@ def measure_manifold(dim: int, n: int, density: float, *, model: str = "dry",
     sample_every : int, optional
         Collisions between geometry samples (default N; 1 with ``per_collision``).
     per_collision : bool
-        Increments collision by collision (dry only; chunk = 1, slower).
+        Increments collision by collision (chunk = 1, slower).  Dry: against the paper's
+        ln|det M|; wet: by class of the piece's collision (``increments_by_class``).
     seed : int
     blocks : int
         Blocks (in time) for the error bars.
@@ -100,8 +104,6 @@ def measure_manifold(dim: int, n: int, density: float, *, model: str = "dry",
     """
     if model == "dry" and eloss:
         raise ParameterError("eloss", eloss, "0 for the dry gas")
-    if per_collision and model != "dry":
-        raise ParameterError("per_collision", True, "the dry gas (one collision per piece)")
     check_range("density", density, 0.0, lo_open=True)
     check_range("collisions", collisions, blocks)
     N, D = int(n), int(dim)
@@ -119,6 +121,8 @@ def measure_manifold(dim: int, n: int, density: float, *, model: str = "dry",
     samples = {key: [] for key in ("time", "cos2", "min_cos", "lvol", "resid")}
     pooled = {key: [] for key in ("t", "tau", "zt", "zp")}
     inc = {key: [] for key in ("time", "measured", "paper", "paper_z", "b", "x", "x_z")}
+    wet_inc = {key: [] for key in ("time", "measured", "record", "kick")}
+    wet = model != "dry"
     lvol_prev, z_prev, t_prev = None, None, None
     while not run.finished:
         run.advance(every)
@@ -138,7 +142,12 @@ def measure_manifold(dim: int, n: int, density: float, *, model: str = "dry",
             rec = scanner.records(n0)  # this piece's collision only
             r = slice(0, scanner.nrec - n0)
             tf, b = rec["t_free"][r], rec["b"][r]
-            if lvol_prev is not None and len(tf) == 1 and np.isfinite(tf[0]) and b[0] < 1:
+            if wet and lvol_prev is not None:
+                wet_inc["time"].append(s.time)
+                wet_inc["measured"].append(float(np.sum(run.last_log_r)) + lv - lvol_prev)
+                wet_inc["record"].append(n0 if scanner.nrec > n0 else -1)
+                wet_inc["kick"].append(bool(thermostat) and run.collisions_done % run.every == 0)
+            elif lvol_prev is not None and len(tf) == 1 and np.isfinite(tf[0]) and b[0] < 1:
                 i, j = rec["i"][r][0], rec["j"][r][0]
                 x = rec["v_rel"][r][0] * tf[0]
                 # Z just before the collision: the last boundary's plus the free flight
@@ -188,8 +197,43 @@ def measure_manifold(dim: int, n: int, density: float, *, model: str = "dry",
     for key, name in (("zt", "z_transverse_vs_tau"), ("zp", "z_parallel_vs_tau")):
         z = np.concatenate(pooled[key]) if pooled[key] else np.zeros(0)
         out[name] = _fit_blocks(T, tau, z, edges)
-    if per_collision:
+    if per_collision and not wet:
         out["increments"] = _increments(inc, blocks)
+    elif per_collision:
+        out["increments_by_class"] = _wet_classes(wet_inc, scanner.records(), blocks)
+    return out
+
+
+#: Classes of the one collision in a wet piece (``increments_by_class``).
+WET_CLASSES = ("capture_free_scatter", "capture_free_bound", "capture_bridged",
+               "capture_on_bound_pair", "core_in_bridge", "with_kick")
+
+
+def _wet_classes(inc, rec, blocks) -> dict:
+    """Velocity-space increments of wet pieces by the class of their collision."""
+    t, m = np.array(inc["time"]), np.array(inc["measured"])
+    r, kick = np.array(inc["record"], dtype=np.int64), np.array(inc["kick"], dtype=bool)
+    if len(t) < 2 * blocks:
+        return {"collisions": len(t)}
+    has = r >= 0
+    rr = np.where(has, r, 0)
+    bridged = has & (rec["bridged"][rr] > 0)
+    onbound = has & (rec["on_bound_pair"][rr] > 0)
+    outcome = np.where(has, rec["outcome"][rr], -1)
+    masks = {"capture_free_scatter": has & ~bridged & (outcome == 1),
+             "capture_free_bound": has & ~bridged & (outcome == 2),
+             "capture_bridged": bridged & ~onbound, "capture_on_bound_pair": onbound,
+             "core_in_bridge": ~has, "with_kick": kick}
+    edges = np.linspace(t.min(), t.max() + 1e-9, blocks + 1)
+    total = float(m.sum())
+    out = {"collisions": len(t), "mean_measured": float(m.mean())}
+    for name in WET_CLASSES:
+        sel = masks[name] & (~kick if name != "with_kick" else True)
+        mean, err = _block_mean(t[sel], m[sel], edges) if sel.sum() > 1 else (math.nan,
+                                                                               math.nan)
+        out[name] = {"count": int(sel.sum()), "fraction": float(sel.mean()),
+                     "mean_increment": mean, "mean_increment_error": err,
+                     "share_of_growth": float(m[sel].sum() / total) if total else math.nan}
     return out
 
 
