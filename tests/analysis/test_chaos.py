@@ -33,7 +33,7 @@ def test_kinetic_prediction_converged_and_pdf_consistent(dim):
     b = free_distance_prediction(dim, n_nodes=48)
     for k in ("mean_xi_over_l", "mean_ln_xi_over_l"):
         assert a[k] == pytest.approx(b[k], abs=1e-10)
-    u = np.linspace(-40.0, 5.0, 6001)  # y = e^u: the density peaks at y ~ v_i small
+    u = np.linspace(-40.0, 5.0, 1501)  # y = e^u: the density peaks at y ~ v_i small
     y = np.exp(u)
     p = free_distance_pdf_prediction(y, dim, n_nodes=24)
     assert np.trapezoid(p * y, u) == pytest.approx(1.0, abs=1e-9)
