@@ -78,8 +78,21 @@ def test_wet_hand_made_log_cycle_classes():
     assert r["chi"][0] == pytest.approx(math.pi)  # (2, 0) in, (-2, 0) out
     assert r["chi"][1] == pytest.approx(0.0)
     assert r["v_rel_final"][1] == 1.0
+    assert list(r["after_bound"]) == [0, 0]  # no cycle had closed before either capture
     assert r["tau_i"][1] == 0.5  # grain 1's last velocity change: the reflection at 1.5
     assert np.isinf(r["t_free"][1])  # grain 2 has no past in the log
+
+
+def test_first_capture_after_a_bound_rupture_is_marked():
+    ev = [("capture", 1.0, 0, 1, [1, 0], [1, 0], [-1, 0], [1, 0], [-1, 0]),
+          ("reflection", 1.5, 0, 1, [1, 0], [-1, 0], [1, 0], [1, 0], [-1, 0]),
+          ("rupture", 2.0, 0, 1, [1, 0], [-1, 0], [1, 0], [-0.5, 0], [0.5, 0]),
+          ("capture", 3.0, 1, 2, [0, 1], [0, 1], [0, -1], [0, 1], [0, -1]),
+          ("rupture", 3.5, 1, 2, [0, 1], [0, 1], [0, -1], [0, 0.5], [0, -0.5]),
+          ("capture", 4.0, 1, 2, [0, 1], [0, 1], [0, -1], [0, 1], [0, -1])]
+    r = scan_log(make_log(ev), 3, 2, wet=True).records()
+    assert list(r["after_bound"]) == [0, 1, 0]  # the scattering cycle (1, 2) reset it
+    assert list(r["outcome"]) == [OUTCOME_BOUND, OUTCOME_SCATTER, 0]
 
 
 def test_bridges_present_at_the_start_count_as_bridged():

@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from wetgas.analysis.manifold import measure_manifold, paper_log_det
+from wetgas.analysis.manifold import AFTER_BOUND, WET_CLASSES, measure_manifold, paper_log_det
 from wetgas.errors import ParameterError
 
 
@@ -50,8 +50,11 @@ def test_wet_increments_by_class_partition_the_growth(warm_engine):
                          per_collision=True, blocks=4, seed=2)
     c = r["increments_by_class"]
     assert abs(c["mean_measured"] - 2 * r["h_per_collision"]) < 0.05
-    shares = sum(c[k]["share_of_growth"] for k in c if isinstance(c[k], dict))
-    fractions = sum(c[k]["fraction"] for k in c if isinstance(c[k], dict))
+    parts = [c[k] for k in WET_CLASSES]  # AFTER_BOUND is a subset of the free captures
+    shares = sum(p["share_of_growth"] for p in parts)
+    fractions = sum(p["fraction"] for p in parts)
+    assert c[AFTER_BOUND]["count"] <= (c["capture_free_scatter"]["count"]
+                                       + c["capture_free_bound"]["count"])
     # disjoint classes; only captures whose cycle is still open at the end are in none
     assert 0.97 < fractions <= 1.0 + 1e-12
     assert 0.9 < shares < 1.1

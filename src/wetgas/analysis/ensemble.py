@@ -19,7 +19,9 @@ At every encounter :class:`EncounterScanner` records, from the engine's event lo
   whether one of them was part of a bound pair at that moment (the paper's T_5: a third
   grain hits a bound pair) and, for each bound cycle, how many such hits it took;
 * recollisions: the pair met at the previous encounter of one of the two grains
-  (``direct``: of both).
+  (``direct``: of both);
+* ``after_bound``: the last cycle that ended for one of the grains was bound (the first
+  cycle after the rupture of a bound pair).
 
 Consecutive encounters of the same grain give the correlation of its free times, of
 its impact parameters and the mean v_hat_k . v_hat_(k+1) of its directions of flight.
@@ -46,7 +48,8 @@ _REFLECT, _RUPTURE = KIND_CODES["reflection"], KIND_CODES["rupture"]
 FLOAT_FIELDS = ("time", "b", "v_rel", "speed_i", "speed_j", "cos_12", "t_free", "tau_i",
                 "tau_j", "chi", "t_cycle", "v_rel_final")
 #: Integer fields of one encounter record, in order.
-INT_FIELDS = ("i", "j", "recollision", "bridged", "outcome", "third_hits", "on_bound_pair")
+INT_FIELDS = ("i", "j", "recollision", "bridged", "outcome", "third_hits", "on_bound_pair",
+              "after_bound")
 #: Values of the ``outcome`` field.
 OUTCOME_OPEN, OUTCOME_SCATTER, OUTCOME_BOUND = 0, 1, 2
 #: Fields of one consecutive-encounter pair of a grain.
@@ -95,7 +98,7 @@ def _drop(partners, pcyc, nb, p, s):
 
 @jit
 def _scan_kernel(kind, t, ii, jj, nrm, vib, vjb, via, vja, enc_code, wet,
-                 tlast, partner, ptau, pb, pvhat, partners, pcyc, nb,
+                 tlast, partner, ptau, pb, pvhat, partners, pcyc, nb, lastbound,
                  recf, reci, nrec, pairs, npair):
     """One pass over a log chunk; returns (nrec, npair, status) (status 1: too many bonds)."""
     D = nrm.shape[1]
@@ -148,6 +151,7 @@ def _scan_kernel(kind, t, ii, jj, nrm, vib, vjb, via, vja, enc_code, wet,
                         reci[q, 5] += 1
                         onb = 1
             reci[r, 6] = onb
+            reci[r, 7] = 1 if lastbound[i] or lastbound[j] else 0
             # consecutive encounters of each grain
             for p, tau, vb in ((i, recf[r, 7], vib[e]), (j, recf[r, 8], vjb[e])):
                 sp = _norm(vb)
@@ -198,6 +202,8 @@ def _scan_kernel(kind, t, ii, jj, nrm, vib, vjb, via, vja, enc_code, wet,
                 if q >= 0:
                     if reci[q, 4] == 0:
                         reci[q, 4] = 1
+                    lastbound[i] = reci[q, 4] == 2
+                    lastbound[j] = reci[q, 4] == 2
                     recf[q, 10] = te - recf[q, 0]
                     gf = 0.0
                     dot = 0.0
@@ -258,6 +264,7 @@ class EncounterScanner:
         self._partners = np.full((n, _MAXB), -1, dtype=np.int64)
         self._pcyc = np.full((n, _MAXB), -1, dtype=np.int64)
         self._nb = np.zeros(n, dtype=np.int64)
+        self._lastbound = np.zeros(n, dtype=np.bool_)
         for a, c in np.asarray(bonds if bonds is not None else np.zeros((0, 2)),
                                dtype=np.int64).reshape(-1, 2):
             for p, q in ((a, c), (c, a)):
@@ -290,7 +297,8 @@ class EncounterScanner:
         nrec, npair, status = _scan_kernel(
             kind, t, ii, jj, *[np.ascontiguousarray(a) for a in arrs], enc, self.wet,
             self._tlast, self._partner, self._ptau, self._pb, self._pvhat, self._partners,
-            self._pcyc, self._nb, self._recf, self._reci, self.nrec, self._pairs, self.npair)
+            self._pcyc, self._nb, self._lastbound, self._recf, self._reci, self.nrec,
+            self._pairs, self.npair)
         if status:
             raise ParameterError("bridges per grain", f"> {_MAXB}", "at most 16 bridges")
         self.nrec, self.npair = int(nrec), int(npair)
@@ -507,6 +515,10 @@ def _wet_statistics(rec, blk, B) -> dict:
         bound, closed & ~bridged)
     out["bind_probability_bridged"], out["bind_probability_bridged_error"] = frac(
         bound, closed & bridged)
+    after = rec["after_bound"] > 0
+    out["after_bound_capture_fraction"] = float(np.mean(after)) if len(after) else math.nan
+    out["bind_probability_after_bound"], out["bind_probability_after_bound_error"] = frac(
+        bound, closed & ~bridged & after)
     nb = max(int((bound & closed).sum()), 1)
     out["bound_cycles_from_bridged_capture"] = float(np.sum(bound & closed & bridged) / nb)
     out["third_grain_hits_per_bound_cycle"] = float(np.sum(rec["third_hits"][bound & closed])

@@ -207,6 +207,8 @@ def measure_manifold(dim: int, n: int, density: float, *, model: str = "dry",
 #: Classes of the one collision in a wet piece (``increments_by_class``).
 WET_CLASSES = ("capture_free_scatter", "capture_free_bound", "capture_bridged",
                "capture_on_bound_pair", "core_in_bridge", "with_kick")
+#: A subset of the free captures: the first cycle of a grain after a bound pair ruptured.
+AFTER_BOUND = "capture_free_after_bound"
 
 
 def _wet_classes(inc, rec, blocks) -> dict:
@@ -220,14 +222,15 @@ def _wet_classes(inc, rec, blocks) -> dict:
     bridged = has & (rec["bridged"][rr] > 0)
     onbound = has & (rec["on_bound_pair"][rr] > 0)
     outcome = np.where(has, rec["outcome"][rr], -1)
+    after = has & ~bridged & (rec["after_bound"][rr] > 0)
     masks = {"capture_free_scatter": has & ~bridged & (outcome == 1),
              "capture_free_bound": has & ~bridged & (outcome == 2),
              "capture_bridged": bridged & ~onbound, "capture_on_bound_pair": onbound,
-             "core_in_bridge": ~has, "with_kick": kick}
+             "core_in_bridge": ~has, "with_kick": kick, AFTER_BOUND: after}
     edges = np.linspace(t.min(), t.max() + 1e-9, blocks + 1)
     total = float(m.sum())
     out = {"collisions": len(t), "mean_measured": float(m.mean())}
-    for name in WET_CLASSES:
+    for name in (*WET_CLASSES, AFTER_BOUND):
         sel = masks[name] & (~kick if name != "with_kick" else True)
         mean, err = _block_mean(t[sel], m[sel], edges) if sel.sum() > 1 else (math.nan,
                                                                                math.nan)
