@@ -226,20 +226,11 @@ def _other(base, flag, value):
 @pytest.mark.parametrize("base, flag, value, key", OTHERS, ids=IDS)
 def test_other_commands_refuse_bad_numbers(base, flag, value, key):
     res = _other(base, flag, value)
-    if base[0] == "ensemble" and flag == "--n" and "warmup_collisions" in res.stderr:
-        pytest.xfail("ensemble --n -3 blames warmup_collisions = -60 (its default 20 N "
-                     "is computed before n is checked; the ensemble helper's command)")
     assert res.exit_code == 2 and "Traceback" not in res.output and res.stdout == ""
     assert f"invalid {flag} = " in res.stderr or f"{key} = " in res.stderr, res.stderr
 
 
-_KEY_NAMED = pytest.mark.xfail(reason="ensemble (another helper's command) names the "
-                               "configuration key, not the flag typed", strict=False)
-
-
-@pytest.mark.parametrize("base, flag, value, key", [
-    pytest.param(*row, marks=_KEY_NAMED) if row[0] is ENSEMBLE else row for row in OTHERS],
-    ids=IDS)
+@pytest.mark.parametrize("base, flag, value, key", OTHERS, ids=IDS)
 def test_other_commands_name_the_flag(base, flag, value, key):
     assert_refused(_other(base, flag, value), flag)
 
