@@ -832,8 +832,11 @@ class Simulation:
         dict
             ``mean_free_time`` and ``mean_free_path`` per particle between its core
             collisions, their second moments, ``mean_pair_free_time`` (time both
-            colliding particles flew freely, the paper's t_free), ``mean_xi`` (the
-            paper's x_i = |v_1 - v_2| t_free) with second moments, and sample sizes.
+            colliding particles flew freely, the paper's t_free), ``mean_xi``
+            (|v_r| t_free with v_r the *normal* relative speed at contact; the paper's
+            x_i uses the full relative speed |v_1 - v_2|, which
+            :mod:`wetgas.analysis.ensemble` measures) with second moments, and sample
+            sizes.
         """
         a = self.acc - self._mark_acc
         c = self.cnt - self._mark_cnt
