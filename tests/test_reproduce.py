@@ -58,6 +58,12 @@ def test_reproduce_quick_writes_everything(tmp_path):
     disagree = sum(r["agrees"] is False for r in rows)
     assert f"paper check: {disagree} of {len(rows)} rows disagree" in res.stdout
     assert "KSE map kse_map_quick [rcrit = 1.1, eloss_over_t = 0.1]: dA = " in res.stdout
+    # the collision ensemble against the paper's (docs/assumptions.md)
+    ens = json.loads((tmp_path / "data" / "assumptions.json").read_text())
+    first = ens["density_scan"][0]
+    assert first["mean_ln_xi_over_l"] > first["paper"] + 10 * first["mean_ln_xi_over_l_error"]
+    assert (tmp_path / "figures" / "fig_assumptions.png").is_file()
+    assert "collision ensemble (fig_assumptions): <ln x_i/l> = " in res.stdout
     assert "figures/" not in res.stdout and len(res.stdout.splitlines()) <= 6
     phases = [ln for ln in res.stderr.splitlines() if ln.startswith("[")]
     for words in ("paper check", "theory tables", "bond numbers", "free cooling",

@@ -44,15 +44,18 @@ def write_text(path: Path, text: str) -> Path:
     return path
 
 
-def kse_table(dim: int, model: str, measure: str, eps, r_crits) -> str:
-    """CSV of A_D, B_D and P_bound on an (eps, r_crit) grid."""
+def kse_table(dim: int, model: str, convention: str, eps, r_crits) -> str:
+    """CSV of A_D, B_D and P_bound on an (eps, r_crit) grid in one convention of the theory
+    ('paper': the paper's published choices; 'best': the best estimate), its header naming
+    every choice."""
     from wetgas.theory.kse import kse_coefficients
 
-    lines = ["# wetgas " + wetgas.__version__ + f": KSE coefficients, D={dim}, model={model}, "
-             f"measure={measure}; h_KS/(N nu) = -A ln(n sigma^D) + B",
-             "eps,r_crit,A,B,P_bound"]
     e, rc = np.meshgrid(np.asarray(eps, float), np.asarray(r_crits, float))
-    res = kse_coefficients(dim, e, rc, model=model, measure=measure)
+    res = kse_coefficients(dim, e, rc, model=model, convention=convention)
+    choices = ", ".join(f"{k}={v}" for k, v in res.choices.items())
+    lines = ["# wetgas " + wetgas.__version__ + f": KSE coefficients, D={dim}, model={model}, "
+             f"{choices}; h_KS/(N nu) = -A ln(n sigma^D) + B",
+             "eps,r_crit,A,B,P_bound"]
     for row in zip(e.ravel(), rc.ravel(), np.ravel(res.A), np.ravel(res.B),
                    np.ravel(res.P_bound), strict=True):
         lines.append("{:.6g},{:.6g},{:.12g},{:.10g},{:.12g}".format(*row))
@@ -87,6 +90,26 @@ def simulation_figures(out: Path, *, quick: bool, progress=None) -> list[Path]:
     written += save(fsim.free_cooling(cool), out / "figures", "fig_free_cooling")
     written += save(fsim.kse_measured(kse), out / "figures", "fig_kse_measured")
     return written
+
+
+def assumptions_figure(out: Path, *, quick: bool, progress=None) -> tuple[list[Path], str]:
+    """The collision ensemble measured against the paper's and the molecular-chaos one
+    (docs/assumptions.md): data, figure and a summary line."""
+    from wetgas.analysis.measure import assumptions_figure_data
+    from wetgas.figures.assumptions import collision_ensemble
+    from wetgas.figures.base import save
+
+    if progress:
+        progress("collision ensemble (the paper's first assumption)")
+    data = assumptions_figure_data(quick=quick)
+    written = [write_text(out / "data" / "assumptions.json", dumps(data) + "\n")]
+    written += save(collision_ensemble(data), out / "figures", "fig_assumptions")
+    row = data["density_scan"][0]
+    line = (f"collision ensemble (fig_assumptions): <ln x_i/l> = "
+            f"{row['mean_ln_xi_over_l']:.3f} +- {row['mean_ln_xi_over_l_error']:.3f} at "
+            f"D = {row['dim']}, n sigma^{row['dim']} = {row['density']:g}; molecular chaos "
+            f"over real collisions {row['chaos']:.3f}, the paper's ensemble {row['paper']:.3f}")
+    return written, line
 
 
 # ----------------------------------------------------------------------------- KSE maps
@@ -276,17 +299,21 @@ def reproduce(out, *, quick: bool = True, executor="serial", workers: int | None
     n_eps = 9 if quick else 41
     eps = np.concatenate([[0.0], np.logspace(-3, 1, n_eps - 1)])
     r_crits = [1.0, 1.07, 1.5] if quick else [1.0, 1.05, 1.07, 1.1, 1.2, 1.5, 2.0]
-    say("theory tables (D = 2, 3; minimal, extended; paper and flux measures)")
+    say("theory tables (D = 2, 3; minimal, extended; the paper's convention and the best "
+        "estimate)")
     for dim in (2, 3):
         for model in ("minimal", "extended"):
-            for measure in ("paper", "flux"):
-                name = f"kse_D{dim}_{model}_{measure}.csv"
+            for convention, tag in (("paper", "paper"), ("best", "flux")):
+                name = f"kse_D{dim}_{model}_{tag}.csv"
                 written.append(write_text(out / "tables" / name,
-                                          kse_table(dim, model, measure, eps, r_crits)))
+                                          kse_table(dim, model, convention, eps, r_crits)))
 
     written += simulation_figures(out, quick=quick, progress=say)
     kse = json.loads((out / "data" / "kse_measured.json").read_text())
     summary.append(_kse_density_line(kse))
+    files, line = assumptions_figure(out, quick=quick, progress=say)
+    written += files
+    summary.append(line)
 
     files, lines = kse_maps(out, quick=quick, executor=executor, workers=workers,
                             scheduler=scheduler, progress=say)
