@@ -5,6 +5,7 @@ Usage::
     python benchmarks/kse_map_report.py docs/data/kse_map_2d_session.nc
     python benchmarks/kse_map_report.py FILE.nc --figure docs/figures --json
     python benchmarks/kse_map_report.py FILE.nc --min-density 0.006   # a sub-range
+    python benchmarks/kse_map_report.py FILE.nc --max-eloss 0.1 --figure DIR --name NAME
     python benchmarks/kse_map_report.py --self-check                  # synthetic data
 
 Prints, per E_loss/T (and r_crit): the fitted A, B, c of h/(N nu_enc) = A ln(1/n) + B
@@ -91,6 +92,31 @@ def difference_fit(ds, correction):
     return out
 
 
+def jackknife(ds, correction):
+    """Seed-jackknife errors of A and dA: refit with each seed left out in turn.
+
+    An error estimate that uses neither the block errors nor the Birge scaling (only the
+    spread of the leave-one-seed-out fits); with m seeds it has m - 1 degrees of freedom.
+    """
+    from wetgas.analysis.kse_map import fit_map
+
+    m = ds.sizes.get("seed", 0)
+    if m < 3:
+        return {}
+    fits = [fit_map(ds.isel(seed=[j for j in range(m) if j != i]), correction=correction)
+            for i in range(m)]
+    out = {}
+    for q in ("A", "dA", "B", "dB"):
+        if q not in fits[0]:
+            continue
+        vals = np.stack([f[q].values for f in fits])
+        err = np.sqrt((m - 1) / m * ((vals - vals.mean(0)) ** 2).sum(0))
+        out[q] = {"coords": [float(x) for x in np.atleast_1d(fits[0]["eloss_over_t"].values)]
+                  if "eloss_over_t" in fits[0].dims else None,
+                  "err": np.atleast_1d(err).tolist()}
+    return out
+
+
 def report(ds, *, lo=0.0, hi=math.inf) -> dict:
     """Every number docs/kse-map.md quotes, as one JSON-able dict."""
     from wetgas.analysis.kse_map import fit_map, map_verdicts, seed_means
@@ -119,6 +145,7 @@ def report(ds, *, lo=0.0, hi=math.inf) -> dict:
             rows.append(row)
         diff = difference_fit(ds, corr) if "eloss_over_t" in ds.dims else {}
         res["fits"][label] = {"rows": rows, "verdicts": map_verdicts(fit),
+                              "jackknife": jackknife(ds, corr),
                               "difference_route": {
                                   str(k): {q: v.get(q) for q in ("A", "A_err", "B", "B_err",
                                                                  "chi2", "dof", "error")}
@@ -187,6 +214,11 @@ def _print(res):
             else:
                 print(f"  {k}: dA = {v['A']:.4f} +- {v['A_err']:.4f}, dB = {v['B']:.4f} +- "
                       f"{v['B_err']:.4f}, chi2/dof = {v['chi2']:.1f}/{v['dof']}")
+        jk = f.get("jackknife", {})
+        for q, v in jk.items():
+            errs = ", ".join(f"{c:g}: {e:.4f}" for c, e in zip(v["coords"], v["err"],
+                                                               strict=True))
+            print(f"seed-jackknife error of {q} (E/T: err): {errs}")
         print("\nverdicts:")
         for line in f["verdicts"]:
             print("  " + line)
@@ -267,6 +299,8 @@ def main(argv=None) -> int:
     ap.add_argument("--name", default="kse_map_2d_session", help="figure file name stem")
     ap.add_argument("--min-density", type=float, default=0.0)
     ap.add_argument("--max-density", type=float, default=math.inf)
+    ap.add_argument("--max-eloss", type=float, default=math.inf,
+                    help="leave out E_loss/T above this (table and figure)")
     ap.add_argument("--json", action="store_true", help="print the numbers as JSON")
     ap.add_argument("--self-check", action="store_true")
     a = ap.parse_args(argv)
@@ -277,6 +311,8 @@ def main(argv=None) -> int:
     import xarray as xr
 
     ds = xr.open_dataset(a.nc, engine="h5netcdf").load()
+    if "eloss_over_t" in ds.dims:
+        ds = ds.isel(eloss_over_t=np.flatnonzero(ds["eloss_over_t"].values <= a.max_eloss))
     res = report(ds, lo=a.min_density, hi=a.max_density)
     if a.json:
         print(json.dumps(res, indent=1, default=float))

@@ -61,9 +61,13 @@ def kse_map(ds, fit=None):
             ax.plot(xs, float(f["A_paper"]) * xs + float(f["B_paper"]), ":", color=col, lw=0.9)
         ax.set_xlabel(r"$\ln\,[1/(n\sigma^D)]$")
         ax.set_ylabel(r"$h_{\rm KS}/(N\nu_{\rm enc})$")
-        title = rf"(a) $D={dim}$, " if dim else "(a) "
-        ax.set_title(title + (rf"$r_{{\rm crit}}={rc_show:g}\sigma$" if rc_show is not None
-                              else ""), fontsize=8)
+        if rc_show is None and "theory_r_crit" in ds:  # one r_crit, not a grid dimension
+            rc_wet = ds["theory_r_crit"].where(ds["theory_eps"] > 0).values  # dry: no r_crit
+            rc_one = np.unique(rc_wet[np.isfinite(rc_wet)])
+            rc_show = float(rc_one[0]) if rc_one.size == 1 else None
+        parts = ([rf"$D={dim}$"] if dim else []) + (
+            [rf"$r_{{\rm crit}}={rc_show:g}\sigma$"] if rc_show is not None else [])
+        ax.set_title(" ".join(["(a)", ", ".join(parts)]), fontsize=8)
         ax.legend(loc="upper left", fontsize=6)
         _line_legend(fig)
         if "dA" in fit:
