@@ -117,6 +117,57 @@ def jackknife(ds, correction):
     return out
 
 
+def rattle_fits(ds) -> dict:
+    """Exploratory: the wet fits with a term g (R - 1), R = cores per capture of each task.
+
+    R - 1 counts the core collisions inside bound pairs per capture (~ 1/n at low
+    density); g is then the entropy per such collision beyond the binary picture.  A
+    post-hoc form, not the theory's: it shows whether the excess follows the rattling.
+    Fits A ln(1/n) + B + g (R - 1) and A ln(1/n) + B + c n + g (R - 1) per E_loss/T, with
+    Birge-scaled errors; dA against the dry fit with the O(n) term.
+    """
+    from wetgas.analysis.kse_map import fit_density_expansion
+
+    def wls(cols, y, e):
+        X = np.stack(cols, axis=1) / e[:, None]
+        coef, *_ = np.linalg.lstsq(X, y / e, rcond=None)
+        chi2 = float(np.sum((X @ coef - y / e) ** 2))
+        dof = len(y) - len(cols)
+        birge = math.sqrt(chi2 / dof) if dof > 0 and chi2 > dof else 1.0
+        err = np.sqrt(np.diag(np.linalg.inv(X.T @ X))) * birge
+        return coef, err, chi2, dof
+
+    def flat(d):
+        n = np.broadcast_to(d["density"].values[:, None], (d.sizes["density"], d.sizes["seed"]))
+        y = d["h_per_encounter"].transpose("density", "seed").values
+        e = d["h_per_encounter_error"].transpose("density", "seed").values
+        r = (d["collision_frequency"] / d["encounter_frequency"]).transpose(
+            "density", "seed").values
+        ok = np.isfinite(y) & np.isfinite(e) & np.isfinite(r)
+        return n[ok], y[ok], e[ok], r[ok]
+
+    n, y, e, _ = flat(ds.sel(eloss_over_t=0.0))
+    dry = fit_density_expansion(n, y, e, correction=True)
+    out = {}
+    for ev in ds["eloss_over_t"].values:
+        if ev == 0.0:
+            continue
+        n, y, e, r = flat(ds.sel(eloss_over_t=ev))
+        if np.ptp(r) == 0.0:  # no rattling to regress on
+            continue
+        base = [np.log(1.0 / n), np.ones_like(n)]
+        for label, cols in (("g", base + [r - 1.0]), ("c+g", base + [n, r - 1.0])):
+            if len(np.unique(n)) < len(cols):
+                continue
+            coef, err, chi2, dof = wls(cols, y, e)
+            out[f"{ev:g} {label}"] = {
+                "A": float(coef[0]), "A_err": float(err[0]), "g": float(coef[-1]),
+                "g_err": float(err[-1]), "chi2": chi2, "dof": dof,
+                "dA": float(coef[0] - dry["A"]),
+                "dA_err": float(math.hypot(err[0], dry["A_err"]))}
+    return out
+
+
 def report(ds, *, lo=0.0, hi=math.inf) -> dict:
     """Every number docs/kse-map.md quotes, as one JSON-able dict."""
     from wetgas.analysis.kse_map import fit_map, map_verdicts, seed_means
@@ -168,6 +219,8 @@ def report(ds, *, lo=0.0, hi=math.inf) -> dict:
                     "theory_flux": float(ds["theory_flux_h_per_collision"].sel(sel).mean())
                     if "theory_flux_h_per_collision" in ds else math.nan})
     res["points"] = per
+    if "eloss_over_t" in ds.dims and 0.0 in ds["eloss_over_t"].values and "seed" in ds.dims:
+        res["rattle_fits"] = rattle_fits(ds)
     res["seed_birge_pooled"] = pooled
     for k in ("replay_mismatch", "wall_s"):
         if k in ds:
@@ -230,6 +283,13 @@ def _print(res):
               f"| {p['mean']:.4f} +- {p['err']:.4f} | {p['block_err_mean']:.4f} "
               f"| {p['seed_birge']:.2f} | {p['cores_per_capture']:.1f} "
               f"| {p['theory_paper']:.4f} / {p['theory_flux']:.4f} |")
+    if res.get("rattle_fits"):
+        print("\nexploratory fits with g (R - 1), R = cores per capture (dA against the dry "
+              "fit with c n):")
+        for k, v in res["rattle_fits"].items():
+            print(f"  E/T {k}: A = {v['A']:.4f} +- {v['A_err']:.4f}, dA = {v['dA']:.4f} +- "
+                  f"{v['dA_err']:.4f}, g = {v['g']:.4f} +- {v['g_err']:.4f}, "
+                  f"chi2/dof = {v['chi2']:.1f}/{v['dof']}")
     print(f"\npooled seed Birge factor: {res['seed_birge_pooled']:.2f}")
     for k in ("replay_mismatch_max", "wall_s_sum", "temperature_end_range"):
         if k in res:
@@ -260,7 +320,9 @@ def synthetic(seed=7):
         th[f"theory_{m}_A"] = (dims, np.broadcast_to((0.5 + da * eps)[:, None, None], shape))
         th[f"theory_{m}_B"] = (dims, np.broadcast_to((-0.5 - da * eps)[:, None, None], shape))
     ds = xr.Dataset({"h_per_encounter": (dims, y), "h_per_encounter_error": (dims, e),
-                     "collision_frequency": (dims, np.ones(shape)),
+                     # cores per capture rising as 1/n in the wet gas; no entropy in it
+                     "collision_frequency": (dims, np.broadcast_to(
+                         (1.0 + 0.01 * eps[:, None, None] / dens[None, :, None]), shape)),
                      "encounter_frequency": (dims, np.ones(shape)), **th}, coords=coords)
     return ds, truth
 
@@ -285,6 +347,15 @@ def self_check() -> int:
         want = truth[e][0] - truth[0.0][0]
         if abs(v["A"] - want) > 3 * v["A_err"]:
             bad.append(f"difference route dA at {e}: {v['A']:.4f} vs {want}")
+    for k, v in res.get("rattle_fits", {}).items():
+        e, label = float(k.split()[0]), k.split()[1]
+        if label != "c+g":  # the g-only form lacks the data's c n: g absorbs it, by design
+            continue
+        if abs(v["g"]) > 3 * v["g_err"] or abs(v["A"] - truth[e][0]) > 3 * v["A_err"]:
+            bad.append(f"rattle fit {k}: A = {v['A']:.4f} +- {v['A_err']:.4f}, g = "
+                       f"{v['g']:.4f} +- {v['g_err']:.4f} (true A {truth[e][0]}, g 0)")
+    if len(res.get("rattle_fits", {})) != 4:
+        bad.append(f"rattle fits: {sorted(res.get('rattle_fits', {}))}, expected 4")
     if not 0.7 < res["seed_birge_pooled"] < 1.3:
         bad.append(f"pooled seed Birge {res['seed_birge_pooled']:.2f} for unit-variance noise")
     print(json.dumps({"self_check": "failed" if bad else "passed", "problems": bad,
