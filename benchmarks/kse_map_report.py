@@ -6,6 +6,7 @@ Usage::
     python benchmarks/kse_map_report.py FILE.nc --figure docs/figures --json
     python benchmarks/kse_map_report.py FILE.nc --min-density 0.006   # a sub-range
     python benchmarks/kse_map_report.py FILE.nc --max-eloss 0.1 --figure DIR --name NAME
+    python benchmarks/kse_map_report.py FILE.nc --add OTHER.nc        # more E_loss/T
     python benchmarks/kse_map_report.py --self-check                  # synthetic data
 
 Prints, per E_loss/T (and r_crit): the fitted A, B, c of h/(N nu_enc) = A ln(1/n) + B
@@ -153,7 +154,7 @@ def rattle_fits(ds) -> dict:
         if ev == 0.0:
             continue
         n, y, e, r = flat(ds.sel(eloss_over_t=ev))
-        if np.ptp(r) == 0.0:  # no rattling to regress on
+        if r.size == 0 or np.ptp(r) == 0.0:  # nothing finished, or no rattling
             continue
         base = [np.log(1.0 / n), np.ones_like(n)]
         for label, cols in (("g", base + [r - 1.0]), ("c+g", base + [n, r - 1.0])):
@@ -370,6 +371,8 @@ def main(argv=None) -> int:
     ap.add_argument("--name", default="kse_map_2d_session", help="figure file name stem")
     ap.add_argument("--min-density", type=float, default=0.0)
     ap.add_argument("--max-density", type=float, default=math.inf)
+    ap.add_argument("--add", nargs="*", default=[], metavar="NC",
+                    help="further gathered files (other E_loss/T, same densities and seeds)")
     ap.add_argument("--max-eloss", type=float, default=math.inf,
                     help="leave out E_loss/T above this (table and figure)")
     ap.add_argument("--json", action="store_true", help="print the numbers as JSON")
@@ -382,6 +385,13 @@ def main(argv=None) -> int:
     import xarray as xr
 
     ds = xr.open_dataset(a.nc, engine="h5netcdf").load()
+    for extra in a.add:  # more E_loss/T values of the same densities and seeds
+        more = xr.open_dataset(extra, engine="h5netcdf").load()
+        for d in ("density", "seed"):
+            if not np.array_equal(ds[d].values, more[d].values):
+                ap.error(f"--add {extra}: its {d} values differ from {a.nc}'s")
+        ds = xr.concat([ds, more], dim="eloss_over_t", data_vars="minimal",
+                       coords="minimal", compat="override", join="outer")
     if "eloss_over_t" in ds.dims:
         ds = ds.isel(eloss_over_t=np.flatnonzero(ds["eloss_over_t"].values <= a.max_eloss))
     res = report(ds, lo=a.min_density, hi=a.max_density)
