@@ -166,13 +166,15 @@ def _map_line(name: str, fit) -> list[str]:
         if float(p["eloss_over_t"]) == 0.0:
             continue
         rows.append((p, verdict(float(p["dA"]), float(p["dA_err"]), float(p["dA_paper"]),
-                                float(p["dA_flux"]), name="dA")))
+                                float(p["dA_flux"]), name="dA",
+                                pvalue=float(p["dpvalue"]))))
     if len(rows) <= 2:
         return [f"KSE map {name} [" + ", ".join(f"{d} = {float(p[d]):g}"
                                                 for d in fit["dA"].dims) + f"]: {v}"
                 for p, v in rows]
     tally = {"flux measure is confirmed": 0, "paper measure is confirmed": 0,
-             "cannot tell them apart": 0, "excluded by both": 0, "no measurement": 0}
+             "cannot tell them apart": 0, "excluded by both": 0, "no measurement": 0,
+             "no verdict": 0}
     for _, v in rows:
         for key in tally:
             if key in v:

@@ -135,3 +135,17 @@ def test_kse_map_figure_draws_a_synthetic_sweep(tmp_path):
     assert all(a.get_xlabel() for a in fig.axes) and all(a.get_ylabel() for a in fig.axes)
     (png,) = save(fig, tmp_path, "fig_kse_map", formats=("png",))
     assert png.stat().st_size > 10_000
+
+
+def test_no_verdict_where_the_fit_form_does_not_describe_the_data():
+    """A curved excess (like bound-pair rattling, ~1/n) at one E/T: the fit's chi^2
+    probability is tiny there and the verdict says so instead of 'confirmed'."""
+    ds = synthetic(np.random.default_rng(7), eps=(0.0, 0.1), rcrit=(1.1,))
+    y = ds["h_per_encounter"]
+    ds["h_per_encounter"] = y + xr.where(y["eloss_over_t"] == 0.1, 0.01 / y["density"], 0.0)
+    fit = fit_map(ds)
+    assert float(fit["pvalue"].sel(eloss_over_t=0.1, rcrit=1.1)) < 1e-6
+    assert float(fit["pvalue"].sel(eloss_over_t=0.0, rcrit=1.1)) > 1e-3
+    lines = map_verdicts(fit)
+    assert lines and all("no verdict" in line and "confirmed" not in line for line in lines)
+    assert "no verdict" in verdict(0.03, 0.002, 0.031, 0.012, pvalue=1e-5)

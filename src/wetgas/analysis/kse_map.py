@@ -93,18 +93,21 @@ def fit_map(ds, *, correction: bool = True):
     -------
     xarray.Dataset
         Over the grid dimensions other than ``density`` and ``seed``: ``A, A_err, B, B_err,
-        c, c_err, chi2, dof, birge`` and the theory's ``A_paper, B_paper, A_flux, B_flux``
+        c, c_err, chi2, dof, birge, pvalue`` (the chi^2 probability of the fit) and the
+        theory's ``A_paper, B_paper, A_flux, B_flux``
         (mean over the tasks; they do not depend on density or seed).  Where the grid has
         an ``eloss_over_t`` dimension containing 0, also the increments over the dry gas at
         the same other coordinates: ``dA, dA_err, dB, dB_err`` (independent fits, errors in
-        quadrature) and the theory's ``dA_paper, dA_flux, dB_paper, dB_flux``.
+        quadrature), the theory's ``dA_paper, dA_flux, dB_paper, dB_flux``, and
+        ``dpvalue``, the smaller chi^2 probability of the wet and the dry fit.
     """
     import xarray as xr
+    from scipy.stats import chi2 as chi2_dist
 
     _check_dataset(ds)
     other = [d for d in ds[Y_VAR].dims if d not in ("density", "seed")]
     stacked = ds.stack(_point=other) if other else ds.expand_dims(_point=[0])
-    names = ["A", "A_err", "B", "B_err", "c", "c_err", "chi2", "dof", "birge"]
+    names = ["A", "A_err", "B", "B_err", "c", "c_err", "chi2", "dof", "birge", "pvalue"]
     out = {k: [] for k in names + ["A_paper", "B_paper", "A_flux", "B_flux"]}
     for i in range(stacked.sizes["_point"]):
         sel = stacked.isel(_point=i)
@@ -115,13 +118,15 @@ def fit_map(ds, *, correction: bool = True):
         e = e.transpose("density", ...).values
         try:
             f = fit_density_expansion(dens, y, e, correction=correction)
+            f["pvalue"] = float(chi2_dist.sf(f["chi2"], f["dof"])) if f["dof"] > 0 else 1.0
         except ParameterError:  # too few finished tasks at this grid point
             f = dict.fromkeys(names, math.nan)
         for k in names:
             out[k].append(f[k])
         for src, dst in zip(THEORY_VARS, ("A_paper", "B_paper", "A_flux", "B_flux"),
                             strict=True):
-            out[dst].append(float(np.nanmean(sel[src].values)))
+            vals = sel[src].values
+            out[dst].append(float(np.nanmean(vals)) if np.isfinite(vals).any() else math.nan)
     coords = {"_point": stacked["_point"]} if other else {}
     fit = xr.Dataset({k: ("_point", np.array(v, dtype=float)) for k, v in out.items()},
                      coords=coords)
@@ -134,24 +139,35 @@ def fit_map(ds, *, correction: bool = True):
             fit[f"d{q}_err"] = fit[f"d{q}_err"].where(fit["eloss_over_t"] != 0.0, 0.0)
             for m in ("paper", "flux"):
                 fit[f"d{q}_{m}"] = fit[f"{q}_{m}"] - dry[f"{q}_{m}"]
+        fit["dpvalue"] = np.minimum(fit["pvalue"], dry["pvalue"])  # the worse of the two fits
     fit.attrs["model"] = ("h/(N nu_enc) = A ln(1/(n sigma^D)) + B"
                           + (" + c n sigma^D" if correction else ""))
     fit.attrs["errors"] = "weighted least squares, scaled by sqrt(chi2/dof) where that is > 1"
     return fit
 
 
+#: Below this chi^2 probability a fit's form does not describe its data: no verdict.
+MIN_PVALUE = 1e-3
+
+
 def verdict(value: float, error: float, paper: float, flux: float, *, sigmas: float = 3.0,
-            name: str = "A") -> str:
+            name: str = "A", pvalue: float = 1.0) -> str:
     """One sentence on what a measured value decides between the two measures and zero.
 
     "confirmed" is said only where the measurement agrees with one measure within
-    ``sigmas`` standard errors and the other measure lies outside ``sigmas`` errors.
+    ``sigmas`` standard errors and the other measure lies outside ``sigmas`` errors, and
+    only where the fit behind it describes its data (chi^2 probability ``pvalue`` >=
+    ``MIN_PVALUE``).  A verdict from the z values alone cannot see a fit-form systematic:
+    refit sub-ranges and forms before quoting one (docs/kse-map.md does).
     """
     if not (math.isfinite(value) and math.isfinite(error) and error > 0):
         return f"{name}: no measurement"
     zp, zf, z0 = ((value - ref) / error for ref in (paper, flux, 0.0))
     head = (f"{name} = {value:.4f} +- {error:.4f} (paper {paper:.4f}: {zp:+.1f} sigma, "
             f"flux {flux:.4f}: {zf:+.1f} sigma, zero: {z0:+.1f} sigma)")
+    if not pvalue >= MIN_PVALUE:
+        return head + (f": the fit form does not describe the data (chi^2 probability "
+                       f"{pvalue:.1g}); no verdict")
     ok_p, ok_f = abs(zp) < sigmas, abs(zf) < sigmas
     if ok_p and not ok_f:
         return head + ": the paper measure is confirmed, the flux measure excluded"
@@ -176,7 +192,8 @@ def map_verdicts(fit) -> list[str]:
         for q in ("A", "B"):
             lines.append(f"[{where}] " + verdict(float(p[f"d{q}"]), float(p[f"d{q}_err"]),
                                                  float(p[f"d{q}_paper"]),
-                                                 float(p[f"d{q}_flux"]), name=f"d{q}"))
+                                                 float(p[f"d{q}_flux"]), name=f"d{q}",
+                                                 pvalue=float(p["dpvalue"])))
     return lines
 
 
