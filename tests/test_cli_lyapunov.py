@@ -193,3 +193,15 @@ def test_a_gas_that_cooled_away_is_flagged_on_stderr():
     assert "warning: the gas cooled" in res.stderr
     res = run(*FLAGS, "--eloss", 0.5, "--thermostat", "rescale", "--json")
     assert res.exit_code == 0 and "warning" not in res.stderr
+
+
+def test_max_spread_flag_named_when_out_of_range():
+    from typer.testing import CliRunner
+
+    from wetgas.cli.main import app
+
+    res = CliRunner().invoke(app, ["lyapunov", "--dim", "2", "--n", "16", "--density", "0.05",
+                                   "--model", "dry", "--temperature", "1", "--transient",
+                                   "10", "--collisions", "100", "--seed", "1",
+                                   "--max-spread", "50"])
+    assert res.exit_code == 2 and "invalid --max-spread = 50" in res.output

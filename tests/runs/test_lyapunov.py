@@ -74,7 +74,8 @@ def test_defaults_are_filled_into_the_hash_and_toml_round_trips(tmp_path):
 
 
 @pytest.mark.parametrize("over, lyap, key, allowed", [
-    ({}, {"kk": 3}, "lyapunov.kk", "known keys: blocks, chunk, collisions, k, reortho_every"),
+    ({}, {"kk": 3}, "lyapunov.kk",
+     "known keys: blocks, chunk, collisions, k, max_spread, reortho_every"),
     ({"warmup_collisions": 3}, {}, "warmup_collisions", "known keys: andersen_fraction"),
     ({}, {"k": 65}, "lyapunov.k", "2 D N = 64"),
     ({}, {"k": 0}, "lyapunov.k", ">= 1"),
@@ -342,3 +343,19 @@ def test_theory_prediction_models():
     assert theory_prediction(make(model="extended", steps=4))["model"] == "extended"
     dry = theory_prediction(make(model="dry"))
     assert dry["paper"]["P_bound"] == 0.0 and dry["flux"]["A"] == 0.5
+
+
+def test_max_spread_is_a_key_of_the_table_and_reaches_the_driver():
+    """The precision guard's message names max_spread: a user can set it (the driver's
+    trajectory does not depend on the QR schedule, so h barely moves), and a config
+    without it keeps its hash."""
+    plain, tight = make(), make({"max_spread": 8.0})
+    assert "max_spread" not in plain.normalized()["lyapunov"]
+    assert tight.normalized()["lyapunov"]["max_spread"] == 8.0
+    assert tight.config_hash() != plain.config_hash()
+    a, b = run_lyapunov(plain), run_lyapunov(tight)
+    assert b["ks_entropy"] == pytest.approx(a["ks_entropy"], rel=1e-9)
+    for bad in (0.5, 40.0, math.nan):
+        with pytest.raises(ParameterError) as e:
+            make({"max_spread": bad})
+        assert e.value.name == "lyapunov.max_spread"

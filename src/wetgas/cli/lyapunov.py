@@ -24,7 +24,7 @@ from wetgas.io.text import dumps, key_values
 __all__ = ["lyapunov", "build_config", "render"]
 
 #: Flags that set keys of the ``[lyapunov]`` table.
-TABLE_KEYS = ("k", "reortho_every", "transient", "collisions", "blocks")
+TABLE_KEYS = ("k", "reortho_every", "transient", "collisions", "blocks", "max_spread")
 
 #: The flag of each configuration key (what a message names when the user typed it).
 FLAGS = {**{k: f for k, f in SIMULATE_FLAGS.items()
@@ -137,13 +137,16 @@ def lyapunov(
                                  "2DN; DN suffice for h_KS)"),
     reortho_every: int | None = typer.Option(
         None, "--reortho-every", help="core collisions between re-orthonormalisations "
-        "(default N/4)"),
+        "(default: adaptive, from the growth seen; thermostat kicks then every N/4)"),
     transient: int | None = typer.Option(None, "--transient", help="core collisions "
                                          "before measuring"),
     collisions: int | None = typer.Option(None, "--collisions",
                                           help="core collisions measured"),
     blocks: int | None = typer.Option(None, "--blocks", help="blocks for the error bars "
                                       "(default 10)"),
+    max_spread: float | None = typer.Option(
+        None, "--max-spread", help="precision guard in nats, [1, 36] (default 30): a QR "
+        "whose ln|R_ii| spread exceeds it is redone over half the collisions"),
     seed: int | None = typer.Option(None, "--seed", help="root seed >= 0"),
     out: Path | None = typer.Option(None, "--out", help="output directory (files written "
                                     "only with one)"),
@@ -173,7 +176,8 @@ def lyapunov(
                  "thermostat": thermostat, "thermostat_every": thermostat_every,
                  "andersen_fraction": andersen_fraction, "k": k,
                  "reortho_every": reortho_every, "transient": transient,
-                 "collisions": collisions, "blocks": blocks, "seed": seed}
+                 "collisions": collisions, "blocks": blocks, "max_spread": max_spread,
+                 "seed": seed}
     typed = {("lyapunov." + k if k in TABLE_KEYS else k) for k, v in overrides.items()
              if v is not None} | {"checkpoint_seconds", "checkpoint_every", "out"}
     try:

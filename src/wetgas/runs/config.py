@@ -667,6 +667,10 @@ class LyapunovTable(_Model):
         Core collisions between the engine's synchronisation points, ``>= 1`` (default
         ``max(10 N, 10000)``).  Part of the trajectory's definition; a run can be
         checkpointed only at these points and at thermostat kicks.
+    max_spread : float, optional
+        Precision guard of the tangent driver, in nats, ``1 <= max_spread <= 36``
+        (default 30): a re-orthonormalisation whose spread of ln|R_ii| exceeds it is
+        undone and its segment replayed in halves.  Absent from the hash when not given.
     """
 
     k: int | None = None
@@ -675,6 +679,15 @@ class LyapunovTable(_Model):
     collisions: int
     blocks: int = 10
     chunk: int | None = None
+    max_spread: float | None = None
+
+    @field_validator("max_spread")
+    @classmethod
+    def _max_spread(cls, v):
+        if v is not None and not 1.0 <= v <= 36.0:  # NaN fails too
+            raise ParameterError("lyapunov.max_spread", v, "a number of nats in [1, 36] "
+                                 "(36 nats exhaust double precision)")
+        return v
 
     @field_validator("k", "reortho_every", "chunk")
     @classmethod

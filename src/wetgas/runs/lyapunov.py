@@ -118,7 +118,8 @@ def _tangent_kwargs(config: LyapunovConfig) -> dict:
             "thermostat": {False: False, True: "rescale"}.get(config.thermostat,
                                                              config.thermostat),
             "seed": config.seed, "andersen_fraction": config.andersen_fraction or 0.1,
-            "elastic_speed": config.elastic_speed or 0.0, "chunk": lyap.chunk}
+            "elastic_speed": config.elastic_speed or 0.0, "chunk": lyap.chunk,
+            **({} if lyap.max_spread is None else {"max_spread": lyap.max_spread})}
 
 
 def theory_prediction(config: LyapunovConfig) -> dict:
