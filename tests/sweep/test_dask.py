@@ -92,13 +92,14 @@ def test_a_worker_killed_mid_sweep_loses_nothing_and_duplicates_nothing(client, 
     def kill_a_busy_worker(info):
         if info.get("last") is None or killed:
             return
-        busy = [w for w, keys in client.processing().items() if keys]
+        processing = client.processing()  # one snapshot: after the kill the scheduler
+        busy = [w for w, keys in processing.items() if keys]  # forgets the dead worker
         if not busy:  # between two tasks: try at the next result
             return
         pids = client.run(os.getpid, workers=busy[:1])
         ((addr, pid),) = pids.items()
         os.kill(pid, signal.SIGKILL)
-        killed.append((addr, client.processing()[addr]))
+        killed.append((addr, processing[addr]))
 
     store = tmp_path / "killed"
     counts = run_sweep(parse_sweep(TEXT), store, executor=client, progress=kill_a_busy_worker)
