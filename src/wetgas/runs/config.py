@@ -643,6 +643,18 @@ elastic_speed, thermostat, andersen_fraction, seed
         return d
 
 
+#: The integer keys of the ``[lyapunov]`` table: (lowest, highest, the allowed text).
+_TABLE_RANGES = {
+    **dict.fromkeys(("k", "reortho_every", "chunk"),
+                    (1, MAX_COLLISIONS, f"an integer >= 1 and <= {MAX_COLLISIONS:.0e}")),
+    "transient": (0, MAX_COLLISIONS,
+                  f"an integer >= 0 and <= {MAX_COLLISIONS:.0e} (core collisions)"),
+    "collisions": (1, MAX_COLLISIONS,
+                   f"an integer > 0 and <= {MAX_COLLISIONS:.0e} (core collisions)"),
+    "blocks": (2, MAX_BLOCKS, f"an integer >= 2 and <= {MAX_BLOCKS}"),
+}
+
+
 class LyapunovTable(_Model):
     """The ``[lyapunov]`` table of a :class:`LyapunovConfig`: the tangent-space run.
 
@@ -689,35 +701,12 @@ class LyapunovTable(_Model):
                                  "(36 nats exhaust double precision)")
         return v
 
-    @field_validator("k", "reortho_every", "chunk")
+    @field_validator("k", "reortho_every", "chunk", "transient", "collisions", "blocks")
     @classmethod
-    def _at_least_one(cls, v, info):
-        if v is not None and not 1 <= v <= MAX_COLLISIONS:
-            raise ParameterError(f"lyapunov.{info.field_name}", v,
-                                 f"an integer >= 1 and <= {MAX_COLLISIONS:.0e}")
-        return v
-
-    @field_validator("transient")
-    @classmethod
-    def _transient(cls, v):
-        if not 0 <= v <= MAX_COLLISIONS:
-            raise ParameterError("lyapunov.transient", v, "an integer >= 0 and <= "
-                                 f"{MAX_COLLISIONS:.0e} (core collisions)")
-        return v
-
-    @field_validator("collisions")
-    @classmethod
-    def _lyap_collisions(cls, v):
-        if not 1 <= v <= MAX_COLLISIONS:
-            raise ParameterError("lyapunov.collisions", v, "an integer > 0 and <= "
-                                 f"{MAX_COLLISIONS:.0e} (core collisions)")
-        return v
-
-    @field_validator("blocks")
-    @classmethod
-    def _blocks(cls, v):
-        if not 2 <= v <= MAX_BLOCKS:
-            raise ParameterError("lyapunov.blocks", v, f"an integer >= 2 and <= {MAX_BLOCKS}")
+    def _in_range(cls, v, info):
+        lo, hi, allowed = _TABLE_RANGES[info.field_name]
+        if v is not None and not lo <= v <= hi:
+            raise ParameterError(f"lyapunov.{info.field_name}", v, allowed)
         return v
 
 
