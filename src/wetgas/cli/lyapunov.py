@@ -18,7 +18,7 @@ import typer
 
 from wetgas.cli.errors import handle_errors, rename_parameters
 from wetgas.cli.simulate import FLAGS as SIMULATE_FLAGS
-from wetgas.cli.simulate import ProgressLine
+from wetgas.cli.simulate import ProgressLine, layer_flags
 from wetgas.io.text import dumps, key_values
 
 __all__ = ["lyapunov", "build_config", "render"]
@@ -65,17 +65,10 @@ def build_config(config_file: Path | None, overrides: dict):
     """
     from wetgas.runs.config import ConfigError, LyapunovConfig, read_toml
 
-    data: dict = {} if config_file is None else read_toml(config_file)
-    given = {k: v for k, v in overrides.items() if v is not None}
-    table = {k: given.pop(k) for k in TABLE_KEYS if k in given}
-    if "phi" in given:
-        data.pop("density", None)
-    if "density" in given:
-        data.pop("phi", None)
-    data.update(given)
-    if table:
-        old = data.get("lyapunov")
-        data["lyapunov"] = {**(old if isinstance(old, dict) else {}), **table}
+    gas = {k: v for k, v in overrides.items() if k not in TABLE_KEYS}
+    table = {k: overrides[k] for k in TABLE_KEYS if k in overrides}
+    data = layer_flags({} if config_file is None else read_toml(config_file), gas,
+                       (("phi", "density"),), "lyapunov", table)
     try:
         return LyapunovConfig.from_dict(data)
     except ConfigError as exc:

@@ -143,12 +143,27 @@ def build_config(config_file: Path | None, overrides: dict, output: dict):
     ConfigError
         Naming the key (and the file, if there is one).
     """
-    from wetgas.errors import ParameterError
     from wetgas.runs.config import ConfigError, RunConfig, read_toml
 
-    data: dict = {} if config_file is None else read_toml(config_file)
+    data = layer_flags({} if config_file is None else read_toml(config_file), overrides,
+                       (("phi", "density"), ("collisions", "time")), "output", output)
+    try:
+        return RunConfig.from_dict(data)
+    except ConfigError as exc:
+        if config_file is not None:
+            exc.args = (f"{exc.args[0]} [in {os.fspath(config_file)}]",)
+        raise
+
+
+def layer_flags(data: dict, overrides: dict, exclusive, table_name: str,
+                table: dict) -> dict:
+    """Flags on top of a file's keys (``None``: not typed): a flag replaces the file's key
+    and the other of its exclusive pair (typing both is refused), and the ``table``
+    flags go into the ``[table_name]`` table over the file's."""
+    from wetgas.errors import ParameterError
+
     given = {k: v for k, v in overrides.items() if v is not None}
-    for a, b in (("phi", "density"), ("collisions", "time")):
+    for a, b in exclusive:
         if a in given and b in given:
             raise ParameterError(f"--{a}/--{b}", (given[a], given[b]), f"one of --{a} and "
                                  f"--{b}, not both")
@@ -156,18 +171,11 @@ def build_config(config_file: Path | None, overrides: dict, output: dict):
             if key in given:
                 data.pop(other, None)
     data.update(given)
-    out = {k: v for k, v in output.items() if v is not None}
-    if out:
-        table = data.get("output")
-        table = dict(table) if isinstance(table, dict) else {}
-        table.update(out)
-        data["output"] = table
-    try:
-        return RunConfig.from_dict(data)
-    except ConfigError as exc:
-        if config_file is not None:
-            exc.args = (f"{exc.args[0]} [in {os.fspath(config_file)}]",)
-        raise
+    typed = {k: v for k, v in table.items() if v is not None}
+    if typed:
+        old = data.get(table_name)
+        data[table_name] = {**(old if isinstance(old, dict) else {}), **typed}
+    return data
 
 
 @handle_errors
