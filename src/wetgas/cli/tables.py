@@ -6,6 +6,8 @@ import textwrap
 
 import numpy as np
 
+from wetgas.io.text import cell as text_cell
+
 #: Below this width a table becomes a list of records (one field per line).
 MIN_TABLE_WIDTH = 60
 
@@ -15,17 +17,11 @@ def cell(v, digits: int = 6) -> str:
 
     Tables are for reading; ``--json`` carries every digit.
     """
-    if v is None:
-        return "-"
-    if isinstance(v, bool | np.bool_):
-        return "yes" if v else "NO"
-    if isinstance(v, float | np.floating):
-        return f"{float(v):.{digits}g}"
     if isinstance(v, dict):
         return ", ".join(f"{k}: {cell(x, 4)}" for k, x in v.items())
     if isinstance(v, list | tuple | np.ndarray):
         return "[" + ", ".join(cell(x, digits) for x in v) + "]"
-    return str(v)
+    return text_cell(v, digits)
 
 
 def _wrap(text: str, width: int) -> list[str]:

@@ -36,7 +36,7 @@ def table(rows: list[dict], columns: list[str] | None = None) -> str:
     if not rows:
         return "(empty)"
     columns = columns or list(rows[0])
-    cells = [[_fmt(r.get(c)) for c in columns] for r in rows]
+    cells = [[cell(r.get(c)) for c in columns] for r in rows]
     widths = [max(len(c), *(len(row[i]) for row in cells)) for i, c in enumerate(columns)]
     line = "  ".join(c.ljust(w) for c, w in zip(columns, widths, strict=True))
     sep = "  ".join("-" * w for w in widths)
@@ -46,16 +46,18 @@ def table(rows: list[dict], columns: list[str] | None = None) -> str:
 
 def key_values(d: dict) -> str:
     width = max(len(k) for k in d)
-    return "\n".join(f"{k.ljust(width)}  {_fmt(v)}" for k, v in d.items())
+    return "\n".join(f"{k.ljust(width)}  {cell(v)}" for k, v in d.items())
 
 
-def _fmt(v) -> str:
+def cell(v, digits: int = 10) -> str:
+    """A value as a table shows it: numbers to ``digits`` significant digits, ``-`` for
+    None, yes/NO for booleans, sequences in brackets."""
     if v is None:
         return "-"
     if isinstance(v, bool | np.bool_):
         return "yes" if v else "NO"
     if isinstance(v, float | np.floating):
-        return f"{float(v):.10g}"
+        return f"{float(v):.{digits}g}"
     if isinstance(v, list | tuple | np.ndarray):
-        return "[" + ", ".join(_fmt(x) for x in v) + "]"
+        return "[" + ", ".join(cell(x, digits) for x in v) + "]"
     return str(v)
