@@ -109,4 +109,6 @@ def test_a_worker_killed_mid_sweep_loses_nothing_and_duplicates_nothing(client, 
     assert names == sorted(f"{h}.nc" for h in serial.done())  # each task exactly once
     assert not list((store / "failed").iterdir())
     assert_same_results(serial, Store(store))
-    client.wait_for_workers(2, timeout=30)  # the nanny restarted it
+    # the nanny restarts it; a fresh worker imports numpy, numba and wetgas, which on the
+    # loaded 2-core machine can take well over 30 s (a suspected cause of a rare failure)
+    client.wait_for_workers(2, timeout=180)
