@@ -402,16 +402,19 @@ class _QR:
         self.lw_qr = int(lapack.dgeqrf(probe, lwork=-1)[2][0])
         self.lw_q = int(lapack.dorgqr(probe, np.zeros(k), lwork=-1)[1][0])
 
-    def __call__(self, T: np.ndarray):
-        """Orthonormalise T's columns: returns (Q, C-ordered (2 D N, k), ln |R_jj|)."""
+    def __call__(self, T: np.ndarray, want_r: bool = False):
+        """Orthonormalise T's columns: returns (Q, C-ordered (2 D N, k), ln |R_jj|, R),
+        R (k, k) upper triangular with T = Q R only with ``want_r`` (a copy taken before
+        dorgqr overwrites it), else None."""
         qr, tau, _, info = lapack.dgeqrf(np.asfortranarray(T), lwork=self.lw_qr,
                                          overwrite_a=1)
         with np.errstate(divide="ignore"):
             logr = np.log(np.abs(np.diagonal(qr)))
+        r = np.triu(qr[:qr.shape[1]]) if want_r else None
         q, _, info2 = lapack.dorgqr(qr, tau, lwork=self.lw_q, overwrite_a=1)
         if info or info2:  # pragma: no cover - LAPACK argument errors are bugs here
             raise RuntimeError(f"LAPACK dgeqrf/dorgqr info = {info}, {info2}")
-        return np.ascontiguousarray(q), logr
+        return np.ascontiguousarray(q), logr, r
 
 
 def _spread(logr: np.ndarray, skip: int) -> float:
@@ -454,6 +457,14 @@ class LyapunovRun:
     transient, thermostat, seed, andersen_fraction, elastic_speed, chunk, max_spread,
     blas_threads
         As for :func:`lyapunov_spectrum`.
+    on_qr : callable, optional
+        Called after every accepted QR (transient and measurement) as
+        ``on_qr(run, Q, R, time)``: Q (k, 2 D N) the new orthonormal vectors in the
+        order of :attr:`vectors`, R (k, k) the upper-triangular factor in that vector
+        order (old vectors carried to ``time`` = Q R; at a kick the product
+        R_kick R_flow where the QR was split), ``time`` the absolute engine time of the
+        QR.  Not part of the run's definition or of :meth:`state_dict`; costs nothing
+        when None (R is only copied out for it).
 
     Attributes
     ----------
@@ -484,9 +495,12 @@ class LyapunovRun:
                  restitution: float = 1.0, blocks: int = 10, transient: int = 0,
                  thermostat=False, seed: int = 0, andersen_fraction: float = 0.1,
                  elastic_speed: float = 0.0, chunk: int | None = None,
-                 max_spread: float = MAX_SPREAD, blas_threads: int | None = 1):
+                 max_spread: float = MAX_SPREAD, blas_threads: int | None = 1,
+                 on_qr=None):
         if not isinstance(state, SimState):
             raise ParameterError("state", type(state).__name__, "a SimState")
+        if on_qr is not None and not callable(on_qr):
+            raise ParameterError("on_qr", type(on_qr).__name__, "None or a callable")
         N, D = state.n, state.dim
         m = 2 * D * N
         k = m if k is None else _check_int("k", k, 1)
@@ -533,6 +547,7 @@ class LyapunovRun:
         self._qr = _QR(m, k)
         with _blas.limit(self.blas_threads):  # the vectors are the columns, (dq, dp) rows
             self._T = _to_matrix(self._qr(rng.normal(size=(m, k)))[0].T, N, D)
+        self.on_qr = on_qr
         self._w = np.empty((2, k))
         self._rng_kick = np.random.default_rng([seed, 1])  # the Andersen draws (own stream)
         self._n_draw = max(1, int(round(andersen_fraction * N)))
@@ -661,6 +676,7 @@ class LyapunovRun:
                 vel, f, vmid = andersen_kick(new.vel, pick, fresh, self.K0)
         x, v, tl = cur.pos.copy(), cur.vel.copy(), np.zeros(N)
         t_end = sim.time - t0
+        want_r = self.on_qr is not None
         e0, t_prev, c0 = 0, 0.0, done
         while c0 < end:
             meas = c0 >= self.transient
@@ -688,19 +704,20 @@ class LyapunovRun:
                         return _to_matrix(Y, N, D)
 
                     pre = self._T.copy()
-                    Q, logr = self._qr(kicked(self._T))
+                    Q, logr, R = self._qr(kicked(self._T), want_r)
                     spread, growth = _measure(logr, self._skip)
                     if not self._safe(spread, growth):
                         # the flow's growth or the kick's own contraction (a kick nearly
                         # annihilates vectors that live on re-drawn grains)?  Check the
                         # flow alone, then kick its orthonormal basis: R = R_kick R_flow
-                        Q, logr = self._qr(pre)
+                        Q, logr, R = self._qr(pre, want_r)
                         spread, growth = _measure(logr, 0)
                         if self._safe(spread, growth):
-                            Q, logr_kick = self._qr(kicked(Q))
+                            Q, logr_kick, R_kick = self._qr(kicked(Q), want_r)
                             logr = logr + logr_kick
+                            R = R_kick @ R if want_r else None
                 else:
-                    Q, logr = self._qr(self._T)
+                    Q, logr, R = self._qr(self._T, want_r)
                     spread, growth = _measure(logr, 0)
                 if self._safe(spread, growth):
                     break
@@ -715,6 +732,8 @@ class LyapunovRun:
                 c = max(1, c // 2)
             self._T = Q
             self._nqr += 1
+            if want_r:
+                self.on_qr(self, _from_matrix(Q, N, D), R, t0 + t_q)
             self._worst = max(self._worst, spread)
             if self.adaptive:
                 rate = max(spread, growth * self.max_spread / MAX_GROWTH) / c
