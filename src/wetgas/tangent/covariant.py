@@ -127,8 +127,12 @@ class CovariantRun:
     n, dim, k, n_clv : int
     samples : list of dict
         One per sample (every ``sample_every`` collisions after the forward transient):
-        ``time``, ``index`` (QR step n), ``gs`` (k, 2 D N) GS vectors (rows), ``clv``
-        (n_clv, 2 D N) unit CLVs (rows, ``(dq, dp)`` order), ``vel`` (N, D) velocities,
+        ``time``, ``index`` (QR step n), ``cos2_gs`` and ``participation_gs`` (n_clv,) of
+        the GS vectors (:func:`clv_geometry`; the vectors ``gs`` (k, 2 D N) themselves only
+        with ``keep_logs``), ``half_backward_es_angle`` (where E^s is computed), ``clv``
+        (n_clv, 2 D N) unit CLVs (rows, ``(dq, dp)`` order), ``half_backward_misalignment``
+        (n_clv,) 1 - |cos| between each CLV and the one a backward pass started halfway
+        through the backward transient gives (its convergence), ``vel`` (N, D) velocities,
         ``tau`` (N,) time since each grain's last velocity change (inf: none yet); with
         ``keep_logs`` also ``state`` (the engine state) and ``logs`` (the event logs of
         the engine pieces up to the *next* sample; one piece unless a kick splits them).
@@ -218,7 +222,9 @@ def covariant_vectors(state, *, transient: int, collisions: int, backward: int,
 
     def sample(q):
         s = run.state
+        g = clv_geometry(q[:n_clv], N, D, 1)   # the GS vectors' own, kept (not q) for memory
         samples.append({"time": s.time, "index": len(rec.R), "gs": q,
+                        "cos2_gs": g["cos2"], "participation_gs": g["participation"],
                         "vel": s.vel.copy(), "tau": s.time - last.copy()})
         if keep_logs:
             samples[-1]["state"] = s
@@ -231,9 +237,22 @@ def covariant_vectors(state, *, transient: int, collisions: int, backward: int,
             samples[-1]["logs"] = logs
         sample(rec.q)
     run.advance()
-    C, growth = ginelli_backward(rec.R, n_clv, keep=[s["index"] for s in samples])
+    keep = [s["index"] for s in samples]
+    C, growth = ginelli_backward(rec.R, n_clv, keep=keep)
+    # the same pass started half the backward transient earlier: how far it converged
+    half = (len(rec.R) + keep[-1]) // 2
+    C2, _ = ginelli_backward(rec.R[:half], n_clv, keep=keep)
+    nu = D * N - D - 1
     for s in samples:
-        s["clv"] = C[s["index"]].T @ s["gs"][:n_clv]
+        c, c2 = C.pop(s["index"]), C2.pop(s["index"])
+        s["clv"] = c.T @ s["gs"][:n_clv]
+        s["half_backward_misalignment"] = 1.0 - np.abs(np.sum(c * c2, axis=0))
+        if 2 * nu <= n_clv:   # largest principal angle between the two passes' E^s
+            a, b = np.linalg.qr(c[:, -nu:])[0], np.linalg.qr(c2[:, -nu:])[0]
+            s["half_backward_es_angle"] = float(np.arccos(min(1.0, np.linalg.svd(
+                a.T @ b, compute_uv=False).min())))
+        if not keep_logs:
+            del s["gs"]
     logr = np.log(np.abs(np.array([np.diagonal(R) for R in rec.R])))
     return CovariantRun(n=N, dim=D, k=k, n_clv=n_clv, samples=samples, K0=run.K0,
                         step_time=np.array(rec.time), log_growth=growth, log_r=logr,
@@ -249,6 +268,22 @@ def symplectic_products(V: np.ndarray, n: int, dim: int) -> np.ndarray:
     """
     m = n * dim
     return V[:, :m] @ V[:, m:].T - V[:, m:] @ V[:, :m].T
+
+
+def eus_angle(V: np.ndarray, n: int, dim: int, n_unstable: int,
+              q_scale: float = 1.0) -> float:
+    """Smallest principal angle (radians) between E^u (the first ``n_unstable`` rows of V)
+    and E^s (the last ``n_unstable``), with dq multiplied by ``q_scale`` first.
+
+    Angles depend on the relative units of dq and dp (a tangency, angle 0, does not):
+    ``q_scale`` = 1 / t_mf measures positions in mean free paths of a unit-speed grain.
+    """
+    W = np.array(V, dtype=float)
+    W[:, :n * dim] *= q_scale
+    qu = np.linalg.qr(W[:n_unstable].T)[0]
+    qs = np.linalg.qr(W[W.shape[0] - n_unstable:].T)[0]
+    s = np.linalg.svd(qu.T @ qs, compute_uv=False)
+    return float(np.arccos(min(1.0, s.max())))
 
 
 def clv_geometry(V: np.ndarray, n: int, dim: int, n_unstable: int, vel=None,
@@ -283,10 +318,7 @@ def clv_geometry(V: np.ndarray, n: int, dim: int, n_unstable: int, vel=None,
     w /= w.sum(axis=1, keepdims=True)
     out = {"cos2": np.sum(dp * dp, axis=(1, 2)),
            "participation": 1.0 / (n * np.sum(w * w, axis=1))}
-    qu = np.linalg.qr(V[:n_unstable].T)[0]
-    qs = np.linalg.qr(V[kc - n_unstable:].T)[0]
-    s = np.linalg.svd(qu.T @ qs, compute_uv=False)
-    out["min_angle_us"] = float(np.arccos(min(1.0, s.max())))
+    out["min_angle_us"] = eus_angle(V, n, dim, n_unstable)
     if vel is not None and tau is not None:
         vh = np.asarray(vel, float) / np.linalg.norm(vel, axis=1, keepdims=True)
         ok = np.isfinite(tau)
@@ -325,7 +357,11 @@ def analyse(cr: CovariantRun, blocks: int = 10) -> dict:
         ``cos2_gs``, ``participation_clv`` / ``participation_gs``; per unstable CLV the
         fit ``z_slope``, ``z_offset`` (in mean free times), ``z_r2`` (jackknife errors over
         blocks); E^u-E^s angle: ``min_angle_mean``, quantiles ``min_angle_q`` (0, 0.01,
-        0.05, 0.5), ``fraction_below`` {0.05, 0.1, 0.2 rad}; ``log10_angle_hist``.
+        0.05, 0.5); the same with dq in mean free paths (:func:`eus_angle`, q_scale = 1/t_mf)
+        ``min_angle_mfp_mean``, ``min_angle_mfp_q``, its ``fraction_below``
+        {0.05, 0.1, 0.2 rad} and ``log10_angle_mfp_hist``;
+        ``half_backward_misalignment_max`` per index and ``half_backward_es_angle_max``
+        (radians) over the samples: the convergence of the backward pass.
     """
     N, D, kc = cr.n, cr.dim, cr.n_clv
     nu = D * N - D - 1
@@ -334,14 +370,11 @@ def analyse(cr: CovariantRun, blocks: int = 10) -> dict:
     edges = np.linspace(t[0], t[-1] + 1e-12, blocks + 1)
     blk = np.clip(np.searchsorted(edges, t, side="right") - 1, 0, blocks - 1)
     geo = [clv_geometry(s["clv"], N, D, nu, s["vel"], s["tau"]) for s in smp]
-    gs = [clv_geometry(s["gs"][:kc], N, D, nu) for s in smp]
     out = {"n": N, "dim": D, "k": cr.k, "n_clv": kc, "n_unstable": nu, "samples": len(smp)}
-    for key, src in (("cos2_clv", geo), ("cos2_gs", gs)):
-        out[key], out[key + "_error"] = _block_stats(blk, np.array([g["cos2"] for g in src]),
-                                                     blocks)
-    for key, src in (("participation_clv", geo), ("participation_gs", gs)):
-        vals = np.array([g["participation"] for g in src])
-        out[key], out[key + "_error"] = _block_stats(blk, vals, blocks)
+    for key in ("cos2", "participation"):
+        for name, vals in ((key + "_clv", [g[key] for g in geo]),
+                           (key + "_gs", [s[key + "_gs"] for s in smp])):
+            out[name], out[name + "_error"] = _block_stats(blk, np.array(vals), blocks)
     # exponents over the sampled window, steps binned by the blocks of their end time
     i0, i1 = smp[0]["index"], smp[-1]["index"]
     st = cr.step_time
@@ -364,14 +397,21 @@ def analyse(cr: CovariantRun, blocks: int = 10) -> dict:
         arr = np.array([x[idx] for x in loo]) / (tmf if idx == 1 else 1.0)
         out[name] = val
         out[name + "_error"] = f * np.sqrt(np.sum((arr - arr.mean(axis=0)) ** 2, axis=0))
+    mis = np.array([s["half_backward_misalignment"] for s in smp])
+    out["half_backward_misalignment_max"] = mis.max(axis=0)
     ang = np.array([g["min_angle_us"] for g in geo])
     out["min_angle_mean"], out["min_angle_mean_error"] = _block_stats(blk, ang, blocks)
     out["min_angle_q"] = np.quantile(ang, [0.0, 0.01, 0.05, 0.5])
-    out["fraction_below"] = {str(x): float(np.mean(ang < x)) for x in (0.05, 0.1, 0.2)}
-    h, e = np.histogram(np.log10(ang), bins=12, range=(-3.0, 0.2))
-    out["log10_angle_hist"] = {"edges": e, "counts": h}
-    gsang = np.array([g["min_angle_us"] for g in gs])
-    out["min_angle_gs_mean"] = float(gsang.mean())
+    # positions in mean free paths (unit speed): comparable across densities
+    ang_l = np.array([eus_angle(s["clv"], N, D, nu, 1.0 / tmf) for s in smp])
+    out["min_angle_mfp_mean"], out["min_angle_mfp_mean_error"] = _block_stats(blk, ang_l,
+                                                                              blocks)
+    out["min_angle_mfp_q"] = np.quantile(ang_l, [0.0, 0.01, 0.05, 0.5])
+    out["fraction_below"] = {str(x): float(np.mean(ang_l < x)) for x in (0.05, 0.1, 0.2)}
+    h, e = np.histogram(np.log10(ang_l), bins=10, range=(-3.0, 0.2))
+    out["log10_angle_mfp_hist"] = {"edges": e, "counts": h}
+    if "half_backward_es_angle" in smp[0]:
+        out["half_backward_es_angle_max"] = max(s["half_backward_es_angle"] for s in smp)
     return out
 
 
