@@ -65,7 +65,9 @@ def test_rescale_kick_r_is_kick_times_flow():
 
 
 def test_adaptive_every_accepted_qr_and_nothing_changes():
-    kw = {"collisions": 400, "blocks": 4, "transient": 40, "chunk": 100}
+    # (on_qr needs the direct full spectrum: its default there)
+    kw = {"collisions": 400, "blocks": 4, "transient": 40, "chunk": 100,
+          "full_method": "direct"}
     st = _state(kw)
     times = []
     a = LyapunovRun(st, on_qr=lambda r, Q, R, t: times.append(t), **kw).run().result()

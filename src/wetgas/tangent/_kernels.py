@@ -44,25 +44,29 @@ def _mi(d, L):
 
 
 @jit
-def advance(i, t, x, v, tl, T):
-    """Bring particle i (and its rows of the tangent matrix) to time t by free flight."""
+def advance(i, t, x, v, tl, T, B):
+    """Bring particle i (and its rows of T and of the adjoint matrix B) to time t by
+    free flight: dq += dv dt in T, dv -= dq dt in B (the inverse transpose)."""
     dt = t - tl[i]
     if dt != 0.0:
         D = x.shape[1]
         k = T.shape[1]
+        kb = B.shape[1]
         r = 2 * D * i
         for d in range(D):
             x[i, d] += v[i, d] * dt
             for a in range(k):
                 T[r + d, a] += T[r + D + d, a] * dt
+            for a in range(kb):
+                B[r + D + d, a] -= B[r + d, a] * dt
         tl[i] = t
 
 
 @jit
-def sync_all(t, x, v, tl, T):
+def sync_all(t, x, v, tl, T, B):
     """Bring every particle to time t."""
     for i in range(x.shape[0]):
-        advance(i, t, x, v, tl, T)
+        advance(i, t, x, v, tl, T, B)
 
 
 @jit
@@ -109,10 +113,57 @@ def event_map(i, j, s, n, u, vr, vr2, fprime, T, w):
 
 
 @jit
+def event_adjoint(i, j, s, n, u, vr, vr2, fprime, B, rho, mu):
+    """Apply the inverse transpose of the linearised pair map to all columns of B.
+
+    In relative coordinates (dr, du) the pair map is M = [[A, 0], [C, E]] with
+    A = I + (jump / v_r) n n^T, E = I + (F' - 1) n n^T and
+    C = ((F' - 1) n u^T + jump I) (I - u n^T / v_r) / s; the centre-of-mass
+    coordinates are untouched.  On a dual vector with relative part
+    (rho, mu) = ((b_qj - b_qi) / 2, (b_vj - b_vi) / 2), M^-T gives
+    mu' = E^-1 mu and rho' = A^-1 (rho - C^T mu'), and the pair's rows change by
+    -+(rho' - rho), -+(mu' - mu) (docs/tangent.md, "The adjoint maps").
+    ``rho``, ``mu`` are scratch of shape (D,).
+    """
+    D = n.shape[0]
+    ri = 2 * D * i
+    rj = 2 * D * j
+    jump = vr2 - vr
+    c = fprime - 1.0
+    cf = c / fprime           # E^-1 = I - cf n n^T
+    ja = jump / vr2           # A^-1 = I - ja n n^T  (1 + jump / v_r = v_r' / v_r)
+    inv_s = 1.0 / s
+    inv_vr = 1.0 / vr
+    for a in range(B.shape[1]):
+        nmu = 0.0
+        for d in range(D):
+            rho[d] = 0.5 * (B[rj + d, a] - B[ri + d, a])
+            mu[d] = 0.5 * (B[rj + D + d, a] - B[ri + D + d, a])
+            nmu += n[d] * mu[d]
+        nmu2 = nmu / fprime   # n . mu'
+        uw = 0.0
+        for d in range(D):    # mu' = E^-1 mu, then w = (F' - 1) u (n . mu') + jump mu'
+            mu[d] -= cf * n[d] * nmu
+            mu[d] = c * u[d] * nmu2 + jump * mu[d]
+            uw += u[d] * mu[d]
+        ny = 0.0
+        for d in range(D):    # y = rho - C^T mu',  C^T mu' = (w - n (u . w) / v_r) / s
+            mu[d] = rho[d] - (mu[d] - n[d] * uw * inv_vr) * inv_s
+            ny += n[d] * mu[d]
+        dmu = -cf * nmu
+        for d in range(D):    # rho' = A^-1 y
+            drho = mu[d] - ja * n[d] * ny - rho[d]
+            B[ri + d, a] -= drho
+            B[rj + d, a] += drho
+            B[ri + D + d, a] -= dmu * n[d]
+            B[rj + D + d, a] += dmu * n[d]
+
+
+@jit
 def replay(kind, times, ii, jj, normal, vib, vjb, via, vja, radius, x, v, tl, box,
-           T, diag, e0, e1, w):
-    """Replay logged events e0 .. e1 - 1 in order, carrying positions and the tangent
-    matrix along.
+           T, B, diag, e0, e1, w):
+    """Replay logged events e0 .. e1 - 1 in order, carrying positions, the tangent
+    matrix and the adjoint matrix along.
 
     Parameters
     ----------
@@ -126,6 +177,8 @@ def replay(kind, times, ii, jj, normal, vib, vjb, via, vja, radius, x, v, tl, bo
         Nominal event radius in sigma (1 for cores, R_k for steps, r_crit for ruptures).
     x, v, tl : replay state (updated in place); ``box`` (D,) the periodic box.
     T : (2 D N, k) tangent matrix (module docstring; updated in place).
+    B : (2 D N, kb) adjoint matrix, carried by the inverse-transpose maps (same row
+        layout; kb = 0 for none).
     diag : float array (3,)
         Running maxima of |v_replay - v_logged|, |n_replay - n_logged| and
         | |r_replay| - radius | (the replay check).
@@ -136,12 +189,14 @@ def replay(kind, times, ii, jj, normal, vib, vjb, via, vja, radius, x, v, tl, bo
     D = x.shape[1]
     n = np.empty(D)
     u = np.empty(D)
+    rho = np.empty(D)
+    mu = np.empty(D)
     for e in range(e0, e1):
         i = ii[e]
         j = jj[e]
         t = times[e]
-        advance(i, t, x, v, tl, T)
-        advance(j, t, x, v, tl, T)
+        advance(i, t, x, v, tl, T, B)
+        advance(j, t, x, v, tl, T, B)
         r2 = 0.0
         for d in range(D):
             diag[G_VEL] = max(diag[G_VEL], abs(v[i, d] - vib[e, d]),
@@ -168,6 +223,8 @@ def replay(kind, times, ii, jj, normal, vib, vjb, via, vja, radius, x, v, tl, bo
             else:
                 fprime = vr / vr2
             event_map(i, j, radius[e], n, u, vr, vr2, fprime, T, w)
+            if B.shape[1]:
+                event_adjoint(i, j, radius[e], n, u, vr, vr2, fprime, B, rho, mu)
         for d in range(D):
             v[i, d] = via[e, d]
             v[j, d] = vja[e, d]

@@ -141,7 +141,7 @@ class Replay:
 
 
 def propagate_tangent(state: SimState, log: dict, vectors, t_end: float,
-                      radii: np.ndarray | None = None) -> Replay:
+                      radii: np.ndarray | None = None, adjoint: bool = False) -> Replay:
     """Carry tangent vectors along a logged run from ``state`` to absolute time ``t_end``.
 
     Parameters
@@ -157,6 +157,9 @@ def propagate_tangent(state: SimState, log: dict, vectors, t_end: float,
     radii : ndarray, optional
         The engine's staircase radii ``Simulation.R`` (R[0] = 1, R[K] = r_crit); needed
         for wet runs (default: dry, every event at sigma).
+    adjoint : bool
+        Carry the vectors by the adjoint (inverse-transpose) maps instead, B_t =
+        (A_t^-1)^T, so that (adjoint vectors)^T (tangent vectors) is conserved.
 
     Returns
     -------
@@ -176,12 +179,14 @@ def propagate_tangent(state: SimState, log: dict, vectors, t_end: float,
     v = state.vel.astype(float).copy()
     tl = np.zeros(N)
     T = _to_matrix(Y, N, D)
+    none = np.empty((T.shape[0], 0))
+    T, B = (none, T) if adjoint else (T, none)
     diag = np.zeros(3)
-    TK.replay(*arrs, x, v, tl, state.box.astype(float), T, diag, 0, times.size,
+    TK.replay(*arrs, x, v, tl, state.box.astype(float), T, B, diag, 0, times.size,
               np.empty((2, T.shape[1])))
-    TK.sync_all(float(t_end) - t0, x, v, tl, T)
-    return Replay(_from_matrix(T, N, D), x, v, float(diag[0]), float(diag[1]),
-                  float(diag[2]), int(times.size))
+    TK.sync_all(float(t_end) - t0, x, v, tl, T, B)
+    return Replay(_from_matrix(B if adjoint else T, N, D), x, v, float(diag[0]),
+                  float(diag[1]), float(diag[2]), int(times.size))
 
 
 def kick_map(vel: np.ndarray, vectors: np.ndarray, factor: float) -> np.ndarray:
@@ -302,6 +307,9 @@ class LyapunovResult:
     max_spread : float
         Largest spread of ln |R_ii| seen in one accepted QR (nats; see
         :func:`lyapunov_spectrum`).
+    full_method : str
+        'halves' or 'direct' (:func:`lyapunov_spectrum`); with 'halves',
+        ``reorthonormalisations`` counts QR steps of both halves (two QRs each).
     """
 
     exponents: np.ndarray
@@ -327,6 +335,7 @@ class LyapunovResult:
     reorthonormalisations: int = 0
     redone: int = 0
     max_spread: float = math.nan
+    full_method: str = "direct"
 
     def pair_sums(self) -> np.ndarray:
         """lambda_i + lambda_{k+1-i} for i = 1..k/2 (conjugate pairing: all ~0 if symplectic)."""
@@ -377,7 +386,25 @@ MAX_GROWTH = 300.0
 
 _CONFIG_KEYS = ("model", "eloss", "rcrit", "collisions", "k", "reortho_every", "steps",
                 "restitution", "blocks", "transient", "thermostat", "seed",
-                "andersen_fraction", "elastic_speed", "chunk", "max_spread")
+                "andersen_fraction", "elastic_speed", "chunk", "max_spread", "full_method")
+
+
+def _full_method(full_method, full: bool, thermostat, on_qr) -> str:
+    """The full spectrum's method: 'halves' where the dynamics is invertible, else 'direct'.
+
+    The halves need k = 2 D N, invertible maps (no thermostat kick: both annihilate
+    directions) and no ``on_qr`` (there is no single triangular R); None picks 'halves'
+    wherever they apply.
+    """
+    if full_method not in (None, "halves", "direct"):
+        raise ParameterError("full_method", full_method, "None, 'halves' or 'direct'")
+    why = ("k = 2 D N (the full spectrum)" if not full else
+           "no thermostat (its kicks are not invertible)" if thermostat else
+           "on_qr=None (the halves have no single triangular R)" if on_qr is not None
+           else None)
+    if full_method == "halves" and why:
+        raise ParameterError("full_method", "halves", f"'direct', or {why}")
+    return full_method or ("direct" if why else "halves")
 
 
 def _config_json(cfg: dict) -> str:
@@ -496,7 +523,7 @@ class LyapunovRun:
                  thermostat=False, seed: int = 0, andersen_fraction: float = 0.1,
                  elastic_speed: float = 0.0, chunk: int | None = None,
                  max_spread: float = MAX_SPREAD, blas_threads: int | None = 1,
-                 on_qr=None):
+                 on_qr=None, full_method: str | None = None):
         if not isinstance(state, SimState):
             raise ParameterError("state", type(state).__name__, "a SimState")
         if on_qr is not None and not callable(on_qr):
@@ -506,6 +533,7 @@ class LyapunovRun:
         k = m if k is None else _check_int("k", k, 1)
         if k > m:
             raise ParameterError("k", k, f"1 <= k <= 2 D N = {m}")
+        method = _full_method(full_method, k == m, thermostat, on_qr)
         blocks = _check_int("blocks", blocks, 2)
         collisions = _check_int("collisions", collisions, blocks)
         transient = _check_int("transient", transient, 0)
@@ -526,7 +554,7 @@ class LyapunovRun:
                         "transient": transient, "thermostat": thermostat or False,
                         "seed": seed, "andersen_fraction": andersen_fraction,
                         "elastic_speed": elastic_speed, "chunk": chunk,
-                        "max_spread": float(max_spread)}
+                        "max_spread": float(max_spread), "full_method": method}
         self.n, self.dim, self.k, self.every = N, D, k, every
         self.adaptive = reortho_every is None
         self.blocks, self.thermostat = blocks, thermostat or False
@@ -544,11 +572,12 @@ class LyapunovRun:
         self._sim = Simulation(state, **self._kw)
         self._R = self._sim.R if self._sim.wet else np.array([1.0, 1.0])
         rng = np.random.default_rng(seed)
-        self._qr = _QR(m, k)
+        self.halves = method == "halves"
         with _blas.limit(self.blas_threads):  # the vectors are the columns, (dq, dp) rows
-            self._T = _to_matrix(self._qr(rng.normal(size=(m, k)))[0].T, N, D)
+            self._split(_to_matrix(_QR(m, k)(rng.normal(size=(m, k)))[0].T, N, D))
+        self._qr = _QR(m, self._T.shape[1])
         self.on_qr = on_qr
-        self._w = np.empty((2, k))
+        self._w = np.empty((2, self._T.shape[1]))
         self._rng_kick = np.random.default_rng([seed, 1])  # the Andersen draws (own stream)
         self._n_draw = max(1, int(round(andersen_fraction * N)))
         # directions a kick annihilates (rank of its map: 2DN - 1, or 2DN - D m)
@@ -604,10 +633,17 @@ class LyapunovRun:
 
     @property
     def vectors(self) -> np.ndarray:
-        """Orthonormal tangent vectors (k, 2 D N) at the current boundary (read-only)."""
-        Y = _from_matrix(self._T, self.n, self.dim)
+        """Orthonormal tangent vectors (k, 2 D N) at the current boundary (read-only);
+        with ``full_method='halves'`` the D N forward vectors, then the D N adjoint ones."""
+        Y = _from_matrix(np.hstack([self._T, self._B]), self.n, self.dim)
         Y.flags.writeable = False
         return Y
+
+    def _split(self, T: np.ndarray):
+        """Set the forward (and, for the halves, the adjoint) matrix from (2 D N, k)."""
+        h = T.shape[1] // 2 if self.halves else T.shape[1]
+        self._T = np.ascontiguousarray(T[:, :h])
+        self._B = np.ascontiguousarray(T[:, h:])
 
     def run(self) -> LyapunovRun:
         """Run to the end; returns self (``LyapunovRun(...).run().result()``)."""
@@ -693,9 +729,10 @@ class LyapunovRun:
                 last = c0 + c == end
                 e1 = len(times) if last else int(np.searchsorted(ncum, c0 + c - done)) + 1
                 t_q = t_end if last else times[e1 - 1]
-                saved = (self._T.copy(), x.copy(), v.copy(), tl.copy())
-                TK.replay(*arrs, x, v, tl, cur.box, self._T, self._diag, e0, e1, self._w)
-                TK.sync_all(t_q, x, v, tl, self._T)
+                saved = (self._T.copy(), self._B.copy(), x.copy(), v.copy(), tl.copy())
+                TK.replay(*arrs, x, v, tl, cur.box, self._T, self._B, self._diag, e0, e1,
+                          self._w)
+                TK.sync_all(t_q, x, v, tl, self._T, self._B)
                 if last and kick:
                     def kicked(T):
                         Y = _from_matrix(T, N, D)
@@ -719,6 +756,10 @@ class LyapunovRun:
                 else:
                     Q, logr, R = self._qr(self._T, want_r)
                     spread, growth = _measure(logr, 0)
+                    if self.halves:  # the adjoint's top half: minus A's bottom half
+                        QB, logb, _ = self._qr(self._B)
+                        sb, gb = _measure(logb, 0)
+                        spread, growth = max(spread, sb), max(growth, gb)
                 if self._safe(spread, growth):
                     break
                 if c == 1:
@@ -727,10 +768,15 @@ class LyapunovRun:
                         f"more than the {spread:.1f} nats (growth {growth:.0f}) one "
                         f"collision spread the tangent vectors at core collision "
                         f"{c0 + 1}; double precision cannot orthonormalise that")
-                self._T, x, v, tl = saved
+                self._T, self._B, x, v, tl = saved
                 self._redone += 1
                 c = max(1, c // 2)
             self._T = Q
+            if self.halves:
+                self._B = QB
+                logr, lam = np.concatenate([logr, logb]), np.concatenate([logr, -logb])
+            else:
+                lam = logr
             self._nqr += 1
             if want_r:
                 self.on_qr(self, _from_matrix(Q, N, D), R, t0 + t_q)
@@ -745,7 +791,7 @@ class LyapunovRun:
                 # grow at most twofold per segment, from the longer of planned and run
                 self._next = int(min(max(1.0, goal), 2 * max(c, self._next), 1e12))
             if meas:
-                self._blog[b] += logr
+                self._blog[b] += lam
                 self._btime[b] += t_q - t_prev
                 nk = np.bincount(codes[e0:e1], minlength=max(KIND_CODES.values()) + 1)
                 ncore, ncap = int(nk[KIND_CODES["core"]]), int(nk[KIND_CODES["capture"]])
@@ -782,7 +828,7 @@ class LyapunovRun:
         d.update({
             "version": np.int64(STATE_VERSION),
             "config_json": _config_json(self._config),
-            "vectors": _from_matrix(self._T, self.n, self.dim),
+            "vectors": np.array(self.vectors),
             "blog": self._blog.copy(), "btime": self._btime.copy(),
             "bcoll": self._bcoll.copy(), "benc": self._benc.copy(),
             "diag": self._diag.copy(),
@@ -828,6 +874,7 @@ class LyapunovRun:
         state = SimState.from_arrays({key[6:]: d[key] for key in d if key.startswith("state.")})
         run = cls(state, **kwargs)
         saved, now = json.loads(text("config_json")), json.loads(_config_json(run._config))
+        saved.setdefault("full_method", "direct")  # checkpoints from before the halves
         for key in _CONFIG_KEYS:
             if saved.get(key) != now.get(key):
                 raise ParameterError(key, kwargs.get(key, now.get(key)),
@@ -835,7 +882,7 @@ class LyapunovRun:
         Y = np.array(d["vectors"], dtype=float)
         if Y.shape != (run.k, 2 * run.dim * run.n):
             raise ParameterError("vectors", Y.shape, f"shape {(run.k, 2 * run.dim * run.n)}")
-        run._T = _to_matrix(Y, run.n, run.dim)
+        run._split(_to_matrix(Y, run.n, run.dim))
         for key in ("blog", "btime", "bcoll", "benc", "diag"):
             setattr(run, "_" + key, np.array(d[key], dtype=float))
         run._counts = json.loads(text("counts_json"))
@@ -901,7 +948,7 @@ class LyapunovRun:
             replay_mismatch=tuple(float(x) for x in self._diag), n=N, dim=self.dim,
             density=N / self.volume, counts=dict(self._counts),
             reorthonormalisations=self._nqr, redone=self._redone,
-            max_spread=self._worst)
+            max_spread=self._worst, full_method=self._config["full_method"])
 
 
 def _temperature(vel: np.ndarray) -> float:
@@ -928,7 +975,8 @@ def lyapunov_spectrum(state: SimState, model="dry", eloss: float = 0.0, rcrit: f
                       andersen_fraction: float = 0.1,
                       elastic_speed: float = 0.0, chunk: int | None = None,
                       max_spread: float = MAX_SPREAD,
-                      blas_threads: int | None = 1) -> LyapunovResult:
+                      blas_threads: int | None = 1,
+                      full_method: str | None = None) -> LyapunovResult:
     """Lyapunov spectrum by Benettin / QR re-orthonormalisation along an EDMD run.
 
     ``LyapunovRun(...).run().result()``; use :class:`LyapunovRun` directly to checkpoint.
@@ -987,6 +1035,14 @@ def lyapunov_spectrum(state: SimState, model="dry", eloss: float = 0.0, rcrit: f
         OpenBLAS threads for the QRs (default 1: busy-waiting threads on a loaded
         machine made a QR 10-100 times slower); None leaves the process's setting.
         Not part of the run's definition, but a bitwise resume assumes the same count.
+    full_method : {None, 'halves', 'direct'}
+        How the full spectrum (k = 2 D N) is computed.  'direct': one QR of all 2 D N
+        vectors, whose spread grows at 2 lambda_1.  'halves': D N vectors by the flow's
+        linearisation (the upper half) and D N by its inverse transpose, whose top D N
+        exponents are minus the lower half (docs/tangent.md); each QR'd on its own at half
+        the spread, ~3x fewer QR flops.  The halves need invertible maps: not with a
+        thermostat (ParameterError).  None (default): 'halves' where they apply (k =
+        2 D N, no thermostat, no ``on_qr``), else 'direct'.  Part of the run's definition.
 
     Returns
     -------
@@ -997,5 +1053,5 @@ def lyapunov_spectrum(state: SimState, model="dry", eloss: float = 0.0, rcrit: f
                        restitution=restitution, blocks=blocks, transient=transient,
                        thermostat=thermostat, seed=seed, andersen_fraction=andersen_fraction,
                        elastic_speed=elastic_speed, chunk=chunk, max_spread=max_spread,
-                       blas_threads=blas_threads).run().result()
+                       blas_threads=blas_threads, full_method=full_method).run().result()
 
