@@ -30,6 +30,8 @@ N = 36
 CASES = {
     "dry_0.01": dict(density=0.01),
     "dry_0.1": dict(density=0.1),
+    "dry_0.0255": dict(density=0.0255),
+    "dry_0.0255_rescale": dict(density=0.0255, thermostat="rescale"),
     "wet_e0.1_0.0255": dict(density=0.0255, model="minimal", eloss=0.1, rcrit=1.1,
                             thermostat="rescale"),
 }
@@ -107,6 +109,15 @@ def table(path):
         hist = np.sum([r["log10_angle_mfp_hist"]["counts"] for r in rs], axis=0)
         edges = np.round(rs[0]["log10_angle_mfp_hist"]["edges"], 2).tolist()
         print(f"log10 angle (mfp) histogram edges {edges} counts {hist.tolist()}")
+        for c in sorted({c for r in rs for c in r["by_bound_pairs"]}, key=int):
+            e = [r["by_bound_pairs"].get(c) for r in rs]
+            e = [x for x in e if x]
+            print(f"  {c} bound pairs: samples {[x['samples'] for x in e]}, median angle "
+                  f"{[round(x['median_angle_mfp'], 4) for x in e]}, below 0.05: "
+                  f"{[round(x['fraction_below_0.05'], 3) for x in e]}, weight of the nearest "
+                  f"E^u direction on bound grains "
+                  f"{[round(x['weight_on_bound_grains'], 3) for x in e]}"
+                  f" (their share of grains {e[0]['bound_grain_fraction']:.3f})")
         lam = np.array(rs[0]["lambda_clv"])
         live = np.abs(lam) > 0.01 * lam[0]   # the zero-exponent block grows polynomially
         dl = np.array([np.abs(np.array(r["lambda_clv"]) - np.array(r["lambda_gs"]))

@@ -13,10 +13,12 @@ from wetgas.sim.engine import Simulation
 from wetgas.sim.initial import random_state
 from wetgas.sim.observables import packing_fraction
 from wetgas.tangent.covariant import (
+    _eus,
     _fit_normal,
     analyse,
     clv_geometry,
     covariant_vectors,
+    eus_angle,
     ginelli_backward,
     symplectic_products,
 )
@@ -240,3 +242,23 @@ def test_wet_thermostatted_run_stays_covariant():
         np.testing.assert_allclose(parallel(Y.T, s1["clv"].T), 1.0, atol=1e-7)
         checked = max(checked, np.max(1 - parallel(rep.vectors.T, s1["clv"].T)))
     assert checked > 1e-4  # without the kick's map the CLVs are not carried onto each other
+
+
+def test_eus_angle_units_change_angles_not_tangencies():
+    """q_scale rescales dq: a shared direction of E^u and E^s stays at angle 0; a known
+    angle changes as the scaled geometry says; the returned direction is in E^u."""
+    n, D = 2, 1
+    e = np.eye(4)
+    th = 0.4
+    # E^u = span(e0 (dq), e2 (dp)); E^s = span(cos th e2 + sin th e1, e3)
+    V = np.array([e[0], e[2], math.cos(th) * e[2] + math.sin(th) * e[1], e[3]])
+    assert eus_angle(V, n, D, 2) == pytest.approx(th, abs=1e-12)
+    # dq x s: the E^s vector becomes (s sin th e1 + cos th e2) / norm
+    s = 3.0
+    assert eus_angle(V, n, D, 2, q_scale=s) == pytest.approx(
+        math.atan2(s * math.sin(th), math.cos(th)), abs=1e-12)
+    T = np.array([e[0], e[2], e[2], e[3] + e[1]])  # E^u and E^s share e2
+    for s in (1.0, 0.1, 10.0):
+        assert eus_angle(T, n, D, 2, q_scale=s) == pytest.approx(0.0, abs=1e-7)
+    ang, u = _eus(V, n, D, 2, 1.0)
+    assert abs(u[1]) < 1e-12 and abs(u[3]) < 1e-12 and np.linalg.norm(u) == pytest.approx(1)

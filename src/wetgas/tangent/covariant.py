@@ -127,13 +127,15 @@ class CovariantRun:
     n, dim, k, n_clv : int
     samples : list of dict
         One per sample (every ``sample_every`` collisions after the forward transient):
-        ``time``, ``index`` (QR step n), ``cos2_gs`` and ``participation_gs`` (n_clv,) of
-        the GS vectors (:func:`clv_geometry`; the vectors ``gs`` (k, 2 D N) themselves only
-        with ``keep_logs``), ``half_backward_es_angle`` (where E^s is computed), ``clv``
-        (n_clv, 2 D N) unit CLVs (rows, ``(dq, dp)`` order), ``half_backward_misalignment``
-        (n_clv,) 1 - |cos| between each CLV and the one a backward pass started halfway
-        through the backward transient gives (its convergence), ``vel`` (N, D) velocities,
-        ``tau`` (N,) time since each grain's last velocity change (inf: none yet); with
+        ``time``; ``index`` (QR step n); ``clv`` (n_clv, 2 D N) unit CLVs (rows,
+        ``(dq, dp)`` order); ``cos2_gs`` and ``participation_gs`` (n_clv,) of the GS
+        vectors (:func:`clv_geometry`; the vectors ``gs`` (k, 2 D N) themselves only with
+        ``keep_logs``); ``half_backward_misalignment`` (n_clv,) 1 - |cos| between each CLV
+        and the one a backward pass started halfway through the backward transient gives,
+        and ``half_backward_es_angle`` (radians, the largest principal angle between the
+        two passes' E^s), their convergence; ``vel`` (N, D) velocities; ``tau`` (N,) time
+        since each grain's last velocity change (inf: none yet); ``bound`` (K, 2) the
+        bridged pairs past their first arrival at r_crit (bound pairs; wet only); with
         ``keep_logs`` also ``state`` (the engine state) and ``logs`` (the event logs of
         the engine pieces up to the *next* sample; one piece unless a kick splits them).
     step_time : ndarray, shape (M + 1,)
@@ -223,7 +225,8 @@ def covariant_vectors(state, *, transient: int, collisions: int, backward: int,
     def sample(q):
         s = run.state
         g = clv_geometry(q[:n_clv], N, D, 1)   # the GS vectors' own, kept (not q) for memory
-        samples.append({"time": s.time, "index": len(rec.R), "gs": q,
+        bound = s.bonds[~s.bond_pending] if len(s.bonds) else s.bonds
+        samples.append({"time": s.time, "index": len(rec.R), "gs": q, "bound": bound.copy(),
                         "cos2_gs": g["cos2"], "participation_gs": g["participation"],
                         "vel": s.vel.copy(), "tau": s.time - last.copy()})
         if keep_logs:
@@ -278,12 +281,17 @@ def eus_angle(V: np.ndarray, n: int, dim: int, n_unstable: int,
     Angles depend on the relative units of dq and dp (a tangency, angle 0, does not):
     ``q_scale`` = 1 / t_mf measures positions in mean free paths of a unit-speed grain.
     """
+    return _eus(V, n, dim, n_unstable, q_scale)[0]
+
+
+def _eus(V, n, dim, n_unstable, q_scale):
+    """(:func:`eus_angle`, the unit vector of E^u closest to E^s, in scaled coordinates)."""
     W = np.array(V, dtype=float)
     W[:, :n * dim] *= q_scale
     qu = np.linalg.qr(W[:n_unstable].T)[0]
     qs = np.linalg.qr(W[W.shape[0] - n_unstable:].T)[0]
-    s = np.linalg.svd(qu.T @ qs, compute_uv=False)
-    return float(np.arccos(min(1.0, s.max())))
+    u, s, _ = np.linalg.svd(qu.T @ qs)
+    return float(np.arccos(min(1.0, s[0]))), qu @ u[:, 0]
 
 
 def clv_geometry(V: np.ndarray, n: int, dim: int, n_unstable: int, vel=None,
@@ -359,7 +367,9 @@ def analyse(cr: CovariantRun, blocks: int = 10) -> dict:
         blocks); E^u-E^s angle: ``min_angle_mean``, quantiles ``min_angle_q`` (0, 0.01,
         0.05, 0.5); the same with dq in mean free paths (:func:`eus_angle`, q_scale = 1/t_mf)
         ``min_angle_mfp_mean``, ``min_angle_mfp_q``, its ``fraction_below``
-        {0.05, 0.1, 0.2 rad} and ``log10_angle_mfp_hist``;
+        {0.05, 0.1, 0.2 rad} and ``log10_angle_mfp_hist``; ``by_bound_pairs``: per number
+        of bound pairs at the sample, the median angle, the fraction below 0.05 rad and
+        the mean weight (norm^2) of the E^u direction nearest to E^s on the bound grains;
         ``half_backward_misalignment_max`` per index and ``half_backward_es_angle_max``
         (radians) over the samples: the convergence of the backward pass.
     """
@@ -403,7 +413,22 @@ def analyse(cr: CovariantRun, blocks: int = 10) -> dict:
     out["min_angle_mean"], out["min_angle_mean_error"] = _block_stats(blk, ang, blocks)
     out["min_angle_q"] = np.quantile(ang, [0.0, 0.01, 0.05, 0.5])
     # positions in mean free paths (unit speed): comparable across densities
-    ang_l = np.array([eus_angle(s["clv"], N, D, nu, 1.0 / tmf) for s in smp])
+    near = [_eus(s["clv"], N, D, nu, 1.0 / tmf) for s in smp]
+    ang_l = np.array([a for a, _ in near])
+    # where the direction of E^u nearest to E^s lives: its weight on bound grains
+    nb = np.array([len(s["bound"]) for s in smp])
+    wb = np.zeros(len(smp))
+    for i, (s, (_, u)) in enumerate(zip(smp, near, strict=True)):
+        if nb[i]:
+            g = np.unique(s["bound"])
+            wb[i] = (np.sum(u[:N * D].reshape(N, D)[g] ** 2)
+                     + np.sum(u[N * D:].reshape(N, D)[g] ** 2))
+    out["by_bound_pairs"] = {
+        str(c): {"samples": int(np.sum(sel)), "median_angle_mfp": float(np.median(ang_l[sel])),
+                 "fraction_below_0.05": float(np.mean(ang_l[sel] < 0.05)),
+                 "weight_on_bound_grains": float(np.mean(wb[sel])),
+                 "bound_grain_fraction": 2.0 * c / N}
+        for c in range(int(nb.max()) + 1) for sel in [nb == c] if sel.sum()}
     out["min_angle_mfp_mean"], out["min_angle_mfp_mean_error"] = _block_stats(blk, ang_l,
                                                                               blocks)
     out["min_angle_mfp_q"] = np.quantile(ang_l, [0.0, 0.01, 0.05, 0.5])
