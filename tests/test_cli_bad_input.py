@@ -22,6 +22,7 @@ HUGE = "100000000000000000000000"
 SIM = ["simulate", "--dim", 2, "--n", 64, "--phi", 0.05, "--model", "minimal",
        "--eloss", 0.1, "--rcrit", 1.1, "--temperature", 1, "--collisions", 300, "--seed", 1]
 KSE = ["theory", "kse", "--dim", 2, "--eps", 0.1, "--rcrit", 1.1, "--accuracy", "fast"]
+KAC = KSE + ["--stretching", "kac", "--kac-n", 4, "--kac-collisions", 1000]
 VCRIT = ["theory", "vcrit", "--model", "minimal", "--rcrit", 1.5, "--b", 0.5]
 LYAP = ["lyapunov", "--dim", 2, "--n", 16, "--phi", 0.05, "--model", "dry",
         "--temperature", 1, "--transient", 50, "--collisions", 200, "--seed", 1]
@@ -72,7 +73,10 @@ NUMBERS = [
     (SIM, "--collisions", HUGE), (SIM, "--warmup-collisions", HUGE), (SIM, "--n", HUGE),
     (SIM, "--seed", HUGE), (KSE, "--dim", HUGE),
     # choices
-    (KSE, "--convention", "newest"), (KSE, "--accuracy", "perfect"), (SIM, "--model", "wet"),
+    (KSE, "--convention", "newest"), (KSE, "--accuracy", "perfect"),
+    (KSE, "--stretching", "exact"), (KAC, "--dim", 4), (KAC, "--kac-n", 2),
+    (KAC, "--kac-collisions", 10), (KAC, "--seed", -1), (KAC, "--kac-n", HUGE),
+    (SIM, "--model", "wet"),
     (SIM, "--thermostat", "nose-hoover"), (SIM, "--formats", "pdb"),
 ]
 

@@ -115,7 +115,13 @@ EPS_WARNED = 0.5
 _KSE_FLAGS = {"dim": "--dim", "eps": "--eps", "r_crit": "--rcrit", "rcrit": "--rcrit",
               "model": "--model", "convention": "--convention", "measure": "--measure",
               "bound_time": "--bound-time", "dimer": "--dimer", "c_eps": "--c-eps",
-              "density": "--density", "accuracy": "--accuracy"}
+              "density": "--density", "accuracy": "--accuracy",
+              "stretching": "--stretching", "n": "--kac-n", "kac_n": "--kac-n",
+              "collisions": "--kac-collisions", "kac_collisions": "--kac-collisions",
+              "seed": "--seed"}
+#: Reduced density of the Kac runs behind --stretching kac: its own O(n ln n) terms are
+#: below 0.002 in B there (docs/assumptions.md), the flights still far longer than sigma.
+KAC_DENSITY = 1e-3
 
 
 def _earned(x: float, err: float) -> float:
@@ -143,6 +149,29 @@ def _kse_warnings(dim: int, eps: float, density, h) -> list[str]:
     return warnings
 
 
+def _kac_stretching(dim, rcrit, q, kw, b, b_err, n, collisions, seed):
+    """B with the dry stretching from the Kac process' tangent dynamics: B_kac + (B(eps) -
+    B(0)), the wet increment the analytic theory's.  Returns (B, error, details)."""
+    from wetgas.analysis.kac_lyapunov import kac_lyapunov
+    from wetgas.theory import kse
+
+    dry = float(kse.kse_coefficients(dim, 0.0, rcrit, quadrature=q, **kw).B)
+    C = 1500 * n if collisions is None else int(collisions)
+    step = [0]
+
+    def progress(done, total):
+        if 10 * done // total > step[0]:
+            step[0] = 10 * done // total
+            typer.echo(f"kac: {done} of {total} collisions", err=True)
+
+    r = kac_lyapunov(dim, n, KAC_DENSITY, collisions=C, seed=seed, progress=progress)
+    details = {"kac_n": n, "kac_density": KAC_DENSITY, "kac_collisions": C, "kac_seed": seed,
+               "B_dry_kac": r.b_estimate, "B_dry_kac_error": r.h_per_collision_error,
+               "B_dry_analytic": dry, "wet_increment_analytic": b - dry,
+               "kac_lambda_1": float(r.exponents[0])}
+    return (r.b_estimate + b - dry, math.hypot(r.h_per_collision_error, b_err), details)
+
+
 @theory_app.command("kse")
 @handle_errors
 def theory_kse(
@@ -167,6 +196,16 @@ def theory_kse(
     accuracy: str = typer.Option("accurate", help="quadrature of B: fast | medium | "
                                  "accurate (B printed to the digits it earns, B_error "
                                  "estimated from a finer rule)"),
+    stretching: str = typer.Option(
+        "analytic", help="analytic (the paper's velocity-space ln|det M| per cycle) | kac "
+        "(the dry stretching measured on the tangent dynamics of the Kac molecular-chaos "
+        "process, no assumption on the unstable manifold; a Monte Carlo, D = 2 or 3; the "
+        "wet increment stays the analytic one; docs/assumptions.md)"),
+    kac_n: int = typer.Option(64, "--kac-n", help="grains of the Kac process (--stretching "
+                              "kac; its B grows with N up to about 64)"),
+    kac_collisions: int | None = typer.Option(None, "--kac-collisions", help="measured "
+                                              "collisions of the Kac run (default 1500 N)"),
+    seed: int = typer.Option(1, help="seed of the Kac run"),
     as_json: bool = typer.Option(False, "--json", help="print JSON"),
 ):
     """Density-expansion coefficients of the KS entropy: h_KS/(N nu) = -A ln(n s^D) + B."""
@@ -186,6 +225,16 @@ def theory_kse(
                                      "O(n sigma^D) terms and means nothing here")
         if accuracy not in kse.QUADRATURES:
             raise ParameterError("accuracy", accuracy, "one of " + ", ".join(kse.QUADRATURES))
+        if stretching not in ("analytic", "kac"):
+            raise ParameterError("stretching", stretching, "analytic or kac")
+        if stretching == "kac":
+            if dim not in (2, 3):
+                raise ParameterError("dim", dim, "2 or 3 with --stretching kac")
+            # the tangent matrix holds 2 D N x (D N - D - 1) doubles: 0.3 GB at N = 1000
+            check_range("kac_n", kac_n, 4, 1000)
+            check_range("seed", seed, 0)
+            if kac_collisions is not None:
+                check_range("kac_collisions", kac_collisions, 1000)
         q = kse.QUADRATURES[accuracy]
         kw = {"model": model, "measure": measure, "bound_time": bound_time, "dimer": dimer,
               "c_eps": c_eps, "convention": convention}
@@ -193,7 +242,12 @@ def theory_kse(
         finer = kse.kse_coefficients(dim, eps, rcrit, quadrature=kse.refined(q), **kw)
     a, b = float(res.A), float(res.B)
     b_err = abs(float(finer.B) - b)
+    kac = None
+    if stretching == "kac":
+        b, b_err, kac = _kac_stretching(dim, rcrit, q, kw, b, b_err, kac_n, kac_collisions,
+                                        seed)
     result = {"dim": dim, "eps": eps, "r_crit": rcrit, "model": model, **res.choices,
+              "stretching": stretching, **(kac or {}),
               "accuracy": accuracy, "A": a, "B": _earned(b, b_err), "B_error": b_err,
               "P_bound": float(res.P_bound), "C_D": float(res.C_D),
               "C_bound": kse.bound_constant(dim, res.bound_time, res.dimer),
