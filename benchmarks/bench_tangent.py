@@ -7,8 +7,10 @@ new code, alternating which goes first; on a shared machine only the pair-by-pai
 is trustworthy.  The first run of each side (numba compilation, caches) is not timed.
 
 Usage:  python benchmarks/bench_tangent.py [CASE ...] [--pairs 3] [--rev 8c36a86]
-        [--collisions C] [--threads 1] [--new-only]
+        [--collisions C] [--threads 1] [--new-only] [--method halves|direct]
+        [--baseline rev|direct]
         python benchmarks/bench_tangent.py --check [--rev 8c36a86]
+        python benchmarks/bench_tangent.py CASE --fractions 0.6 0.75 0.85 [--pairs 2]
 Cases:  full100 (N = 100 disks, n sigma^2 = 0.038, k = 2 D N = 400), dn100 (k = D N),
         full400 / dn400 (N = 400), k20_1000 (N = 1000 disks, n sigma^2 = 0.03, k = 20),
         k20_512 (N = 512 spheres, n sigma^3 = 0.03, k = 20), dn400_modes (N = 400,
@@ -19,6 +21,14 @@ counter is a multiple of 4): dry, wet, both thermostats, a 3-D staircase; it pri
 largest exponent difference (round-off, 1e-13, is expected) and whether the event counts
 agree.
 
+``--method`` is the new code's ``full_method`` for the full-spectrum cases (default: its
+own default, 'halves').  ``--baseline direct`` puts this tree's code with
+``full_method='direct'`` on the "old" side instead of the old revision (the halves'
+own gain, same engine, same everything else).
+``--fractions`` runs this tree's code alone on one trajectory (no thermostat: the QRs
+do not touch it) with the adaptive interval's TARGET_FRACTION set to each value in turn
+(rounds alternate the order), and compares every spectrum with a reference at
+fraction 0.3 (precise, many QRs): largest |d lambda|, d h_KS, QRs, redone, time.
 ``--threads`` sets OpenBLAS' thread count (environment, before numpy is imported; the
 new code's ``blas_threads`` too).
 Prints one JSON line per run (case, code, collisions/s, wall, lambda_1, h_KS with block
@@ -50,7 +60,13 @@ def _args(argv):
     ap.add_argument("--collisions", type=int, default=None, help="override per run")
     ap.add_argument("--threads", type=int, default=1)
     ap.add_argument("--new-only", action="store_true")
+    ap.add_argument("--method", choices=["halves", "direct"], default=None,
+                    help="the new code's full_method (default: its default)")
+    ap.add_argument("--baseline", choices=["rev", "direct"], default="rev",
+                    help="old side: the old revision, or this tree with full_method='direct'")
     ap.add_argument("--check", action="store_true", help="old = new on one trajectory")
+    ap.add_argument("--fractions", type=float, nargs="+", default=None,
+                    help="TARGET_FRACTION values to compare on one trajectory")
     a = ap.parse_args(argv)
     for c in a.cases:
         if c not in CASES:
@@ -92,7 +108,11 @@ def main(argv=None):
     from wetgas.tangent import spectrum as new
 
     root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-    old = None if a.new_only else _old_package(a.rev, root)
+    if a.fractions:
+        _fractions(a, new, json)
+        return
+    old = (None if a.new_only else new if a.baseline == "direct"
+           else _old_package(a.rev, root))
     if a.check:
         _check(old, new, json)
         return
@@ -108,7 +128,11 @@ def main(argv=None):
         if warm:
             C = max(200, N)
         t0 = time.perf_counter()
-        extra = {"blas_threads": a.threads} if code == "new" else {}
+        full = k == 2 * D * N
+        extra = ({"blas_threads": a.threads, "full_method": a.method if full else None}
+                 if code == "new"
+                 else {"blas_threads": a.threads, "full_method": "direct"}
+                 if a.baseline == "direct" else {})
         r = mod.lyapunov_spectrum(st, collisions=C, k=k, blocks=4, **extra)
         wall = time.perf_counter() - t0
         rec = {"case": case, "code": code, "dim": D, "n": N, "n_sigma_D": dens, "k": k,
@@ -118,7 +142,8 @@ def main(argv=None):
                "h_ks_err": r.ks_error,
                "qrs": getattr(r, "reorthonormalisations", None),
                "redone": getattr(r, "redone", None),
-               "max_spread": getattr(r, "max_spread", None)}
+               "max_spread": getattr(r, "max_spread", None),
+               "full_method": getattr(r, "full_method", "direct")}
         if k == 2 * D * N:
             rec["sum_over_lambda1"] = float(r.exponents.sum() / r.exponents[0])
         return rec
@@ -145,6 +170,51 @@ def main(argv=None):
                                   "load": [l0, load()]}), flush=True)
 
 
+def _fractions(a, new, json):
+    """TARGET_FRACTION on one trajectory: precision (against fraction 0.3) and time."""
+    import time
+
+    import numpy as np
+
+    from wetgas.sim.initial import random_state
+    from wetgas.sim.observables import packing_fraction
+
+    default = new.TARGET_FRACTION
+    for case in a.cases:
+        D, N, dens, k, C = CASES[case]
+        C = a.collisions or C
+        k = 2 * D * N if k is None else (D * N if k == "DN" else k)
+        st = random_state(D, N, packing_fraction(D, dens), seed=1)
+        kw = {"collisions": C, "k": k, "blocks": 4, "blas_threads": a.threads,
+              "full_method": a.method if k == 2 * D * N else None}
+
+        def run(f, st=st, kw=kw):
+            new.TARGET_FRACTION = f
+            try:
+                t0 = time.perf_counter()
+                r = new.lyapunov_spectrum(st, **kw)
+                return r, time.perf_counter() - t0
+            finally:
+                new.TARGET_FRACTION = default
+
+        run(a.fractions[0])  # warm-up (compilation)
+        ref = run(0.3)[0]
+        for p in range(a.pairs):
+            for f in (a.fractions if p % 2 == 0 else a.fractions[::-1]):
+                r, wall = run(f)
+                d = r.exponents - ref.exponents
+                print(json.dumps({
+                    "case": case, "round": p, "fraction": f, "k": k,
+                    "full_method": r.full_method, "collisions": C, "wall_s": wall,
+                    "seconds_per_1e6": 1e6 * wall / C, "qrs": r.reorthonormalisations,
+                    "redone": r.redone, "max_spread": r.max_spread,
+                    "max_abs_dlambda": float(np.max(np.abs(d))),
+                    "max_dlambda_over_err": float(np.max(np.abs(d) / r.errors)),
+                    "dh_ks": r.ks_entropy - ref.ks_entropy, "h_ks_err": r.ks_error,
+                    "lambda_1": float(r.exponents[0]), "load": os.getloadavg()[0]}),
+                    flush=True)
+
+
 def _check(old, new, json):
     import numpy as np
 
@@ -167,7 +237,8 @@ def _check(old, new, json):
     for name, st, kw in cases:
         assert st.counter("collisions") % 4 == 0
         ra = old.lyapunov_spectrum(st, reortho_every=4, blocks=2, **kw)
-        rb = new.lyapunov_spectrum(st, reortho_every=4, chunk=4, blocks=2, **kw)
+        rb = new.lyapunov_spectrum(st, reortho_every=4, chunk=4, blocks=2,
+                                   full_method="direct", **kw)
         # the directions the Andersen kicks annihilate (below -1: round-off in both) left out
         ok = np.isfinite(ra.exponents) & (ra.exponents > -1.0)
         print(json.dumps({"case": name, "same_counts": ra.counts == rb.counts,
