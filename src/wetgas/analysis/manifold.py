@@ -19,7 +19,9 @@ mean difference is the per-collision gap of the velocity-space conjecture with t
 cycle factorisation, free of any ensemble assumption.  In the wet gas the increments
 are sorted by the class of the piece's one collision (captures of two free grains that
 scatter or bind, captures on a bridged grain or on a grain of a bound pair, cores inside
-a bridge, pieces with a thermostat kick); the paper's wet ln|det M| is not evaluated.
+a bridge, pieces with a thermostat kick), and summed into collision cycles
+(:mod:`wetgas.analysis.wet_cycles`), each against the theory's wet ln|det M| with that
+cycle's logged b, v_i, x_i, t_3 and deflection.
 """
 
 from __future__ import annotations
@@ -28,6 +30,7 @@ import math
 
 import numpy as np
 
+from wetgas.analysis import wet_cycles
 from wetgas.analysis.ensemble import EncounterScanner, jackknife
 from wetgas.errors import ParameterError, check_range
 from wetgas.sim.initial import random_state
@@ -66,7 +69,8 @@ def measure_manifold(dim: int, n: int, density: float, *, model: str = "dry",
                      eloss: float = 0.0, rcrit: float = 1.0, thermostat=False,
                      temperature: float = 1.0, transient: int | None = None,
                      collisions: int = 10_000, sample_every: int | None = None,
-                     per_collision: bool = False, seed: int = 1, blocks: int = 10) -> dict:
+                     per_collision: bool = False, seed: int = 1, blocks: int = 10,
+                     keep_cycles: bool = False) -> dict:
     """Geometry of E^u along one tangent run (see the module docstring).
 
     Parameters
@@ -86,6 +90,8 @@ def measure_manifold(dim: int, n: int, density: float, *, model: str = "dry",
     seed : int
     blocks : int
         Blocks (in time) for the error bars.
+    keep_cycles : bool
+        Wet, ``per_collision``: also return the per-cycle arrays (``cycle_table``).
 
     Returns
     -------
@@ -100,7 +106,11 @@ def measure_manifold(dim: int, n: int, density: float, *, model: str = "dry",
         ln|det M| with the logged x_i (``mean_paper``) and with x_i replaced by
         v_i (Z_i + Z_j)/2, the grains' transverse Z just before the collision
         (``mean_paper_z``), the mean gaps with errors, the fits of the measured
-        increments on each, and the gap by quartile of x_i and of b.
+        increments on each, and the gap by quartile of x_i and of b; wet, with
+        ``per_collision``, ``increments_by_class`` and ``cycles`` (the pieces summed into
+        collision cycles against the theory's ln|det M| of each,
+        :func:`wetgas.analysis.wet_cycles.cycle_statistics`, with the thermostat's
+        ``kick_check`` and the bookkeeping ``sum_pieces`` = ``sum_cycles_and_unassigned``).
     """
     if model == "dry" and eloss:
         raise ParameterError("eloss", eloss, "0 for the dry gas")
@@ -121,7 +131,9 @@ def measure_manifold(dim: int, n: int, density: float, *, model: str = "dry",
     samples = {key: [] for key in ("time", "cos2", "min_cos", "lvol", "resid")}
     pooled = {key: [] for key in ("t", "tau", "zt", "zp")}
     inc = {key: [] for key in ("time", "measured", "paper", "paper_z", "b", "x", "x_z")}
-    wet_inc = {key: [] for key in ("time", "measured", "record", "kick")}
+    wet_inc = {key: [] for key in ("time", "measured", "record", "kick", "i", "j", "ln_f",
+                                   "ev_piece", "ev_i", "ev_j", "ev_rupture")}
+    kin_prev = None  # kinetic energy after the previous piece (the kick's f, below)
     wet = model != "dry"
     lvol_prev, z_prev, t_prev = None, None, None
     while not run.finished:
@@ -146,7 +158,26 @@ def measure_manifold(dim: int, n: int, density: float, *, model: str = "dry",
                 wet_inc["time"].append(s.time)
                 wet_inc["measured"].append(float(np.sum(run.last_log_r)) + lv - lvol_prev)
                 wet_inc["record"].append(n0 if scanner.nrec > n0 else -1)
-                wet_inc["kick"].append(bool(thermostat) and run.collisions_done % run.every == 0)
+                kick = bool(thermostat) and run.collisions_done % run.every == 0
+                wet_inc["kick"].append(kick)
+                kinds = np.asarray(run.last_log["kind"])
+                c = np.flatnonzero((kinds == "core") | (kinds == "capture"))[-1]
+                wet_inc["i"].append(int(run.last_log["i"][c]))
+                wet_inc["j"].append(int(run.last_log["j"][c]))
+                # the bridges' own events in the piece (their cycles, see _wet_cycles)
+                ev = np.flatnonzero((kinds == "reflection") | (kinds == "rupture"))
+                wet_inc["ev_piece"].extend([len(wet_inc["time"]) - 1] * len(ev))
+                wet_inc["ev_i"].extend(run.last_log["i"][ev].tolist())
+                wet_inc["ev_j"].extend(run.last_log["j"][ev].tolist())
+                wet_inc["ev_rupture"].extend((kinds[ev] == "rupture").tolist())
+                # the rescaling kick multiplies velocity deviations by f = sqrt(K0 / K):
+                # K before it from the energy ledger (the square well loses E_loss per
+                # rupture and nothing else)
+                lnf = 0.0
+                if kick and kin_prev is not None:
+                    k_before = kin_prev - eloss * int(np.sum(kinds == "rupture"))
+                    lnf = 0.5 * math.log(run.K0 / k_before)
+                wet_inc["ln_f"].append(lnf)
             elif lvol_prev is not None and len(tf) == 1 and np.isfinite(tf[0]) and b[0] < 1:
                 i, j = rec["i"][r][0], rec["j"][r][0]
                 x = rec["v_rel"][r][0] * tf[0]
@@ -160,6 +191,7 @@ def measure_manifold(dim: int, n: int, density: float, *, model: str = "dry",
                 inc["x"].append(float(x))
                 inc["x_z"].append(float(xz))
             lvol_prev = lv
+            kin_prev = 0.5 * float(np.sum((s.vel - s.vel.mean(axis=0)) ** 2))
         th = principal_angles(V, N, D)
         bz = block_z(V, N, D, s.vel)
         if per_collision:
@@ -183,6 +215,7 @@ def measure_manifold(dim: int, n: int, density: float, *, model: str = "dry",
            "h_per_collision": res.h_per_collision,
            "h_per_collision_error": res.h_per_collision_error,
            "h_per_encounter": res.h_per_encounter,
+           "h_per_encounter_error": res.h_per_encounter_error,
            "smallest_exponent_kept": float(res.exponents[k - 1]),
            "mean_free_time": 1.0 / res.collision_frequency,
            "collisions": collisions, "transient": transient, "seed": seed,
@@ -201,7 +234,90 @@ def measure_manifold(dim: int, n: int, density: float, *, model: str = "dry",
         out["increments"] = _increments(inc, blocks)
     elif per_collision:
         out["increments_by_class"] = _wet_classes(wet_inc, scanner.records(), blocks)
+        out["cycles"], table = _wet_cycles(wet_inc, scanner.records(), N, D, eloss, rcrit,
+                                           density, k, blocks)
+        if keep_cycles:
+            out["cycle_table"] = table
     return out
+
+
+def _wet_cycles(inc, rec, N, D, eloss, rcrit, density, k, blocks):
+    """Pieces aggregated into collision cycles, against the theory's ln|det M| of each.
+
+    The rescaling kick multiplies the k-volume of velocity deviations by f^k (E^u lies in
+    the kinetic-energy-conserving directions, which the kick map leaves alone apart from
+    the factor f): ``kick_term`` = k ln f per kick is removed from the pieces before they
+    are summed into cycles (``measured``; ``measured_raw`` keeps it), and the mean excess
+    of kick pieces over the others checks it (``kick_check``).  A piece also holds the
+    reflections and ruptures of other bridges since the previous core collision: their mean
+    growth per event (``event_terms``) is moved to their own cycles
+    (:func:`~wetgas.analysis.wet_cycles.reassign_events`); ``by_piece`` gives the cycle
+    statistics without that move.
+    """
+    m = np.array(inc["measured"])
+    kick = np.array(inc["kick"], dtype=bool)
+    term = k * np.array(inc["ln_f"])
+    out = {"pieces": len(m)}
+    if len(m) < 2 * blocks:
+        return out, {}
+    edges = np.linspace(min(inc["time"]), max(inc["time"]) + 1e-9, blocks + 1)
+    t = np.array(inc["time"])
+    out["kick_check"] = {"kicks": int(kick.sum()),
+                         "mean_kick_term": float(term[kick].mean()) if kick.any() else 0.0,
+                         "kick_minus_other": (_block_mean(t[kick], m[kick], edges)[0]
+                                              - _block_mean(t[~kick], m[~kick], edges)[0])
+                         if kick.sum() > 1 else math.nan}
+    # its error: the two block means' errors in quadrature
+    if kick.sum() > 1:
+        e1 = _block_mean(t[kick], m[kick], edges)[1]
+        e2 = _block_mean(t[~kick], m[~kick], edges)[1]
+        out["kick_check"]["kick_minus_other_error"] = float(math.hypot(e1, e2))
+    events = (inc["ev_piece"], inc["ev_i"], inc["ev_j"], inc["ev_rupture"])
+    cyc, ev_cyc = wet_cycles.assign_pieces(inc["i"], inc["j"], inc["record"], N, events)
+    R = len(rec["time"])
+    th = wet_cycles.theory_log_det(rec, D, eloss=eloss, rcrit=rcrit, density=density)
+    masks = wet_cycles.cycle_classes(rec, wet=eloss > 0)
+    npieces = np.bincount(cyc[cyc >= 0], minlength=R)[:R]
+    # cycles whose encounter came before the measurement have pieces missing
+    masks = {c: v & (rec["time"] >= t.min()) & (npieces > 0) for c, v in masks.items()}
+    # piece groups: capture or core, by the class of its cycle (last: no class)
+    code = np.full(R, len(wet_cycles.CYCLE_CLASSES), dtype=np.int64)
+    for n_c, c in enumerate(wet_cycles.CYCLE_CLASSES):
+        code[masks[c]] = n_c
+    group = 2 * np.where(cyc >= 0, code[np.maximum(cyc, 0)], len(wet_cycles.CYCLE_CLASSES))
+    group += np.array(inc["record"]) >= 0
+    # event kinds: 0 reflection, 1 rupture ending a scattering cycle, 2 ending a bound one
+    ev_rup = np.array(inc["ev_rupture"], dtype=bool)
+    ev_bound = (ev_cyc >= 0) & (rec["outcome"][np.maximum(ev_cyc, 0)] == 2)
+    kind = np.where(ev_rup, np.where(ev_bound, 2, 1), 0)
+    ra = wet_cycles.reassign_events(m - term, t, cyc, group, inc["ev_piece"], ev_cyc, kind,
+                                    R, blocks)
+    meas = ra["per_cycle"]
+    by_piece = wet_cycles.aggregate(m - term, cyc, R)
+    raw = wet_cycles.aggregate(m, cyc, R)
+    out.update(wet_cycles.cycle_statistics(rec["time"], meas, th, masks, blocks))
+    out["by_piece"] = wet_cycles.cycle_statistics(rec["time"], by_piece, th, masks, blocks)
+    out["event_terms"] = {"kinds": ["reflection", "rupture_scatter", "rupture_bound"],
+                          "mean_growth": ra["coefficients"],
+                          "mean_growth_error": ra["coefficient_errors"],
+                          "events": np.bincount(kind, minlength=3).tolist(),
+                          "foreign_fraction": ra["foreign_fraction"]}
+    out["pieces_unassigned"] = int(np.sum(cyc < 0))
+    out["sum_pieces"] = float(np.sum(m - term))
+    # events of bridges without a record took their a_k out of the pieces, to no cycle
+    lost = np.asarray(ra["coefficients"])[kind[ev_cyc < 0]] if len(kind) else np.zeros(0)
+    out["sum_cycles_and_unassigned"] = float(meas.sum() + np.sum(ra["corrected_pieces"][cyc < 0])
+                                             + lost.sum())
+    out["pieces_per_cycle"] = float(np.mean(npieces[npieces > 0])) if np.any(npieces) else 0.0
+    table = {"time": rec["time"], "measured": meas, "measured_by_piece": by_piece,
+             "measured_raw": raw, "pieces": npieces,
+             **{f"theory_{f}": th[f] for f in wet_cycles.THEORY_FORMS},
+             "theory_bound": th["theory_bound"], "x_i": th["x_i"], "w": th["w"],
+             **{f: rec[f] for f in ("b", "v_rel", "t_free", "t_cycle", "chi", "outcome",
+                                    "bridged", "on_bound_pair", "after_bound", "third_hits",
+                                    "speed_i", "speed_j", "cos_12")},
+             **{f"class_{c}": v for c, v in masks.items()}}
+    return out, table
 
 
 #: Classes of the one collision in a wet piece (``increments_by_class``).
