@@ -60,11 +60,21 @@ def run(a):
                               **_json(r)}), flush=True)
 
 
-def _comb(recs, key, j=None):
-    """Seed mean and error of recs[key] (at index j - 1)."""
-    v = np.array([r[key] if j is None else r[key][j - 1] for r in recs])
-    e = np.array([r[key + "_error"] if j is None else r[key + "_error"][j - 1]
-                  for r in recs])
+def _comb(recs, key, j=None, group=None):
+    """Seed mean and error of recs[key] (at index j - 1, or averaged over the 1-based
+    index range ``group``): the larger of the seed scatter / sqrt(seeds) and the
+    combined block errors (correlations between indices ignored)."""
+    def pick(r, k):
+        x = np.asarray(r[k], dtype=float)
+        if j is not None:
+            return x[j - 1]
+        if group is not None:
+            lo, hi = group
+            return x[lo - 1:hi].mean() if k == key else math.sqrt(
+                np.sum(x[lo - 1:hi] ** 2)) / (hi - lo + 1)
+        return x
+    v = np.array([pick(r, key) for r in recs])
+    e = np.array([pick(r, key + "_error") for r in recs])
     err = math.sqrt(np.sum(e ** 2)) / len(v)
     if len(v) > 1:
         err = max(err, float(np.std(v, ddof=1)) / math.sqrt(len(v)))
@@ -79,72 +89,78 @@ def _f(x, e):
 def table(path):
     recs = [json.loads(line) for line in open(path) if line.strip()]
     cases = list(dict.fromkeys(r["case"] for r in recs))
-    for c in cases:
-        rs = [r for r in recs if r["case"] == c]
-        r0 = rs[0]
-        m, nu = 2 * r0["dim"] * r0["n"], r0["n_unstable"]
-        print(f"\n### {c}: seeds {[r['seed'] for r in rs]}, {r0['samples']} samples each, "
-              f"t_mf = {np.mean([r['mean_free_time'] for r in rs]):.3f}, "
-              f"h/(N nu) = {np.mean([r['h_per_collision'] for r in rs]):.4f}, "
-              f"wall {[r['wall_s'] for r in rs]} s")
-        print("| j | lambda_j | cos² CLV | cos² GS | cos² CLV, conjugate j' | "
-              "PR CLV | PR GS | Z_perp slope a | offset c / t_mf | R² |")
+    by = {c: [r for r in recs if r["case"] == c] for c in cases}
+    print("Runs: case, seeds, samples per seed, t_mf, h/(N nu) (all cores), wall s per seed")
+    for c, rs in by.items():
+        print(f"- {c}: {[r['seed'] for r in rs]}, {rs[0]['samples']}, "
+              f"{np.mean([r['mean_free_time'] for r in rs]):.3f}, "
+              f"{np.mean([r['h_per_collision'] for r in rs]):.4f}, {[r['wall_s'] for r in rs]}")
+    groups = ((1, 5), (6, 20), (21, 45), (46, 69))
+    print("\n| case | j | cos² CLV | cos² GS | PR CLV | PR GS | a | c / t_mf | R² |")
+    print("|---|---|---|---|---|---|---|---|---|")
+    for c, rs in by.items():
+        for g in groups:
+            row = [c, f"{g[0]}-{g[1]}"] + [_f(*_comb(rs, k, group=g)) for k in (
+                "cos2_clv", "cos2_gs", "participation_clv", "participation_gs", "z_slope",
+                "z_offset", "z_r2")]
+            print("| " + " | ".join(row) + " |")
+    print("\nPer index (dry_0.0255 and wet only):")
+    for c in [c for c in cases if c in ("dry_0.0255", "wet_e0.1_0.0255")]:
+        rs = by[c]
+        last = rs[0]["n_clv"]
+        print(f"\n{c}\n\n| j | lambda_j | cos² CLV | cos² GS | cos² CLV j' | PR CLV | "
+              f"PR CLV j' | a | c / t_mf | R² |")
         print("|---|---|---|---|---|---|---|---|---|---|")
-        last = r0["n_clv"]
         for j in INDICES:
             jc = last + 1 - j   # the j-th slowest computed (conjugate when n_clv = 2DN)
-            row = [str(j), _f(*_comb(rs, "lambda_clv", j)), _f(*_comb(rs, "cos2_clv", j)),
-                   _f(*_comb(rs, "cos2_gs", j)), _f(*_comb(rs, "cos2_clv", jc)),
-                   _f(*_comb(rs, "participation_clv", j)),
-                   _f(*_comb(rs, "participation_gs", j)), _f(*_comb(rs, "z_slope", j)),
-                   _f(*_comb(rs, "z_offset", j)), _f(*_comb(rs, "z_r2", j))]
+            row = [str(j)] + [_f(*_comb(rs, k, jj)) for k, jj in (
+                ("lambda_clv", j), ("cos2_clv", j), ("cos2_gs", j), ("cos2_clv", jc),
+                ("participation_clv", j), ("participation_clv", jc), ("z_slope", j),
+                ("z_offset", j), ("z_r2", j))]
             print("| " + " | ".join(row) + " |")
-        ang, angl = _comb(rs, "min_angle_mean"), _comb(rs, "min_angle_mfp_mean")
-        q = np.round([r["min_angle_q"] for r in rs], 4).tolist()
-        ql = np.round([r["min_angle_mfp_q"] for r in rs], 4).tolist()
-        fb = {k: [r["fraction_below"][k] for r in rs] for k in rs[0]["fraction_below"]}
-        print(f"\nE^u-E^s smallest angle: mean {_f(*ang)} rad, min / 1 % / 5 % / median per "
-              f"seed {q}; dq in mean free paths: mean {_f(*angl)}, {ql}, fraction below "
-              f"{fb}")
-        hist = np.sum([r["log10_angle_mfp_hist"]["counts"] for r in rs], axis=0)
-        edges = np.round(rs[0]["log10_angle_mfp_hist"]["edges"], 2).tolist()
-        print(f"log10 angle (mfp) histogram edges {edges} counts {hist.tolist()}")
-        for c in sorted({c for r in rs for c in r["by_bound_pairs"]}, key=int):
-            e = [r["by_bound_pairs"].get(c) for r in rs]
-            e = [x for x in e if x]
-            print(f"  {c} bound pairs: samples {[x['samples'] for x in e]}, median angle "
-                  f"{[round(x['median_angle_mfp'], 4) for x in e]}, below 0.05: "
-                  f"{[round(x['fraction_below_0.05'], 3) for x in e]}, weight of the nearest "
-                  f"E^u direction on bound grains "
-                  f"{[round(x['weight_on_bound_grains'], 3) for x in e]}"
-                  f" (their share of grains {e[0]['bound_grain_fraction']:.3f})")
+    print("\n| case | mean angle (rad) | mean, dq in mfp | 1 % quantile (mfp), per seed | "
+          "fraction < 0.05 (mfp) | fraction < 0.1 (mfp) | minimum (mfp) |")
+    print("|---|---|---|---|---|---|---|")
+    for c, rs in by.items():
+        q = [round(r["min_angle_mfp_q"][1], 4) for r in rs]
+        f5 = [round(r["fraction_below"]["0.05"], 3) for r in rs]
+        f1 = [round(r["fraction_below"]["0.1"], 3) for r in rs]
+        mn = min(r["min_angle_mfp_q"][0] for r in rs)
+        print(f"| {c} | {_f(*_comb(rs, 'min_angle_mean'))} | "
+              f"{_f(*_comb(rs, 'min_angle_mfp_mean'))} | {q} | {f5} | {f1} | {mn:.1e} |")
+    for c, rs in by.items():
+        counts = sorted({k for r in rs for k in r["by_bound_pairs"]}, key=int)
+        if counts == ["0"]:
+            continue
+        print(f"\n{c}: by bound pairs at the sample (per seed)\n\n| bound pairs | samples | "
+              f"median angle (mfp) | fraction < 0.05 | weight of the nearest E^u direction "
+              f"on bound grains | their share of grains |\n|---|---|---|---|---|---|")
+        for k in counts:
+            e = [r["by_bound_pairs"][k] for r in rs if k in r["by_bound_pairs"]]
+            print(f"| {k} | {[x['samples'] for x in e]} | "
+                  f"{[round(x['median_angle_mfp'], 4) for x in e]} | "
+                  f"{[round(x['fraction_below_0.05'], 3) for x in e]} | "
+                  f"{[round(x['weight_on_bound_grains'], 3) for x in e]} | "
+                  f"{e[0]['bound_grain_fraction']:.3f} |")
+    print("\nChecks per case:")
+    for c, rs in by.items():
+        nu = rs[0]["n_unstable"]
         lam = np.array(rs[0]["lambda_clv"])
         live = np.abs(lam) > 0.01 * lam[0]   # the zero-exponent block grows polynomially
         dl = np.array([np.abs(np.array(r["lambda_clv"]) - np.array(r["lambda_gs"]))
                        / np.hypot(r["lambda_clv_error"], r["lambda_gs_error"]) for r in rs])
         dz = max(float(np.max(np.abs(np.array(r["lambda_clv"]) - r["lambda_gs"])[~live]))
                  for r in rs) / lam[0]
-        es = [r.get("half_backward_es_angle_max") for r in rs]
-        loose = [int(np.sum(np.array(r["half_backward_misalignment_max"][:nu]) > 1e-6))
+        es = max(r.get("half_backward_es_angle_max") or 0.0 for r in rs)
+        loose = [int(np.sum(np.array(r["half_backward_misalignment_max"][:nu]) > 1e-2))
                  for r in rs]
-        print(f"checks: |lambda_clv - lambda_gs| / error, |lambda| > 0.01 lambda_1: max "
-              f"{dl[:, live].max():.2f}, beyond 3 sigma {int(np.sum(dl[:, live] > 3))} of "
-              f"{dl[:, live].size}; zero block ({int(np.sum(~live))}): largest difference "
-              f"{dz:.1e} lambda_1; E^s of a half-length backward pass: largest angle {es} "
-              f"rad; CLVs j <= {nu} with misalignment > 1e-6: {loose}; largest spread "
+        print(f"- {c}: |lambda_clv - lambda_gs| / error (|lambda| > 0.01 lambda_1): max "
+              f"{dl[:, live].max():.2f}, {int(np.sum(dl[:, live] > 3))} of "
+              f"{dl[:, live].size} beyond 3; zero block ({int(np.sum(~live))}): largest "
+              f"difference {dz:.1e} lambda_1; E^s from a half-length backward pass: largest "
+              f"angle {es:.1e} rad; unstable CLVs whose half-pass direction differs by "
+              f"1 - |cos| > 1e-2 at some sample: {loose} of {nu}; largest QR spread "
               f"{[round(r['max_spread'], 1) for r in rs]}")
-        # the paper's picture: a = 1, c = 0 for every unstable CLV; how the fit runs with j
-        a = np.mean([r["z_slope"] for r in rs], axis=0)
-        cc = np.mean([r["z_offset"] for r in rs], axis=0)
-        r2 = np.mean([r["z_r2"] for r in rs], axis=0)
-        for lo, hi in ((1, 5), (6, 20), (21, 45), (46, nu)):
-            s = slice(lo - 1, hi)
-            print(f"j {lo}-{hi}: a = {a[s].mean():.3f}, c/t_mf = {cc[s].mean():.3f}, "
-                  f"R² = {r2[s].mean():.3f}, PR = "
-                  f"{np.mean([r['participation_clv'][s] for r in rs]):.3f}, cos² = "
-                  f"{np.mean([r['cos2_clv'][s] for r in rs]):.4f}, GS cos² = "
-                  f"{np.mean([r['cos2_gs'][s] for r in rs]):.4f}")
-        print(f"(2 D N = {m}, E^u dimension {nu})")
 
 
 def main():
