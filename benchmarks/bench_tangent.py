@@ -28,7 +28,9 @@ own gain, same engine, same everything else).
 ``--fractions`` runs this tree's code alone on one trajectory (no thermostat: the QRs
 do not touch it) with the adaptive interval's TARGET_FRACTION set to each value in turn
 (rounds alternate the order), and compares every spectrum with a reference at
-fraction 0.3 (precise, many QRs): largest |d lambda|, d h_KS, QRs, redone, time.
+fraction 0.3 (precise, many QRs): largest |d lambda| (alone and relative to its block
+error; summed over clusters of exponents closer than 2e-3, whose members mix), d h_KS,
+QRs, redone, time.
 ``--threads`` sets OpenBLAS' thread count (environment, before numpy is imported; the
 new code's ``blas_threads`` too).
 Prints one JSON line per run (case, code, collisions/s, wall, lambda_1, h_KS with block
@@ -199,10 +201,14 @@ def _fractions(a, new, json):
 
         run(a.fractions[0])  # warm-up (compilation)
         ref = run(0.3)[0]
+        # clusters of near-degenerate exponents (closer than 2e-3): their members mix
+        cluster = np.cumsum(np.r_[0, np.diff(ref.exponents) < -2e-3])
         for p in range(a.pairs):
             for f in (a.fractions if p % 2 == 0 else a.fractions[::-1]):
                 r, wall = run(f)
                 d = r.exponents - ref.exponents
+                dc = np.abs(np.bincount(cluster, weights=d))
+                ec = np.sqrt(np.bincount(cluster, weights=r.errors ** 2))
                 print(json.dumps({
                     "case": case, "round": p, "fraction": f, "k": k,
                     "full_method": r.full_method, "collisions": C, "wall_s": wall,
@@ -210,6 +216,7 @@ def _fractions(a, new, json):
                     "redone": r.redone, "max_spread": r.max_spread,
                     "max_abs_dlambda": float(np.max(np.abs(d))),
                     "max_dlambda_over_err": float(np.max(np.abs(d) / r.errors)),
+                    "max_cluster_d_over_err": float(np.max(dc / ec)),
                     "dh_ks": r.ks_entropy - ref.ks_entropy, "h_ks_err": r.ks_error,
                     "lambda_1": float(r.exponents[0]), "load": os.getloadavg()[0]}),
                     flush=True)
