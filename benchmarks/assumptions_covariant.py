@@ -108,15 +108,15 @@ def table(path):
     for c in [c for c in cases if c in ("dry_0.0255", "wet_e0.1_0.0255")]:
         rs = by[c]
         last = rs[0]["n_clv"]
-        print(f"\n{c}\n\n| j | lambda_j | cos² CLV | cos² GS | cos² CLV j' | PR CLV | "
-              f"PR CLV j' | a | c / t_mf | R² |")
-        print("|---|---|---|---|---|---|---|---|---|---|")
+        print(f"\n{c}\n\n| j | lambda_j | cos² CLV | cos² GS | cos² CLV j' | cos² mid j | "
+              f"cos² mid j' | PR CLV | PR CLV j' | a | c / t_mf | R² |")
+        print("|---|---|---|---|---|---|---|---|---|---|---|---|")
         for j in INDICES:
             jc = last + 1 - j   # the j-th slowest computed (conjugate when n_clv = 2DN)
             row = [str(j)] + [_f(*_comb(rs, k, jj)) for k, jj in (
                 ("lambda_clv", j), ("cos2_clv", j), ("cos2_gs", j), ("cos2_clv", jc),
-                ("participation_clv", j), ("participation_clv", jc), ("z_slope", j),
-                ("z_offset", j), ("z_r2", j))]
+                ("cos2_clv_mid", j), ("cos2_clv_mid", jc), ("participation_clv", j),
+                ("participation_clv", jc), ("z_slope", j), ("z_offset", j), ("z_r2", j))]
             print("| " + " | ".join(row) + " |")
     print("\n| case | mean angle (rad) | mean, dq in mfp | 1 % quantile (mfp), per seed | "
           "fraction < 0.05 (mfp) | fraction < 0.1 (mfp) | minimum (mfp) |")

@@ -164,6 +164,9 @@ def test_gas_clvs_are_covariant_under_an_independent_replay(dry):
         # the growth factors of the backward pass over those steps
         g = np.exp(dry.log_growth[s0["index"]:s1["index"]].sum(axis=0))
         np.testing.assert_allclose(np.linalg.norm(rep.vectors, axis=1), g, rtol=1e-7)
+    # t_next is the first event after a sample: free flight up to it (cos2_clv_mid)
+    assert all(s["t_next"] == one(s)["time"][0] > s["time"] for s in dry.samples[:-1])
+    assert "t_next" not in dry.samples[-1]
     # the GS vectors are not covariant (the check can fail)
     s0, s1 = dry.samples[20], dry.samples[21]
     rep = propagate_tangent(s0["state"], one(s0), s0["gs"], s1["time"])

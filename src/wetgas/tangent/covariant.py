@@ -135,7 +135,8 @@ class CovariantRun:
         and ``half_backward_es_angle`` (radians, the largest principal angle between the
         two passes' E^s), their convergence; ``vel`` (N, D) velocities; ``tau`` (N,) time
         since each grain's last velocity change (inf: none yet); ``bound`` (K, 2) the
-        bridged pairs past their first arrival at r_crit (bound pairs; wet only); with
+        bridged pairs past their first arrival at r_crit (bound pairs; wet only);
+        ``t_next`` the time of the next event (all samples but the last); with
         ``keep_logs`` also ``state`` (the engine state) and ``logs`` (the event logs of
         the engine pieces up to the *next* sample; one piece unless a kick splits them).
     step_time : ndarray, shape (M + 1,)
@@ -236,6 +237,7 @@ def covariant_vectors(state, *, transient: int, collisions: int, backward: int,
     end = transient + collisions
     while run.collisions_done < end:
         logs = advance_to(min(run.collisions_done + every, end))
+        samples[-1]["t_next"] = float(logs[0]["time"][0])   # the next event: free flight
         if keep_logs:
             samples[-1]["logs"] = logs
         sample(rec.q)
@@ -362,8 +364,10 @@ def analyse(cr: CovariantRun, blocks: int = 10) -> dict:
     dict
         Per index j (arrays): ``lambda_clv`` / ``lambda_gs`` (mean local growth of the CLV
         / ln|R_jj| per time over the sampled window, with ``*_error``), ``cos2_clv`` /
-        ``cos2_gs``, ``participation_clv`` / ``participation_gs``; per unstable CLV the
-        fit ``z_slope``, ``z_offset`` (in mean free times), ``z_r2`` (jackknife errors over
+        ``cos2_gs``, ``cos2_clv_mid`` (the CLVs halfway between the sample and the next
+        event, carried by the free flight: a time-reversal-symmetric instant),
+        ``participation_clv`` / ``participation_gs``; per unstable CLV the fit
+        ``z_slope``, ``z_offset`` (in mean free times), ``z_r2`` (jackknife errors over
         blocks); E^u-E^s angle: ``min_angle_mean``, quantiles ``min_angle_q`` (0, 0.01,
         0.05, 0.5); the same with dq in mean free paths (:func:`eus_angle`, q_scale = 1/t_mf)
         ``min_angle_mfp_mean``, ``min_angle_mfp_q``, its ``fraction_below``
@@ -385,6 +389,17 @@ def analyse(cr: CovariantRun, blocks: int = 10) -> dict:
         for name, vals in ((key + "_clv", [g[key] for g in geo]),
                            (key + "_gs", [s[key + "_gs"] for s in smp])):
             out[name], out[name + "_error"] = _block_stats(blk, np.array(vals), blocks)
+    # halfway to the next event every grain is in free flight, dq -> dq + s dp (the CLVs
+    # are covariant, so this is the CLV there): a time-reversal-symmetric instant
+    mid = [i for i, s in enumerate(smp) if "t_next" in s]
+    cmid = []
+    for i in mid:
+        V = np.array(smp[i]["clv"])
+        m = N * D
+        V[:, :m] += 0.5 * (smp[i]["t_next"] - smp[i]["time"]) * V[:, m:]
+        cmid.append(np.sum(V[:, m:] ** 2, axis=1) / np.sum(V * V, axis=1))
+    out["cos2_clv_mid"], out["cos2_clv_mid_error"] = _block_stats(blk[mid], np.array(cmid),
+                                                                  blocks)
     # exponents over the sampled window, steps binned by the blocks of their end time
     i0, i1 = smp[0]["index"], smp[-1]["index"]
     st = cr.step_time
