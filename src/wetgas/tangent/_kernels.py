@@ -113,7 +113,7 @@ def event_map(i, j, s, n, u, vr, vr2, fprime, T, w):
 
 
 @jit
-def event_adjoint(i, j, s, n, u, vr, vr2, fprime, B, rho, mu):
+def event_adjoint(i, j, s, n, u, vr, vr2, fprime, B, w):
     """Apply the inverse transpose of the linearised pair map to all columns of B.
 
     In relative coordinates (dr, du) the pair map is M = [[A, 0], [C, E]] with
@@ -122,10 +122,13 @@ def event_adjoint(i, j, s, n, u, vr, vr2, fprime, B, rho, mu):
     coordinates are untouched.  On a dual vector with relative part
     (rho, mu) = ((b_qj - b_qi) / 2, (b_vj - b_vi) / 2), M^-T gives
     mu' = E^-1 mu and rho' = A^-1 (rho - C^T mu'), and the pair's rows change by
-    -+(rho' - rho), -+(mu' - mu) (docs/tangent.md, "The adjoint maps").
-    ``rho``, ``mu`` are scratch of shape (D,).
+    -+(rho' - rho), -+(mu' - mu) (docs/tangent.md, "The adjoint maps").  With
+    w = (F' - 1) u (n . mu') + jump mu' (so C^T mu' = (w - n (u . w) / v_r) / s) and
+    u . n = v_r, every column needs only n . mu, u . mu and n . rho: ``w`` is scratch of
+    shape (3, >= kb) for them, and the loops over the columns are innermost (unit-stride).
     """
     D = n.shape[0]
+    kb = B.shape[1]
     ri = 2 * D * i
     rj = 2 * D * j
     jump = vr2 - vr
@@ -134,29 +137,42 @@ def event_adjoint(i, j, s, n, u, vr, vr2, fprime, B, rho, mu):
     ja = jump / vr2           # A^-1 = I - ja n n^T  (1 + jump / v_r = v_r' / v_r)
     inv_s = 1.0 / s
     inv_vr = 1.0 / vr
-    for a in range(B.shape[1]):
-        nmu = 0.0
-        for d in range(D):
-            rho[d] = 0.5 * (B[rj + d, a] - B[ri + d, a])
-            mu[d] = 0.5 * (B[rj + D + d, a] - B[ri + D + d, a])
-            nmu += n[d] * mu[d]
-        nmu2 = nmu / fprime   # n . mu'
-        uw = 0.0
-        for d in range(D):    # mu' = E^-1 mu, then w = (F' - 1) u (n . mu') + jump mu'
-            mu[d] -= cf * n[d] * nmu
-            mu[d] = c * u[d] * nmu2 + jump * mu[d]
-            uw += u[d] * mu[d]
-        ny = 0.0
-        for d in range(D):    # y = rho - C^T mu',  C^T mu' = (w - n (u . w) / v_r) / s
-            mu[d] = rho[d] - (mu[d] - n[d] * uw * inv_vr) * inv_s
-            ny += n[d] * mu[d]
-        dmu = -cf * nmu
-        for d in range(D):    # rho' = A^-1 y
-            drho = mu[d] - ja * n[d] * ny - rho[d]
+    uu = 0.0
+    for d in range(D):
+        uu += u[d] * u[d]
+    nmu = w[0]
+    umu = w[1]
+    nrho = w[2]
+    for a in range(kb):
+        nmu[a] = 0.0
+        umu[a] = 0.0
+        nrho[a] = 0.0
+    for d in range(D):
+        nd = 0.5 * n[d]
+        ud = 0.5 * u[d]
+        for a in range(kb):
+            mu = B[rj + D + d, a] - B[ri + D + d, a]
+            nmu[a] += nd * mu
+            umu[a] += ud * mu
+            nrho[a] += nd * (B[rj + d, a] - B[ri + d, a])
+    for a in range(kb):
+        nmu2 = nmu[a] / fprime                                        # n . mu'
+        uw = c * uu * nmu2 + jump * (umu[a] - cf * vr * nmu[a])       # u . w
+        nw = nmu2 * (c * vr + jump)                                   # n . w
+        umu[a] = uw * inv_vr                                          # now (u . w) / v_r
+        nrho[a] -= (nw - uw * inv_vr) * inv_s                         # now n . y
+    for d in range(D):
+        nd = n[d]
+        ud = u[d]
+        for a in range(kb):
+            mu2 = 0.5 * (B[rj + D + d, a] - B[ri + D + d, a]) - cf * nd * nmu[a]
+            wd = c * ud * nmu[a] / fprime + jump * mu2
+            drho = -(wd - nd * umu[a]) * inv_s - ja * nd * nrho[a]
+            dmu = -cf * nd * nmu[a]
             B[ri + d, a] -= drho
             B[rj + d, a] += drho
-            B[ri + D + d, a] -= dmu * n[d]
-            B[rj + D + d, a] += dmu * n[d]
+            B[ri + D + d, a] -= dmu
+            B[rj + D + d, a] += dmu
 
 
 @jit
@@ -184,13 +200,11 @@ def replay(kind, times, ii, jj, normal, vib, vjb, via, vja, radius, x, v, tl, bo
         | |r_replay| - radius | (the replay check).
     e0, e1 : int
         The range of events to replay.
-    w : scratch, shape (2, k).
+    w : scratch, shape (3, max(k, kb)).
     """
     D = x.shape[1]
     n = np.empty(D)
     u = np.empty(D)
-    rho = np.empty(D)
-    mu = np.empty(D)
     for e in range(e0, e1):
         i = ii[e]
         j = jj[e]
@@ -224,7 +238,7 @@ def replay(kind, times, ii, jj, normal, vib, vjb, via, vja, radius, x, v, tl, bo
                 fprime = vr / vr2
             event_map(i, j, radius[e], n, u, vr, vr2, fprime, T, w)
             if B.shape[1]:
-                event_adjoint(i, j, radius[e], n, u, vr, vr2, fprime, B, rho, mu)
+                event_adjoint(i, j, radius[e], n, u, vr, vr2, fprime, B, w)
         for d in range(D):
             v[i, d] = via[e, d]
             v[j, d] = vja[e, d]

@@ -183,7 +183,7 @@ def propagate_tangent(state: SimState, log: dict, vectors, t_end: float,
     T, B = (none, T) if adjoint else (T, none)
     diag = np.zeros(3)
     TK.replay(*arrs, x, v, tl, state.box.astype(float), T, B, diag, 0, times.size,
-              np.empty((2, T.shape[1])))
+              np.empty((3, Y.shape[0])))
     TK.sync_all(float(t_end) - t0, x, v, tl, T, B)
     return Replay(_from_matrix(B if adjoint else T, N, D), x, v, float(diag[0]),
                   float(diag[1]), float(diag[2]), int(times.size))
@@ -577,7 +577,7 @@ class LyapunovRun:
             self._split(_to_matrix(_QR(m, k)(rng.normal(size=(m, k)))[0].T, N, D))
         self._qr = _QR(m, self._T.shape[1])
         self.on_qr = on_qr
-        self._w = np.empty((2, self._T.shape[1]))
+        self._w = np.empty((3, self._T.shape[1]))  # replay scratch (both halves: D N)
         self._rng_kick = np.random.default_rng([seed, 1])  # the Andersen draws (own stream)
         self._n_draw = max(1, int(round(andersen_fraction * N)))
         # directions a kick annihilates (rank of its map: 2DN - 1, or 2DN - D m)
