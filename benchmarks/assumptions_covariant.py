@@ -1,12 +1,15 @@
 """Covariant Lyapunov vectors against velocity space, dry and wet (issue 11, part 2).
 
 One JSON record per (case, seed) run of :func:`wetgas.tangent.covariant.measure_covariant`
-(full spectrum, N = 36 disks); ``--table FILE`` prints the tables of docs/covariant.md
-from those records (two seeds: mean, error = the larger of the seed scatter / sqrt 2 and
-the combined block errors).
+(full spectrum, N = 36 disks unless ``--n``); ``--table FILE`` prints the tables of
+docs/covariant.md from those records (two seeds: mean, error = the larger of the seed
+scatter / sqrt 2 and the combined block errors).
 
     python benchmarks/assumptions_covariant.py [--quick] [--cases dry_0.01,...] > out.jsonl
     python benchmarks/assumptions_covariant.py --table out.jsonl
+    python benchmarks/assumptions_covariant.py --cases wet_e0.01_0.0255,wet_e0.5_0.0255
+    python benchmarks/assumptions_covariant.py --n 64 --per-grain 200 --backward 200 \
+        --cases dry_0.0255,wet_e0.1_0.0255
 """
 
 from __future__ import annotations
@@ -34,7 +37,13 @@ CASES = {
     "dry_0.0255_rescale": dict(density=0.0255, thermostat="rescale"),
     "wet_e0.1_0.0255": dict(density=0.0255, model="minimal", eloss=0.1, rcrit=1.1,
                             thermostat="rescale"),
+    # not in the default set: the binding strength, and N
+    "wet_e0.01_0.0255": dict(density=0.0255, model="minimal", eloss=0.01, rcrit=1.1,
+                             thermostat="rescale"),
+    "wet_e0.5_0.0255": dict(density=0.0255, model="minimal", eloss=0.5, rcrit=1.1,
+                            thermostat="rescale"),
 }
+DEFAULT = ("dry_0.01", "dry_0.1", "dry_0.0255", "dry_0.0255_rescale", "wet_e0.1_0.0255")
 #: exponent indices (1-based) quoted in the tables
 INDICES = (1, 2, 3, 5, 10, 20, 35, 50, 69)
 
@@ -54,9 +63,11 @@ def run(a):
         for seed in range(1, a.seeds + 1):
             w0 = time.perf_counter()
             per, back = (40, 100) if a.quick else (a.per_grain, a.backward)
-            r = measure_covariant(2, N, collisions=per * N, transient=200 * N,
-                                  backward=back * N, seed=seed, blocks=10, **CASES[name])
-            print(json.dumps({"case": name, "wall_s": round(time.perf_counter() - w0, 1),
+            n = a.n
+            r = measure_covariant(2, n, collisions=per * n, transient=200 * n,
+                                  backward=back * n, seed=seed, blocks=10, **CASES[name])
+            label = name if n == N else f"{name}_N{n}"
+            print(json.dumps({"case": label, "wall_s": round(time.perf_counter() - w0, 1),
                               **_json(r)}), flush=True)
 
 
@@ -95,11 +106,16 @@ def table(path):
         print(f"- {c}: {[r['seed'] for r in rs]}, {rs[0]['samples']}, "
               f"{np.mean([r['mean_free_time'] for r in rs]):.3f}, "
               f"{np.mean([r['h_per_collision'] for r in rs]):.4f}, {[r['wall_s'] for r in rs]}")
-    groups = ((1, 5), (6, 20), (21, 45), (46, 69))
+
+    def groups(nu):
+        """Index ranges 1-5, 6-20, 21-45, 46-69 at N = 36, in proportion at other N."""
+        e = [0] + [round(f * nu) for f in (5 / 69, 20 / 69, 45 / 69)] + [nu]
+        return [(e[i] + 1, e[i + 1]) for i in range(4)]
+
     print("\n| case | j | cos² CLV | cos² GS | PR CLV | PR GS | a | c / t_mf | R² |")
     print("|---|---|---|---|---|---|---|---|---|")
     for c, rs in by.items():
-        for g in groups:
+        for g in groups(rs[0]["n_unstable"]):
             row = [c, f"{g[0]}-{g[1]}"] + [_f(*_comb(rs, k, group=g)) for k in (
                 "cos2_clv", "cos2_gs", "participation_clv", "participation_gs", "z_slope",
                 "z_offset", "z_r2")]
@@ -141,7 +157,7 @@ def table(path):
                   f"{[round(x['median_angle_mfp'], 4) for x in e]} | "
                   f"{[round(x['fraction_below_0.05'], 3) for x in e]} | "
                   f"{[round(x['weight_on_bound_grains'], 3) for x in e]} | "
-                  f"{e[0]['bound_grain_fraction']:.3f} |")
+                  f"{np.mean([x['bound_grain_fraction'] for x in e]):.3f} |")
     print("\nChecks per case:")
     for c, rs in by.items():
         nu = rs[0]["n_unstable"]
@@ -166,7 +182,8 @@ def table(path):
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--quick", action="store_true", help="short runs")
-    ap.add_argument("--cases", default=",".join(CASES))
+    ap.add_argument("--cases", default=",".join(DEFAULT), help=f"of {', '.join(CASES)}")
+    ap.add_argument("--n", type=int, default=N, help="grains (default 36)")
     ap.add_argument("--seeds", type=int, default=2)
     ap.add_argument("--per-grain", type=int, default=500,
                     help="sampled collisions per grain (a sample every N)")

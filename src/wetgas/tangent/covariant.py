@@ -372,8 +372,9 @@ def analyse(cr: CovariantRun, blocks: int = 10) -> dict:
         0.05, 0.5); the same with dq in mean free paths (:func:`eus_angle`, q_scale = 1/t_mf)
         ``min_angle_mfp_mean``, ``min_angle_mfp_q``, its ``fraction_below``
         {0.05, 0.1, 0.2 rad} and ``log10_angle_mfp_hist``; ``by_bound_pairs``: per number
-        of bound pairs at the sample, the median angle, the fraction below 0.05 rad and
-        the mean weight (norm^2) of the E^u direction nearest to E^s on the bound grains;
+        of bound pairs at the sample, the median angle, the fraction below 0.05 rad, the
+        mean weight (norm^2) of the E^u direction nearest to E^s on the bound grains and
+        the mean share of grains that are bound;
         ``half_backward_misalignment_max`` per index and ``half_backward_es_angle_max``
         (radians) over the samples: the convergence of the backward pass.
     """
@@ -432,17 +433,18 @@ def analyse(cr: CovariantRun, blocks: int = 10) -> dict:
     ang_l = np.array([a for a, _ in near])
     # where the direction of E^u nearest to E^s lives: its weight on bound grains
     nb = np.array([len(s["bound"]) for s in smp])
-    wb = np.zeros(len(smp))
+    wb, fb = np.zeros(len(smp)), np.zeros(len(smp))
     for i, (s, (_, u)) in enumerate(zip(smp, near, strict=True)):
         if nb[i]:
-            g = np.unique(s["bound"])
+            g = np.unique(s["bound"])   # a grain may be in several bonds (clusters)
+            fb[i] = g.size / N
             wb[i] = (np.sum(u[:N * D].reshape(N, D)[g] ** 2)
                      + np.sum(u[N * D:].reshape(N, D)[g] ** 2))
     out["by_bound_pairs"] = {
         str(c): {"samples": int(np.sum(sel)), "median_angle_mfp": float(np.median(ang_l[sel])),
                  "fraction_below_0.05": float(np.mean(ang_l[sel] < 0.05)),
                  "weight_on_bound_grains": float(np.mean(wb[sel])),
-                 "bound_grain_fraction": 2.0 * c / N}
+                 "bound_grain_fraction": float(np.mean(fb[sel]))}
         for c in range(int(nb.max()) + 1) for sel in [nb == c] if sel.sum()}
     out["min_angle_mfp_mean"], out["min_angle_mfp_mean_error"] = _block_stats(blk, ang_l,
                                                                               blocks)
