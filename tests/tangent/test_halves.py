@@ -101,13 +101,22 @@ def test_where_the_halves_do_not_apply():
         assert not LyapunovRun(st, **short, **bad).halves  # the default: direct there
     with pytest.raises(ParameterError, match="full_method"):
         LyapunovRun(st, full_method="mirror", **short)
-    # a checkpoint from before the halves (no full_method recorded) was direct
+    # a checkpoint from before the halves (no full_method recorded) was direct, and
+    # resumes so by default (wetgas lyapunov --resume of an old run directory)
     run = LyapunovRun(st, full_method="direct", **short)
     run.advance(20)
     d = run.state_dict()
     cfg = json.loads(d["config_json"])
     del cfg["full_method"]
     d["config_json"] = json.dumps(cfg, sort_keys=True)
-    LyapunovRun.from_state_dict(d, full_method="direct", **short)
+    ref = run.run().result().exponents
+    for given in ({}, {"full_method": "direct"}):
+        back = LyapunovRun.from_state_dict(d, **given, **short)
+        assert not back.halves
+        assert np.array_equal(back.run().result().exponents, ref)
     with pytest.raises(ParameterError, match="full_method"):
-        LyapunovRun.from_state_dict(d, **short)
+        LyapunovRun.from_state_dict(d, full_method="halves", **short)
+    # a new checkpoint records the method: resuming a halves run as direct is refused
+    d = LyapunovRun(st, **short).state_dict()
+    with pytest.raises(ParameterError, match="full_method"):
+        LyapunovRun.from_state_dict(d, full_method="direct", **short)

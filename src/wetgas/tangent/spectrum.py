@@ -855,6 +855,8 @@ class LyapunovRun:
         **kwargs
             The arguments the run was started with (all but ``state``); they must
             equal the recorded ones (ParameterError naming the first that differs).
+            A checkpoint that records no ``full_method`` (written before the halves)
+            resumes with the direct method its run used, unless told otherwise.
 
         Returns
         -------
@@ -872,9 +874,13 @@ class LyapunovRun:
             raise ParameterError("state_dict version", int(np.asarray(d["version"])),
                                  str(STATE_VERSION))
         state = SimState.from_arrays({key[6:]: d[key] for key in d if key.startswith("state.")})
+        saved = json.loads(text("config_json"))
+        if "full_method" not in saved:  # a checkpoint from before the halves: direct
+            saved["full_method"] = "direct"
+            if kwargs.get("full_method") is None:  # the default then was direct
+                kwargs = {**kwargs, "full_method": "direct"}
         run = cls(state, **kwargs)
-        saved, now = json.loads(text("config_json")), json.loads(_config_json(run._config))
-        saved.setdefault("full_method", "direct")  # checkpoints from before the halves
+        now = json.loads(_config_json(run._config))
         for key in _CONFIG_KEYS:
             if saved.get(key) != now.get(key):
                 raise ParameterError(key, kwargs.get(key, now.get(key)),
