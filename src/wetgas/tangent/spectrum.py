@@ -19,6 +19,13 @@ vectors replaced by Q.  The interval is chosen from the growth seen (or fixed by
 (:class:`LyapunovRun`, docs/tangent.md).  Exponents are in units of inverse time
 (sigma / sqrt(T_unit / m)); error bars are standard errors of block averages.
 
+The full spectrum (k = 2 D N) is by default computed in two halves
+(``full_method='halves'``): D N vectors carried by the linearised flow give lambda_1 ..
+lambda_{DN}, D N carried by its inverse transpose (the adjoint maps of
+:mod:`wetgas.tangent._kernels`) give minus the lower half, each QR'd on its own at half
+the spread of the direct QR of all 2 D N vectors (docs/tangent.md).  Thermostat kicks
+are not invertible: with a thermostat the direct method is used.
+
 Thermostat ``'rescale'`` (optional): at every kick (every ``reortho_every`` core
 collisions, default N // 4) the (round-off) mean
 velocity is removed and the velocities are multiplied by f = sqrt(K0 / K) (K the kinetic
@@ -482,7 +489,7 @@ class LyapunovRun:
     ----------
     state, model, eloss, rcrit, collisions, k, reortho_every, steps, restitution, blocks,
     transient, thermostat, seed, andersen_fraction, elastic_speed, chunk, max_spread,
-    blas_threads
+    blas_threads, full_method
         As for :func:`lyapunov_spectrum`.
     on_qr : callable, optional
         Called after every accepted QR (transient and measurement) as
@@ -514,6 +521,9 @@ class LyapunovRun:
     every : int
         Collisions between thermostat kicks, and the first (adaptive) or every (fixed)
         re-orthonormalisation interval.
+    halves : bool
+        Whether the full spectrum runs in two halves (``full_method='halves'``);
+        :attr:`vectors` are then the D N forward vectors followed by the D N adjoint ones.
     """
 
     def __init__(self, state: SimState, model="dry", eloss: float = 0.0,
