@@ -265,3 +265,55 @@ def test_eus_angle_units_change_angles_not_tangencies():
         assert eus_angle(T, n, D, 2, q_scale=s) == pytest.approx(0.0, abs=1e-7)
     ang, u = _eus(V, n, D, 2, 1.0)
     assert abs(u[1]) < 1e-12 and abs(u[3]) < 1e-12 and np.linalg.norm(u) == pytest.approx(1)
+
+
+def test_analyse_on_constructed_samples():
+    """analyse on a built run with known answers: the Z fit of every unstable CLV, the
+    growth rates, and a tangency on a bound pair (angle 0, the nearest E^u direction all
+    on the pair's grains) against a sample without bound pairs."""
+    from types import SimpleNamespace
+
+    from wetgas.tangent.covariant import CovariantRun
+
+    n, D = 3, 2
+    m, nu, kc = n * D, n * D - D - 1, 2 * n * D
+    a, c = 1.2, 0.3
+    rng = np.random.default_rng(9)
+    samples = []
+    for t in range(4):
+        tau = rng.uniform(0.1, 2.0, n)
+        V = rng.normal(size=(kc, 2 * m))
+        for j in range(nu):   # dq_i = (a tau_i + c) dp_i exactly
+            V[j, :m] = ((a * tau + c)[:, None] * V[j, m:].reshape(n, D)).ravel()
+        bound = np.zeros((0, 2), dtype=np.int64)
+        if t % 2:             # a tangency living on grains 0 and 1
+            V[0, :m].reshape(n, D)[2] = 0.0
+            V[0, m:].reshape(n, D)[2] = 0.0
+            V[kc - 1] = V[0]
+            bound = np.array([[0, 1]])
+        V /= np.linalg.norm(V, axis=1, keepdims=True)
+        samples.append({"time": float(t), "index": t, "clv": V, "vel": rng.normal(size=(n, D)),
+                        "tau": tau, "bound": bound, "cos2_gs": np.full(kc, 0.5),
+                        "participation_gs": np.full(kc, 0.5),
+                        "half_backward_misalignment": np.zeros(kc), "t_next": t + 0.5})
+    growth = np.tile(np.linspace(1.0, -1.0, kc), (3, 1))
+    cr = CovariantRun(n=n, dim=D, k=kc, n_clv=kc, samples=samples, K0=1.0,
+                      step_time=np.arange(4.0), log_growth=growth, log_r=growth,
+                      result=SimpleNamespace(collision_frequency=1.0))
+    r = analyse(cr, blocks=2)
+    np.testing.assert_allclose(r["z_slope"], a, rtol=1e-10)
+    np.testing.assert_allclose(r["z_offset"], c, rtol=1e-10)   # t_mf = 1
+    np.testing.assert_allclose(r["z_r2"], 1.0, atol=1e-12)
+    np.testing.assert_allclose(r["lambda_clv"], growth[0], rtol=1e-12)
+    # halfway to the next event (0.5 later): dq + 0.25 dp, renormalised
+    expect = []
+    for smp in samples:
+        W = smp["clv"].copy()
+        W[:, :m] += 0.25 * W[:, m:]
+        expect.append(np.sum(W[:, m:] ** 2, axis=1) / np.sum(W * W, axis=1))
+    np.testing.assert_allclose(r["cos2_clv_mid"], np.mean(expect, axis=0), rtol=1e-12)
+    bp = r["by_bound_pairs"]
+    assert bp["1"]["samples"] == 2 and bp["0"]["samples"] == 2
+    assert bp["1"]["median_angle_mfp"] < 1e-6 and bp["0"]["median_angle_mfp"] > 0.05
+    assert bp["1"]["weight_on_bound_grains"] == pytest.approx(1.0, abs=1e-9)
+    assert bp["1"]["bound_grain_fraction"] == pytest.approx(2 / 3)

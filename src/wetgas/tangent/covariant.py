@@ -399,8 +399,9 @@ def analyse(cr: CovariantRun, blocks: int = 10) -> dict:
         m = N * D
         V[:, :m] += 0.5 * (smp[i]["t_next"] - smp[i]["time"]) * V[:, m:]
         cmid.append(np.sum(V[:, m:] ** 2, axis=1) / np.sum(V * V, axis=1))
-    out["cos2_clv_mid"], out["cos2_clv_mid_error"] = _block_stats(blk[mid], np.array(cmid),
-                                                                  blocks)
+    if mid:
+        out["cos2_clv_mid"], out["cos2_clv_mid_error"] = _block_stats(
+            blk[mid], np.array(cmid), blocks)
     # exponents over the sampled window, steps binned by the blocks of their end time
     i0, i1 = smp[0]["index"], smp[-1]["index"]
     st = cr.step_time
@@ -450,7 +451,8 @@ def analyse(cr: CovariantRun, blocks: int = 10) -> dict:
                                                                               blocks)
     out["min_angle_mfp_q"] = np.quantile(ang_l, [0.0, 0.01, 0.05, 0.5])
     out["fraction_below"] = {str(x): float(np.mean(ang_l < x)) for x in (0.05, 0.1, 0.2)}
-    h, e = np.histogram(np.log10(ang_l), bins=10, range=(-3.0, 0.2))
+    # angles below 1e-3 (an exact tangency gives 0) counted in the first bin
+    h, e = np.histogram(np.log10(np.maximum(ang_l, 1e-3)), bins=10, range=(-3.0, 0.2))
     out["log10_angle_mfp_hist"] = {"edges": e, "counts": h}
     if "half_backward_es_angle" in smp[0]:
         out["half_backward_es_angle_max"] = max(s["half_backward_es_angle"] for s in smp)
