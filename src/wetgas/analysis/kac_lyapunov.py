@@ -130,7 +130,7 @@ class _Replay:
         self.tl = np.zeros(N)
         self.box = np.full(D, 1e300)  # positions are bookkeeping only: never wrap
         self.diag = np.zeros(3)
-        self.w = np.empty((2, k))
+        self.w = np.empty((3, k))  # the replay kernel's scratch
         self.none = np.empty((m, 0))  # no adjoint vectors
 
     def segment(self, arrs, vel0, e0, e1, t_end, max_spread, redone):
