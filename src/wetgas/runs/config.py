@@ -80,6 +80,8 @@ MAX_N = 2**31 - 1
 #: Largest staircase step count and seed.
 MAX_STEPS = 10**6
 MAX_SEED = 2**63 - 1
+#: Values of ``lyapunov.full_method`` ("auto": the halves wherever they apply).
+FULL_METHODS = ("auto", "halves", "direct")
 #: Most error-bar blocks of a tangent run (each holds k accumulators).
 MAX_BLOCKS = 10**5
 
@@ -683,6 +685,14 @@ class LyapunovTable(_Model):
         Precision guard of the tangent driver, in nats, ``1 <= max_spread <= 36``
         (default 30): a re-orthonormalisation whose spread of ln|R_ii| exceeds it is
         undone and its segment replayed in halves.  Absent from the hash when not given.
+    full_method : {'auto', 'halves', 'direct'}
+        How the full spectrum (k = 2 D N) is computed
+        (:func:`~wetgas.tangent.spectrum.lyapunov_spectrum`): ``'halves'`` carries D N
+        vectors by the flow's linearisation and D N by its inverse transpose, ``'direct'``
+        all 2 D N by the flow.  ``'auto'`` (default): the halves where they apply (the
+        full spectrum, no thermostat), else direct.  ``'auto'`` is stored as ``None``,
+        and so is ``'direct'`` where the halves do not apply (it is what ``'auto'``
+        means there), so configurations keep the hash they had before the key existed.
     """
 
     k: int | None = None
@@ -692,6 +702,17 @@ class LyapunovTable(_Model):
     blocks: int = 10
     chunk: int | None = None
     max_spread: float | None = None
+    full_method: str | None = None
+
+    @field_validator("full_method", mode="before")
+    @classmethod
+    def _full_method(cls, v):
+        if v is None or v == "auto":
+            return None
+        if isinstance(v, str) and v in FULL_METHODS:
+            return v
+        raise ParameterError("lyapunov.full_method", v, "one of \"auto\" (default: the "
+                             "halves where they apply), \"halves\", \"direct\"")
 
     @field_validator("max_spread")
     @classmethod
@@ -729,6 +750,7 @@ class LyapunovConfig(GasConfig):
         transient = 20000      # core collisions before measuring
         collisions = 200000    # core collisions measured
         # k = 400, reortho_every = 25 (default adaptive), blocks = 10, chunk = 10000
+        # full_method = "auto" (the halves where they apply; or "halves", "direct")
 
     Parameters
     ----------
@@ -771,8 +793,21 @@ elastic_speed, thermostat, andersen_fraction, seed
                                      "tangent driver kicks at every re-orthonormalisation)")
             every = self.thermostat_every
             object.__setattr__(self, "thermostat_every", None)
+        # the halves need the full spectrum and invertible maps; a thermostat's kick is
+        # singular (the rescaling annihilates the kinetic-energy direction, Andersen's
+        # re-draw the re-drawn velocities), so the inverse transpose does not exist
+        why = (f"k = 2 D N = {m} (the halves carry the full spectrum)"
+               if lyap.k not in (None, m) else
+               "no thermostat (its kicks are singular: they annihilate tangent "
+               "directions, so the inverse-transpose half does not exist)"
+               if self.thermostat is not False else None)
+        method = lyap.full_method
+        if method == "halves" and why:
+            raise ParameterError("lyapunov.full_method", "halves",
+                                 f"\"direct\" or \"auto\", or {why}")
         fill = {"k": m if lyap.k is None else lyap.k, "reortho_every": every,
-                "chunk": max(10 * self.n, 10000) if lyap.chunk is None else lyap.chunk}
+                "chunk": max(10 * self.n, 10000) if lyap.chunk is None else lyap.chunk,
+                "full_method": None if method == "direct" and why else method}
         object.__setattr__(self, "lyapunov", lyap.model_copy(update=fill))
         return self
 

@@ -74,7 +74,7 @@ SUMMARY_KEYS = ("exponents", "errors", "ks_entropy", "ks_error", "lambda_max",
                 "h_per_encounter_error", "collision_frequency", "encounter_frequency",
                 "zero_exponents", "pair_sum_max", "temperature_start", "temperature_end",
                 "density", "collisions", "events", "wall_s", "collisions_per_s",
-                "replay_mismatch", "theory", "thermostat", "thermostat_every",
+                "replay_mismatch", "full_method", "theory", "thermostat", "thermostat_every",
                 "andersen_fraction", "config", "config_hash", "provenance")
 #: Keys that depend on the wall clock (all others are bitwise reproducible).
 WALL_KEYS = ("wall_s", "collisions_per_s")
@@ -119,6 +119,7 @@ def _tangent_kwargs(config: LyapunovConfig) -> dict:
                                                              config.thermostat),
             "seed": config.seed, "andersen_fraction": config.andersen_fraction or 0.1,
             "elastic_speed": config.elastic_speed or 0.0, "chunk": lyap.chunk,
+            "full_method": lyap.full_method,
             **({} if lyap.max_spread is None else {"max_spread": lyap.max_spread})}
 
 
@@ -194,6 +195,7 @@ def _summary(result, config: LyapunovConfig, wall_s: float, run_collisions: int)
         "density": result.density, "collisions": result.collisions, "events": result.events,
         "wall_s": wall_s, "collisions_per_s": run_collisions / wall_s if wall_s > 0 else None,
         "replay_mismatch": list(result.replay_mismatch),
+        "full_method": result.full_method,
         "theory": theory_prediction(config),
         "thermostat": config.thermostat_kind, "thermostat_every": config.kick_every,
         "andersen_fraction": config.andersen_fraction,
@@ -303,6 +305,8 @@ def run_lyapunov(config: LyapunovConfig, *, out=None, progress=None, resume: boo
         ``collisions`` and ``events`` measured; ``wall_s`` and ``collisions_per_s``
         (every collision run, transient included, over all sessions of the run);
         ``replay_mismatch`` (velocity, normal, radius residuals of the replay: round-off);
+        ``full_method`` (how the spectrum was computed: 'halves' or 'direct', also for
+        k < 2 D N; a run resumed from a checkpoint older than the halves is 'direct');
         ``theory`` (:func:`theory_prediction`); the thermostat (``thermostat``,
         ``thermostat_every``: collisions between kicks, ``andersen_fraction``);
         ``config`` (normalised), ``config_hash`` and ``provenance`` (versions).
