@@ -215,6 +215,7 @@ def test_debug_shows_the_traceback(tmp_path):
 OTHERS = [
     (LYAP, "--k", HUGE, "k"), (LYAP, "--k", -1, "k"), (LYAP, "--collisions", -5, "collisions"),
     (LYAP, "--phi", "nan", "phi"), (LYAP, "--blocks", 1, "blocks"),
+    (LYAP, "--full-method", "mirror", "full_method"),
     (ENSEMBLE, "--phi", "inf", "phi"), (ENSEMBLE, "--n", -3, "n"),
     (ENSEMBLE, "--blocks", -1, "blocks"),
 ]

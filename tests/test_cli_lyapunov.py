@@ -6,6 +6,7 @@ from __future__ import annotations
 import io
 import json
 
+import numpy as np
 import pytest
 from typer.testing import CliRunner
 
@@ -112,6 +113,10 @@ def test_out_and_resume_from_the_directory_alone(tmp_path):
     (["--rcrit", 1.0], "invalid --rcrit = 1"),  # refused by the engine, before any file
     (["--thermostat-every", 5], "invalid --thermostat-every = 5"),
     (["--checkpoint-every", 0], "invalid --checkpoint-every = 0"),
+    (["--full-method", "mirror"], "invalid --full-method = 'mirror'"),
+    (["--full-method", "halves", "--thermostat", "rescale"],  # the kicks have no inverse
+     "invalid --full-method = 'halves'"),
+    (["--full-method", "halves", "--k", 32], "k = 2 D N = 64"),
     (["--resume"], "--out"),
 ])
 def test_bad_input_exits_2_without_traceback_or_files(tmp_path, args, needle):
@@ -205,3 +210,33 @@ def test_max_spread_flag_named_when_out_of_range():
                                    "10", "--collisions", "100", "--seed", "1",
                                    "--max-spread", "50"])
     assert res.exit_code == 2 and "invalid --max-spread = 50" in res.output
+
+
+def test_full_method_halves_and_direct_agree_and_the_summary_says_which(tmp_path):
+    """The same gas, the full spectrum both ways: the upper half is one computation, the
+    lower half agrees within 3 sigma of the block errors; the default is the halves."""
+    got = {}
+    for method in ("halves", "direct", None):
+        res = run(*FLAGS, *(["--full-method", method] if method else []), "--json")
+        assert res.exit_code == 0, res.output
+        got[method] = json.loads(res.stdout)
+    h, d, auto = got["halves"], got["direct"], got[None]
+    assert (h["full_method"], d["full_method"], auto["full_method"]) == (
+        "halves", "direct", "halves")
+    assert auto["exponents"] == h["exponents"] and "full_method" not in auto["config"][
+        "lyapunov"]
+    assert d["config"]["lyapunov"]["full_method"] == "direct"
+    lh, ld = np.array(h["exponents"]), np.array(d["exponents"])
+    assert np.allclose(lh[:32], ld[:32], rtol=0, atol=1e-6 * ld[0])
+    assert np.all(np.abs(lh - ld) <= 3.0 * np.hypot(h["errors"], d["errors"]))
+    # with a thermostat the halves do not apply: the default is direct, and the message
+    # of an explicit --full-method halves says why (from a file too)
+    res = run(*FLAGS, "--thermostat", "rescale", "--json")
+    assert res.exit_code == 0 and json.loads(res.stdout)["full_method"] == "direct"
+    cfg = tmp_path / "run.toml"
+    cfg.write_text(TOML.replace("seed = 3", 'seed = 3\nthermostat = "rescale"'))
+    res = run(cfg, "--full-method", "halves", "--out", tmp_path / "run")
+    assert res.exit_code == 2 and "Traceback" not in res.output
+    assert "invalid --full-method = 'halves'" in res.stderr
+    assert "no thermostat (its kicks are singular" in res.stderr
+    assert not (tmp_path / "run").exists()

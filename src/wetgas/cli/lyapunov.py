@@ -24,7 +24,8 @@ from wetgas.io.text import dumps, key_values
 __all__ = ["lyapunov", "build_config", "render"]
 
 #: Flags that set keys of the ``[lyapunov]`` table.
-TABLE_KEYS = ("k", "reortho_every", "transient", "collisions", "blocks", "max_spread")
+TABLE_KEYS = ("k", "reortho_every", "transient", "collisions", "blocks", "max_spread",
+              "full_method")
 
 #: The flag of each configuration key (what a message names when the user typed it).
 FLAGS = {**{k: f for k, f in SIMULATE_FLAGS.items()
@@ -140,6 +141,10 @@ def lyapunov(
     max_spread: float | None = typer.Option(
         None, "--max-spread", help="precision guard in nats, [1, 36] (default 30): a QR "
         "whose ln|R_ii| spread exceeds it is redone over half the collisions"),
+    full_method: str | None = typer.Option(
+        None, "--full-method", metavar="METHOD", help="auto (default: halves where they "
+        "apply) | halves (D N vectors forward, D N by the inverse transpose: full "
+        "spectrum, no thermostat) | direct"),
     seed: int | None = typer.Option(None, "--seed", help="root seed >= 0"),
     out: Path | None = typer.Option(None, "--out", help="output directory (files written "
                                     "only with one)"),
@@ -170,7 +175,7 @@ def lyapunov(
                  "andersen_fraction": andersen_fraction, "k": k,
                  "reortho_every": reortho_every, "transient": transient,
                  "collisions": collisions, "blocks": blocks, "max_spread": max_spread,
-                 "seed": seed}
+                 "full_method": full_method, "seed": seed}
     typed = {("lyapunov." + k if k in TABLE_KEYS else k) for k, v in overrides.items()
              if v is not None} | {"checkpoint_seconds", "checkpoint_every", "out"}
     try:
