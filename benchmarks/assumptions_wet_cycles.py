@@ -29,6 +29,8 @@ import time  # noqa: E402
 
 import numpy as np  # noqa: E402
 
+from wetgas.analysis.ensemble import jackknife  # noqa: E402
+
 CASES = {
     "wet2_e0.1": dict(dim=2, n=36, eloss=0.1, densities=[0.0255, 0.0637]),
     "wet2_e0.01": dict(dim=2, n=36, eloss=0.01, densities=[0.0255, 0.0637]),
@@ -118,6 +120,49 @@ def bound_regression(paths, blocks=10):
     return [combine([(f[i], e[i]) for f, e in per]) for i in range(4)]
 
 
+def _classes(c):
+    out = {}
+    for cl in CLASSES:
+        cc = [ci[cl] for ci in c if cl in ci]
+        if not cc:
+            continue
+        d = {"count": sum(k["count"] for k in cc),
+             "fraction": float(np.mean([k["fraction"] for k in cc])),
+             "theory_bound_fraction": float(np.mean([k["theory_bound_fraction"] for k in cc]))}
+        for key in ("mean_measured", "mean_leading", "mean_gap_leading", "share_gap_leading",
+                    "slope_leading", "mean_exact", "mean_gap_exact",
+                    "mean_gap_leading_t3_theory", "share_gap_leading_t3_theory"):
+            d[key] = combine([k[key] for k in cc if key in k])
+        out[cl] = d
+    return out
+
+
+def ensemble_checks(paths, blocks=10):
+    """Per seed, time-block jackknife, seeds combined: the measured ln t_3 of bound cycles
+    minus the theory's <ln t_3 | V> (kinetic rate), and the binding probability of free
+    captures (engine) and of their (b, w) under the binary orbit (theory's rule)."""
+    res = {"ln_t3_minus_theory": [], "bind_free": [], "bind_free_theory_rule": []}
+    for path in paths:
+        t = np.load(path)
+        closed = t["class_scatter_free"] | t["class_bound_free"]
+        tb = (t["class_bound_free"] | t["class_bridged_bound"]) & t["theory_bound"] & (
+            t["t_cycle"] > 0)
+        d = t["theory_leading"] - t["theory_leading_t3_theory"]
+        tm = t["time"]
+        edges = np.linspace(tm.min(), tm.max() + 1e-9, blocks + 1)
+        blk = np.clip(np.searchsorted(edges, tm, side="right") - 1, 0, blocks - 1)
+
+        def jk(sel, y, blk=blk):
+            return jackknife(lambda a, c: a / c, [np.bincount(blk[sel], y[sel], blocks),
+                                                  np.bincount(blk[sel], None, blocks)
+                                                  .astype(float)])
+
+        res["ln_t3_minus_theory"].append(jk(tb, d))
+        res["bind_free"].append(jk(closed, t["class_bound_free"].astype(float)))
+        res["bind_free_theory_rule"].append(jk(closed, t["theory_bound"].astype(float)))
+    return {k: combine(v) for k, v in res.items()}
+
+
 def fmt(p, digits=3):
     return f"{p[0]:.{digits}f} ± {p[1]:.{digits}f}"
 
@@ -126,7 +171,7 @@ CLASSES = ("scatter_free", "bound_free", "bridged_scatter", "bridged_bound", "af
 
 
 def report(a):
-    from wetgas.theory.kse import h_per_collision
+    from wetgas.theory.kse import h_per_collision, kse_coefficients
 
     groups = {}
     for path in sorted(glob.glob(os.path.join(a.dir, "*.json"))):
@@ -147,26 +192,35 @@ def report(a):
         for f in ("leading", "exact", "leading_t3_theory"):
             out[f"h_{f}"] = half(combine([ci[f"mean_{f}"] for ci in c]))
             out[f"gap_{f}"] = half(combine([ci[f"mean_gap_{f}"] for ci in c]))
+        out["gap_by_piece"] = combine([ci["by_piece"]["mean_gap_leading"] for ci in c])
         for conv in ("best", "paper"):
             out[f"h_theory_{conv}"] = float(h_per_collision(D, eloss, RCRIT, x, "squarewell",
                                                             convention=conv))
         paths = [os.path.join(a.dir, r["tag"] + ".npz") for r in runs]
         out["bound_fit"] = dict(zip(("const", "ln_x", "ln_v", "ln_t3"),
                                     bound_regression(paths), strict=True))
-        out["classes"] = {}
-        for cl in CLASSES:
-            cc = [ci[cl] for ci in c if cl in ci]
-            if not cc:
-                continue
-            d = {"count": sum(k["count"] for k in cc),
-                 "fraction": float(np.mean([k["fraction"] for k in cc])),
-                 "theory_bound_fraction": float(np.mean([k["theory_bound_fraction"]
-                                                         for k in cc]))}
-            for key in ("mean_measured", "mean_leading", "mean_gap_leading",
-                        "share_gap_leading", "slope_leading", "mean_exact", "mean_gap_exact",
-                        "mean_gap_leading_t3_theory", "share_gap_leading_t3_theory"):
-                d[key] = combine([k[key] for k in cc if key in k])
-            out["classes"][cl] = d
+        out["ensemble_checks"] = ensemble_checks(paths)
+        out["p_bound_theory"] = float(kse_coefficients(D, eloss, RCRIT, "squarewell",
+                                                       include_b=False).P_bound)
+        out["classes"] = _classes(c)
+        out["classes_by_piece"] = _classes([ci["by_piece"] for ci in c])
+        ev = [ci["event_terms"] for ci in c]
+        out["event_terms"] = {name: combine([(e["mean_growth"][q], e["mean_growth_error"][q])
+                                             for e in ev])
+                              for q, name in enumerate(ev[0]["kinds"])}
+        out["event_counts"] = np.sum([e["events"] for e in ev], axis=0).tolist()
+        out["foreign_fraction"] = float(np.mean([e["foreign_fraction"] for e in ev]))
+        # the theory on the free captures alone (no captures on bridged grains)
+        cl = out["classes"]
+        fr = [cl[k]["fraction"] for k in ("scatter_free", "bound_free") if k in cl]
+        mv = [cl[k]["mean_leading"] for k in ("scatter_free", "bound_free") if k in cl]
+        out["h_leading_free"] = (sum(f * v[0] for f, v in zip(fr, mv, strict=True)) / sum(fr)
+                                 / 2, math.sqrt(sum((f * v[1]) ** 2 for f, v in
+                                                    zip(fr, mv, strict=True))) / sum(fr) / 2)
+        gs = cl["scatter_free"]["mean_gap_leading"][0]
+        for d in cl.values():  # the class's gap beyond that of a free scattering cycle
+            d["excess_share"] = (d["share_gap_leading"][0] - d["fraction"] * gs,
+                                 d["share_gap_leading"][1])
         rows[f"{case} n={x}"] = out
     print(json.dumps(rows, indent=1, default=float))
     print()
@@ -185,15 +239,80 @@ def report(a):
         print(f"| {k} | {fmt(f['const'], 2)} | {fmt(f['ln_x'], 2)} | {fmt(f['ln_v'], 2)} | "
               f"{fmt(f['ln_t3'], 2)} |")
     print()
+    kinds = next(iter(rows.values()))["event_terms"].keys()
+    print("| gas | " + " | ".join(f"{q}: events, growth each" for q in kinds)
+          + " | outside their cycle |")
+    print("|---|" + "---|" * (len(kinds) + 1))
+    for k, o in rows.items():
+        e = o["event_terms"]
+        print(f"| {k} | " + " | ".join(f"{n}, {fmt(e[q], 3)}" for n, q in
+                                       zip(o["event_counts"], kinds, strict=True))
+              + f" | {o['foreign_fraction']:.2f} |")
+    print()
+    print("| gas | ln t_3 - theory's <ln t_3 / V> (bound cycles) | bind, free captures | "
+          "their (b, w) bound by the binary orbit | P_bound (theory, flux) |")
+    print("|---|---|---|---|---|")
+    for k, o in rows.items():
+        e = o["ensemble_checks"]
+        print(f"| {k} | {fmt(e['ln_t3_minus_theory'])} | {fmt(e['bind_free'], 4)} | "
+              f"{fmt(e['bind_free_theory_rule'], 4)} | {o['p_bound_theory']:.4f} |")
+    print()
+    print("| gas | theory, free captures only | with the theory's t_3 law | gap | gap by piece |")
+    print("|---|---|---|---|---|")
+    for k, o in rows.items():
+        print(f"| {k} | {fmt(o['h_leading_free'])} | {fmt(o['h_leading_t3_theory'])} | "
+              f"{fmt(o['gap_leading'])} | {fmt(half(o['gap_by_piece']))} |")
+    print()
     print("| gas | class | fraction | theory binds | measured | theory (DetM) | gap | gap (exact)"
-          " | slope | share of the gap |")
-    print("|---|---|---|---|---|---|---|---|---|---|")
+          " | slope | share of the gap | beyond a scattering cycle | gap by piece |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|")
     for k, o in rows.items():
         for cl, d in o["classes"].items():
             print(f"| {k} | {cl} | {d['fraction']:.3f} | {d['theory_bound_fraction']:.2f} | "
                   f"{fmt(d['mean_measured'], 2)} | {fmt(d['mean_leading'], 2)} | "
                   f"{fmt(d['mean_gap_leading'], 2)} | {fmt(d['mean_gap_exact'], 2)} | "
-                  f"{fmt(d['slope_leading'], 2)} | {fmt(d['share_gap_leading'], 3)} |")
+                  f"{fmt(d['slope_leading'], 2)} | {fmt(d['share_gap_leading'], 3)} | "
+                  f"{fmt(d['excess_share'], 3)} | "
+                  f"{fmt(o['classes_by_piece'][cl]['mean_gap_leading'], 2)} |")
+    _differences(rows)
+
+
+def _differences(rows):
+    """E_loss/T = 0.1 minus 0.01 at each density: the wet excess, step by step."""
+    keys = ("h_theory_paper", "h_theory_best", "h_leading", "h_meas", "h_meas_raw")
+    print()
+    print("| D, n | " + " | ".join(keys) + " | (i) ensemble | (ii) cycles | thermostat |")
+    print("|---|" + "---|" * (len(keys) + 3))
+    for k, o in rows.items():
+        if "e0.1 " not in k:
+            continue
+        lo = rows.get(k.replace("e0.1 ", "e0.01 "))
+        if lo is None:
+            continue
+
+        def d(key, o=o, lo=lo):
+            a, b = o[key], lo[key]
+            if isinstance(a, float):
+                return a - b, 0.0
+            return a[0] - b[0], math.hypot(a[1], b[1])
+
+        dd = {q: d(q) for q in keys}
+        ens = (dd["h_leading"][0] - dd["h_theory_best"][0], dd["h_leading"][1])
+        cyc = (dd["h_meas"][0] - dd["h_leading"][0], math.hypot(dd["h_meas"][1],
+                                                                dd["h_leading"][1]))
+        th = (dd["h_meas_raw"][0] - dd["h_meas"][0], math.hypot(dd["h_meas_raw"][1],
+                                                                dd["h_meas"][1]))
+        print(f"| {k.replace('wet', '').replace('_e0.1', '')} | "
+              + " | ".join(fmt(dd[q]) for q in keys)
+              + f" | {fmt(ens)} | {fmt(cyc)} | {fmt(th)} |")
+        print("|   excess shares by class (half, per N nu), 0.1 minus 0.01: " + ", ".join(
+            f"{c}: {fmt(half(_dx(o, lo, c)))}" for c in o["classes"]) + " |")
+
+
+def _dx(o, lo, c):
+    a = o["classes"][c]["excess_share"]
+    b = lo["classes"].get(c, {}).get("excess_share", (0.0, 0.0))
+    return a[0] - b[0], math.hypot(a[1], b[1])
 
 
 def main():

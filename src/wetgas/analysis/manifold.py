@@ -286,10 +286,13 @@ def _wet_cycles(inc, rec, N, D, eloss, rcrit, density, k, blocks):
         code[masks[c]] = n_c
     group = 2 * np.where(cyc >= 0, code[np.maximum(cyc, 0)], len(wet_cycles.CYCLE_CLASSES))
     group += np.array(inc["record"]) >= 0
-    # event kinds: 0 reflection, 1 rupture ending a scattering cycle, 2 ending a bound one
+    # event kinds: reflections in bound cycles of two free grains (0) or in others (1),
+    # ruptures ending a scattering (2) or a bound cycle (3)
     ev_rup = np.array(inc["ev_rupture"], dtype=bool)
-    ev_bound = (ev_cyc >= 0) & (rec["outcome"][np.maximum(ev_cyc, 0)] == 2)
-    kind = np.where(ev_rup, np.where(ev_bound, 2, 1), 0)
+    ev_c = np.maximum(ev_cyc, 0)
+    ev_bound = (ev_cyc >= 0) & (rec["outcome"][ev_c] == 2)
+    ev_free = (ev_cyc >= 0) & masks["bound_free"][ev_c]
+    kind = np.where(ev_rup, np.where(ev_bound, 3, 2), np.where(ev_free, 0, 1))
     ra = wet_cycles.reassign_events(m - term, t, cyc, group, inc["ev_piece"], ev_cyc, kind,
                                     R, blocks)
     meas = ra["per_cycle"]
@@ -297,10 +300,10 @@ def _wet_cycles(inc, rec, N, D, eloss, rcrit, density, k, blocks):
     raw = wet_cycles.aggregate(m, cyc, R)
     out.update(wet_cycles.cycle_statistics(rec["time"], meas, th, masks, blocks))
     out["by_piece"] = wet_cycles.cycle_statistics(rec["time"], by_piece, th, masks, blocks)
-    out["event_terms"] = {"kinds": ["reflection", "rupture_scatter", "rupture_bound"],
+    out["event_terms"] = {"kinds": list(EVENT_KINDS),
                           "mean_growth": ra["coefficients"],
                           "mean_growth_error": ra["coefficient_errors"],
-                          "events": np.bincount(kind, minlength=3).tolist(),
+                          "events": np.bincount(kind, minlength=len(EVENT_KINDS)).tolist(),
                           "foreign_fraction": ra["foreign_fraction"]}
     out["pieces_unassigned"] = int(np.sum(cyc < 0))
     out["sum_pieces"] = float(np.sum(m - term))
@@ -317,9 +320,17 @@ def _wet_cycles(inc, rec, N, D, eloss, rcrit, density, k, blocks):
                                     "bridged", "on_bound_pair", "after_bound", "third_hits",
                                     "speed_i", "speed_j", "cos_12")},
              **{f"class_{c}": v for c, v in masks.items()}}
+    pieces = {"piece_time": t, "piece_measured": m - term, "piece_kick_term": term,
+              "piece_cycle": cyc, "piece_group": group, "piece_record": np.array(inc["record"]),
+              "event_piece": np.array(inc["ev_piece"], dtype=np.int64), "event_cycle": ev_cyc,
+              "event_kind": kind}
+    table |= pieces
     return out, table
 
 
+#: Kinds of bridge events whose mean growth is moved to their cycle (``event_terms``).
+EVENT_KINDS = ("reflection_bound_free", "reflection_other", "rupture_scatter",
+               "rupture_bound")
 #: Classes of the one collision in a wet piece (``increments_by_class``).
 WET_CLASSES = ("capture_free_scatter", "capture_free_bound", "capture_bridged",
                "capture_on_bound_pair", "core_in_bridge", "with_kick")
