@@ -64,7 +64,14 @@ def test_reproduce_quick_writes_everything(tmp_path):
     assert first["mean_ln_xi_over_l"] > first["paper"] + 10 * first["mean_ln_xi_over_l_error"]
     assert (tmp_path / "figures" / "fig_assumptions.png").is_file()
     assert "collision ensemble (fig_assumptions): <ln x_i/l> = " in res.stdout
-    assert "figures/" not in res.stdout and len(res.stdout.splitlines()) <= 6
+    # B_2: the Kac process' spectrum lands on the simulations, far from the theory
+    chain = json.loads((tmp_path / "data" / "b_chain.json").read_text())
+    kac = chain["kac"][0]
+    assert abs(kac["B"] - chain["literature"]["B"]) < 0.05
+    assert kac["B"] > chain["theory"]["best"] + 0.5 and chain["edmd"]
+    assert (tmp_path / "figures" / "fig_b_chain.png").stat().st_size > 5000
+    assert "B_2 of dry disks (fig_b_chain): Kac process " in res.stdout
+    assert "figures/" not in res.stdout and len(res.stdout.splitlines()) <= 7
     phases = [ln for ln in res.stderr.splitlines() if ln.startswith("[")]
     for words in ("paper check", "theory tables", "bond numbers", "free cooling",
                   "KS entropy", "KSE map kse_map_quick: 12/12 tasks", "fit and figure"):

@@ -112,6 +112,28 @@ def assumptions_figure(out: Path, *, quick: bool, progress=None) -> tuple[list[P
     return written, line
 
 
+def b_chain_figure(out: Path, kse: dict, *, quick: bool, progress=None):
+    """B_2 of the Kac process' spectrum and of the EDMD runs against the velocity-space
+    theory (docs/assumptions.md): data, figure and a summary line."""
+    from wetgas.analysis.kac_lyapunov import b_chain_data
+    from wetgas.figures.assumptions import b_chain
+    from wetgas.figures.base import save
+
+    data = b_chain_data(kse, quick=quick, progress=progress)
+    written = [write_text(out / "data" / "b_chain.json", dumps(data) + "\n")]
+    written += save(b_chain(data), out / "figures", "fig_b_chain")
+    k = data["kac"][0]
+    line = (f"B_2 of dry disks (fig_b_chain): Kac process {k['B']:.3f} +- {k['B_error']:.3f}"
+            f" (N = {data['params']['n']}, n sigma^2 = {k['density']:g})")
+    if data["edmd"]:
+        e = data["edmd"][0]
+        line += (f", EDMD {e['B']:.3f} +- {e['B_error']:.3f} (N = {data['edmd_n']}, "
+                 f"n sigma^2 = {e['density']:g})")
+    line += (f"; velocity-space theory {data['theory']['best']:.3f} (real collisions), "
+             f"{data['theory']['paper']:.3f} (the paper's ensemble)")
+    return written, line
+
+
 # ----------------------------------------------------------------------------- KSE maps
 def sweep_file(name: str) -> Path:
     """The shipped sweep file ``NAME.toml``: ``sweeps/`` of the source tree (an editable
@@ -314,6 +336,9 @@ def reproduce(out, *, quick: bool = True, executor="serial", workers: int | None
     kse = json.loads((out / "data" / "kse_measured.json").read_text())
     summary.append(_kse_density_line(kse))
     files, line = assumptions_figure(out, quick=quick, progress=say)
+    written += files
+    summary.append(line)
+    files, line = b_chain_figure(out, kse, quick=quick, progress=say)
     written += files
     summary.append(line)
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from wetgas.analysis.chaos import free_distance_pdf_prediction
-from wetgas.figures.assumptions import collision_ensemble
+from wetgas.figures.assumptions import b_chain, collision_ensemble
 from wetgas.figures.base import save
 from wetgas.theory.pair import free_distance_pdf
 
@@ -21,4 +21,16 @@ def test_collision_ensemble_figure(tmp_path):
     fig = collision_ensemble({"histogram": hist, "density_scan": scan})
     assert len(fig.axes) == 2
     paths = save(fig, tmp_path, "fig_assumptions")
+    assert all(p.stat().st_size > 1000 for p in paths)
+
+
+def test_b_chain_figure(tmp_path):
+    pts = [{"density": x, "B": 0.66 + x, "B_error": 0.004} for x in (1e-3, 0.03)]
+    result = {"kac": pts, "edmd": pts[1:], "edmd_n": 36, "theory": {"paper": -0.528,
+              "best": -0.44}, "literature": {"B": 0.679, "source": "test"},
+              "params": {"n": 36}}
+    fig = b_chain(result)
+    labels = fig.axes[0].get_legend_handles_labels()[1]
+    assert len(labels) == 5 and all(labels)
+    paths = save(fig, tmp_path, "fig_b_chain")
     assert all(p.stat().st_size > 1000 for p in paths)

@@ -273,3 +273,38 @@ def kac_lyapunov(dim: int, n: int, density: float, *, collisions: int,
         h_per_collision_error=h_err, b_estimate=h - 0.5 * (D - 1) * math.log(1.0 / density),
         dim=D, n=N, density=float(density), collisions=int(collisions), qr_every=every,
         worst_spread=worst, redone=redone, blocks=int(blocks))
+
+
+def b_chain_data(measured: dict | None = None, *, quick: bool = True, seed: int = 1,
+                 progress=None) -> dict:
+    """Data of :func:`wetgas.figures.assumptions.b_chain` (JSON-able), dry hard disks.
+
+    B(n) = h/(N nu) - (1/2) ln(1/n sigma^2) of the Kac process at three densities, beside
+    the measured one where ``measured`` (the dict of
+    :func:`wetgas.runs.experiments.kse_density`, its ``eps = 0`` row) is given, and the
+    analytic theory's B_2 in the paper's convention and on the ensemble of real collisions
+    (the best estimate).  ``quick``: N = 36 and 20 000 collisions per point (seconds);
+    otherwise N = 64 and 1500 N.
+    """
+    from wetgas.theory.kse import kse_coefficients
+
+    n = 36 if quick else 64
+    C = 20_000 if quick else 1500 * n
+    kac = []
+    for x in (1e-3, 0.0255, 0.0637):
+        if progress:
+            progress(f"Kac process' spectrum: N = {n}, n sigma^2 = {x:g}")
+        r = kac_lyapunov(2, n, x, collisions=C, seed=seed)
+        kac.append({"density": x, "B": r.b_estimate, "B_error": r.h_per_collision_error})
+    edmd = []
+    if measured is not None and 0.0 in measured["eps"]:
+        row = measured["eps"].index(0.0)
+        for x, h, e in zip(measured["density"], measured["h"][row], measured["h_err"][row],
+                           strict=True):
+            edmd.append({"density": x, "B": h - 0.5 * math.log(1.0 / x), "B_error": e})
+    theory = {c: float(kse_coefficients(2, 0.0, 1.0, convention=c).B)
+              for c in ("paper", "best")}
+    return {"kac": kac, "edmd": edmd, "theory": theory,
+            "edmd_n": measured["params"]["n"] if edmd else None,
+            "literature": {"B": 0.679, "source": "van Beijeren et al., PRE 56, 5272 (1997)"},
+            "params": {"n": n, "collisions": C, "seed": seed, "quick": quick}}

@@ -46,3 +46,33 @@ def collision_ensemble(result: dict):
         bx.legend(fontsize=6)
         bx.set_title(r"(b) $\langle \ln x_{\rm i}/l\rangle$, dry gas", fontsize=8)
     return fig
+
+
+def b_chain(result: dict):
+    """B_2 of dry hard disks: the Kac process' spectrum (molecular chaos, exact stretching)
+    and the EDMD measurement against the analytic theory in both conventions."""
+    with style():
+        fig, ax = plt.subplots(figsize=(4.6, 3.4))
+        for key, marker, label in (
+                ("kac", "s", f"Kac process, N = {result['params']['n']} (molecular chaos, "
+                             "exact tangent dynamics)"),
+                ("edmd", "o", f"EDMD, N = {result['edmd_n']} (rescaling thermostat)")):
+            pts = result[key]
+            if pts:
+                ax.errorbar([p["density"] for p in pts], [p["B"] for p in pts],
+                            yerr=[p["B_error"] for p in pts], fmt=marker, ms=3.5, capsize=2,
+                            label=label)
+        lit = result["literature"]
+        ax.axhline(lit["B"], color="0.3", lw=0.8, ls=":",
+                   label=f"literature, simulations ({lit['source']})")
+        ax.axhline(result["theory"]["best"], color="C2", lw=0.9,
+                   label="velocity-space theory, ensemble of real collisions")
+        ax.axhline(result["theory"]["paper"], color="C3", lw=0.9, ls="--",
+                   label="velocity-space theory, the paper's ensemble")
+        ax.set_xscale("log")
+        ax.set_xlabel(r"$n\sigma^2$")
+        ax.set_ylabel(r"$B_2 = h_{\rm KS}/(N\nu) - \frac{1}{2}\ln(1/n\sigma^2)$")
+        ax.set_ylim(-0.8, 1.1)
+        ax.legend(fontsize=6, loc="center right")
+        ax.set_title(r"Dry hard disks: where $B_2$ goes wrong", fontsize=8)
+    return fig
