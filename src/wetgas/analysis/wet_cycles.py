@@ -10,7 +10,11 @@ every piece to the cycle of its one core collision: a capture starts its own cyc
 inside a bridge belongs to the open cycle of that pair (the latest capture of the pair).
 The increments of a cycle's pieces add up to the cycle's measured growth (a bound cycle
 collects its capture and all the cores inside its bridge; a capture by a third grain on
-one of its grains starts a cycle of its own, as in the paper's T_5 picture).
+one of its grains starts a cycle of its own, as in the paper's T_5 picture).  A piece also
+holds the reflections at r_crit and ruptures of other bridges since the previous core
+collision; :func:`reassign_events` fits their mean growth per kind of event and moves it
+to their own cycles (the totals are unchanged).  The rescaling thermostat's share, k ln f
+per kick, is removed by the caller (:func:`wetgas.analysis.manifold.measure_manifold`).
 
 For the same cycle :func:`theory_log_det` evaluates the theory's own ln|det M| with the
 cycle's logged b, v_i, x_i = v_i t_free and, for bound cycles, t_3 (capture to rupture)
