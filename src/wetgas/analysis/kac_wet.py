@@ -1,0 +1,689 @@
+"""Lyapunov spectrum of the WET Kac process: exact binary bridge cycles, uncorrelated partners.
+
+The measured B of the wet gas exceeds the analytic theory's wet increment (docs/tangent.md).
+Two causes are possible: correlations between cycles (captures on bridged grains, slow
+grains after a rupture: violations of molecular chaos), or the stretching of the exact
+binary cycles (bound pairs above all) that the theory's velocity-space picture gets wrong.
+This process keeps the second exactly and removes the first: partners are drawn as in the
+Kac/Bird process of :mod:`wetgas.analysis.kac_lyapunov`, every bridge then runs its own
+exact square-well cycle (minimal capillary model, sigma = m = 1, reduced mass 1/2).
+
+Model
+-----
+* Random contacts: every pair that is NOT bridged touches at the rate S n |v_i - v_j| / N
+  (majorant thinning with 2 max |v|; after every velocity change the pending candidate is
+  redrawn, which memorylessness allows), impact parameter uniform in the cross-section,
+  elastic core rule.  The contact forms a bridge (log kind capture, radius 1) whose
+  relative position starts at r = sigma n and is streamed lazily,
+  r(t) = r0 + (v_j - v_i)(t - t0).
+* Bridged grains keep touching other grains at random: a grain may carry several bridges,
+  each with its own r.  This is a tree-like cluster model: the relative positions of
+  different bridges are independent numbers, not the differences of common positions.
+* Each bridge's own events are deterministic: moving in and reaching |r| = sigma, an
+  elastic core (kind core, radius 1); moving out and reaching |r| = r_crit, a rupture if
+  the radial kinetic energy v_r^2 / 4 exceeds E_loss (v_r' = sqrt(v_r^2 - 4 E_loss), the
+  bridge removed, radius r_crit), else a reflection (v_r' = -v_r, radius r_crit).
+* The rescaling thermostat (optional, on by default) removes the mean velocity and
+  restores the initial kinetic energy every ``kick_every`` collisions (contacts + cores,
+  default N // 4); the tangent vectors take its exact linearisation
+  (:func:`wetgas.tangent.spectrum.kick_map`), which annihilates the energy direction
+  (one exponent -inf, outside the k = D N - D - 1 computed here).
+
+The log is in the replay's array form, so :func:`wetgas.tangent._kernels.replay` carries the
+tangent vectors through it with the exact pair maps (the logged normal and radius; the F'
+rule of each kind); the segment / QR / precision-guard loop is that of
+:mod:`wetgas.analysis.kac_lyapunov`, with the kicks applied inside the segments.
+
+Outputs are normalised as the EDMD wet runs are: ``h / (N nu_enc)`` with nu_enc counting
+captures (new bridges), and ``h / (N nu_all)`` with every core collision (captures and the
+bridges' internal cores).  Checks: tests/analysis/test_kac_wet.py.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from wetgas._jit import jit
+from wetgas.analysis.kac_lyapunov import MAX_SPREAD, TARGET_FRACTION, _qr, _Replay, _spread
+from wetgas.errors import ParameterError, check_range
+from wetgas.tangent import _blas
+from wetgas.tangent import _kernels as TK
+from wetgas.tangent.spectrum import kick_map
+
+# slots of the kernel's counters (cumulative; the caller differences them)
+C_CAPTURE, C_CORE, C_RUPTURE, C_REFLECT = 0, 1, 2, 3
+C_CAP_BRIDGED = 4          # captures where i or j already carried a bridge
+C_FREE_FIRST, C_FREE_BOUND = 5, 6   # free captures resolved at r_crit / bound there
+C_ALL_FIRST, C_ALL_BOUND = 7, 8     # every capture resolved at r_crit / bound there
+C_SINCE_KICK = 9           # collisions since the last kick
+N_COUNTERS = 10
+# pending first arrival at r_crit of a bridge: 0 none, 1 free capture, 2 on a bridged grain
+_FIRST_NONE, _FIRST_FREE, _FIRST_BRIDGED = 0, 1, 2
+
+
+@dataclass
+class KacWetResult:
+    """Result of :func:`kac_wet_lyapunov` (units sigma = m = 1, initial T = 1).
+
+    Attributes
+    ----------
+    exponents, exponent_errors : ndarray, shape (k,)
+        Lyapunov exponents (1 / time) and standard errors of block means.
+    h_enc, h_enc_error : float
+        Sum of the positive exponents over N nu_enc (nu_enc: captures; 2 captures per
+        grain-encounter pair, as in the EDMD runs) and its block error.
+    h_all, h_all_error : float
+        The same over N nu_all (every core collision: captures and internal cores).
+    bound_fraction, bound_fraction_error : float
+        Captures bound at their first arrival at r_crit (reflected), all captures.
+    bound_fraction_free, bound_fraction_free_error : float
+        The same for captures of two grains that carried no bridge (binomial errors).
+    bridged_capture_fraction : float
+        Captures in which one of the grains already carried a bridge.
+    cores_per_capture : float
+    ruptures_per_capture : float
+    dim, n, density, eloss, rcrit, thermostat, collisions, captures, time, qr_every,
+    worst_spread, redone, blocks
+        The run (``collisions``: contacts + cores measured; ``time``: measured duration).
+    """
+
+    exponents: np.ndarray
+    exponent_errors: np.ndarray
+    h_enc: float
+    h_enc_error: float
+    h_all: float
+    h_all_error: float
+    bound_fraction: float
+    bound_fraction_error: float
+    bound_fraction_free: float
+    bound_fraction_free_error: float
+    bridged_capture_fraction: float
+    cores_per_capture: float
+    ruptures_per_capture: float
+    dim: int
+    n: int
+    density: float
+    eloss: float
+    rcrit: float
+    thermostat: bool
+    collisions: int
+    captures: int
+    time: float
+    qr_every: int
+    worst_spread: float
+    redone: int
+    blocks: int
+
+
+class WetKacState:
+    """The process' state between generated stretches (velocities, bridges, counters).
+
+    Bridges live in slots 0 .. nb - 1 (a removed one is replaced by the last), ``slot``
+    maps a pair to its slot (-1: not bridged); ``r0`` (slots, D) is the relative position
+    x_j - x_i at time ``t0``; ``first`` marks a pending first arrival at r_crit.
+    """
+
+    def __init__(self, vel: np.ndarray):
+        N, D = vel.shape
+        m = N * (N - 1) // 2
+        self.vel = np.array(vel, dtype=float)  # a copy: the kernel moves it on
+        self.now = np.zeros(1)
+        self.nb = np.zeros(1, dtype=np.int64)
+        self.bi = np.zeros(m, dtype=np.int64)
+        self.bj = np.zeros(m, dtype=np.int64)
+        self.r0 = np.zeros((m, D))
+        self.t0 = np.zeros(m)
+        self.first = np.zeros(m, dtype=np.int64)
+        self.slot = np.full((N, N), -1, dtype=np.int64)
+        self.deg = np.zeros(N, dtype=np.int64)
+        self.count = np.zeros(N_COUNTERS, dtype=np.int64)
+        self.K0 = 0.5 * float(np.sum(self.vel * self.vel))
+
+    def arrays(self):
+        return (self.vel, self.now, self.nb, self.bi, self.bj, self.r0, self.t0, self.first,
+                self.slot, self.deg, self.count)
+
+
+@jit
+def _bridge_next(s, vel, bi, bj, r0, t0, rcrit):
+    """Time and kind (core / outer) of slot s's next own event from its state at t0."""
+    i = bi[s]
+    j = bj[s]
+    D = vel.shape[1]
+    a = 0.0
+    b = 0.0
+    rr = 0.0
+    for d in range(D):
+        u = vel[j, d] - vel[i, d]
+        a += u * u
+        b += r0[s, d] * u
+        rr += r0[s, d] * r0[s, d]
+    if a == 0.0:
+        return np.inf, TK.T_REFLECT
+    if b < 0.0:  # moving in: the core first, if the line meets it
+        c1 = rr - 1.0
+        disc = b * b - a * c1
+        if disc > 0.0:
+            return t0[s] + max(c1 / (-b + math.sqrt(disc)), 0.0), TK.T_CORE
+    cr = rr - rcrit * rcrit  # <= 0 inside; the larger root of |r + u s| = r_crit
+    q = math.sqrt(max(b * b - a * cr, 0.0))
+    if b <= 0.0:
+        s_out = (-b + q) / a
+    else:  # the stable form of the same root (no cancellation)
+        s_out = -cr / (b + q)
+    return t0[s] + max(s_out, 0.0), TK.T_RUPTURE
+
+
+@jit
+def _rebase(p, t, vel, nb, bi, bj, r0, t0):
+    """Stream the bridges of grain p to time t with the current velocities."""
+    D = vel.shape[1]
+    for s in range(nb[0]):
+        if bi[s] == p or bj[s] == p:
+            dt = t - t0[s]
+            if dt != 0.0:
+                for d in range(D):
+                    r0[s, d] += (vel[bj[s], d] - vel[bi[s], d]) * dt
+                t0[s] = t
+
+
+@jit
+def _renext(p, vel, nb, bi, bj, r0, t0, rcrit, tnext, knext):
+    for s in range(nb[0]):
+        if bi[s] == p or bj[s] == p:
+            tnext[s], knext[s] = _bridge_next(s, vel, bi, bj, r0, t0, rcrit)
+
+
+@jit
+def _speed_max(vel):
+    vmax = 0.0
+    for p in range(vel.shape[0]):
+        s = 0.0
+        for d in range(vel.shape[1]):
+            s += vel[p, d] * vel[p, d]
+        vmax = max(vmax, math.sqrt(s))
+    return vmax
+
+
+@jit
+def _wet_kernel(vel, now, nb, bi, bj, r0, t0, first, slot, deg, count, n_coll, max_events,
+                lam, rcrit, eloss, kick_every, K0, rng):
+    """Generate events until ``n_coll`` collisions (contacts + cores) or ``max_events``.
+
+    The state arrays are updated in place (``now`` and the bridges end streamed to the
+    last event's time).  Returns the log (replay form) and the kicks: the index of the
+    event after which each came, its factor f and the mean-free velocities before it.
+    """
+    N, D = vel.shape
+    M = max_events
+    kind = np.zeros(M, dtype=np.int64)
+    t = np.zeros(M)
+    ii = np.zeros(M, dtype=np.int64)
+    jj = np.zeros(M, dtype=np.int64)
+    nrm = np.zeros((M, D))
+    vib = np.zeros((M, D))
+    vjb = np.zeros((M, D))
+    via = np.zeros((M, D))
+    vja = np.zeros((M, D))
+    rad = np.ones(M)
+    K = n_coll // max(kick_every, 1) + 2
+    kick_e = np.zeros(K, dtype=np.int64)
+    kick_f = np.zeros(K)
+    kick_vm = np.zeros((K, N, D))
+    nk = 0
+    m = bi.shape[0]
+    tnext = np.full(m, np.inf)
+    knext = np.zeros(m, dtype=np.int64)
+    for s in range(nb[0]):
+        tnext[s], knext[s] = _bridge_next(s, vel, bi, bj, r0, t0, rcrit)
+    vmax = _speed_max(vel)
+    npairs = 0.5 * N * (N - 1)
+    g = np.empty(D)
+    e = np.empty(D)
+    n = np.empty(D)
+    tnow = now[0]
+    ne = 0
+    nc = 0
+    while nc < n_coll and ne < M:
+        gmax = 2.0 * vmax
+        t_cand = tnow + rng.exponential(1.0 / (npairs * lam * gmax))
+        sb = -1
+        tb = np.inf
+        for s in range(nb[0]):
+            if tnext[s] < tb:
+                tb = tnext[s]
+                sb = s
+        if tb < t_cand:  # a bridge's own event (the candidate is redrawn after it)
+            tnow = tb
+            i = bi[sb]
+            j = bj[sb]
+            _rebase(i, tnow, vel, nb, bi, bj, r0, t0)
+            _rebase(j, tnow, vel, nb, bi, bj, r0, t0)
+            rn = 0.0
+            for d in range(D):
+                rn += r0[sb, d] * r0[sb, d]
+            rn = math.sqrt(rn)
+            vr = 0.0
+            for d in range(D):
+                n[d] = r0[sb, d] / rn
+                vr += (vel[j, d] - vel[i, d]) * n[d]
+            if knext[sb] == TK.T_CORE:
+                code = TK.T_CORE
+                radius = 1.0
+                vr2 = -vr
+                count[C_CORE] += 1
+            else:
+                radius = rcrit
+                if 0.25 * vr * vr > eloss:
+                    code = TK.T_RUPTURE
+                    vr2 = math.sqrt(vr * vr - 4.0 * eloss)
+                    count[C_RUPTURE] += 1
+                else:
+                    code = TK.T_REFLECT
+                    vr2 = -vr
+                    count[C_REFLECT] += 1
+                w = first[sb]
+                if w != _FIRST_NONE:
+                    bound = 1 if code == TK.T_REFLECT else 0
+                    count[C_ALL_FIRST] += 1
+                    count[C_ALL_BOUND] += bound
+                    if w == _FIRST_FREE:
+                        count[C_FREE_FIRST] += 1
+                        count[C_FREE_BOUND] += bound
+                    first[sb] = _FIRST_NONE
+        else:
+            tnow = t_cand
+            i = rng.integers(0, N)
+            j = rng.integers(0, N - 1)
+            if j >= i:
+                j += 1
+            if slot[i, j] >= 0:
+                continue  # a bridged pair has no random contacts
+            gn = 0.0
+            for d in range(D):
+                g[d] = vel[i, d] - vel[j, d]
+                gn += g[d] * g[d]
+            gn = math.sqrt(gn)
+            if rng.random() * gmax >= gn:
+                continue
+            bimp = rng.random() ** (1.0 / (D - 1))  # uniform in the cross-section
+            while True:  # a random unit vector perpendicular to g
+                en = 0.0
+                dot = 0.0
+                for d in range(D):
+                    e[d] = rng.normal()
+                    dot += e[d] * g[d]
+                for d in range(D):
+                    e[d] -= dot * g[d] / (gn * gn)
+                    en += e[d] * e[d]
+                en = math.sqrt(en)
+                if en > 1e-12:
+                    break
+            ca = math.sqrt(1.0 - bimp * bimp)
+            vr = 0.0
+            for d in range(D):
+                n[d] = ca * g[d] / gn + bimp * e[d] / en  # i -> j, approaching
+                vr -= g[d] * n[d]
+            code = TK.T_CAPTURE
+            radius = 1.0
+            vr2 = -vr
+            _rebase(i, tnow, vel, nb, bi, bj, r0, t0)
+            _rebase(j, tnow, vel, nb, bi, bj, r0, t0)
+            count[C_CAPTURE] += 1
+            on_bridged = deg[i] > 0 or deg[j] > 0
+            if on_bridged:
+                count[C_CAP_BRIDGED] += 1
+            s = nb[0]
+            nb[0] += 1
+            bi[s] = i
+            bj[s] = j
+            for d in range(D):
+                r0[s, d] = n[d]
+            t0[s] = tnow
+            first[s] = _FIRST_BRIDGED if on_bridged else _FIRST_FREE
+            slot[i, j] = s
+            slot[j, i] = s
+            deg[i] += 1
+            deg[j] += 1
+        # the velocity change along n and the log
+        dv = vr2 - vr
+        kind[ne] = code
+        t[ne] = tnow
+        ii[ne] = i
+        jj[ne] = j
+        rad[ne] = radius
+        for d in range(D):
+            nrm[ne, d] = n[d]
+            vib[ne, d] = vel[i, d]
+            vjb[ne, d] = vel[j, d]
+            vel[i, d] -= 0.5 * dv * n[d]
+            vel[j, d] += 0.5 * dv * n[d]
+            via[ne, d] = vel[i, d]
+            vja[ne, d] = vel[j, d]
+        ne += 1
+        for p in (i, j):
+            sp = 0.0
+            for d in range(D):
+                sp += vel[p, d] * vel[p, d]
+            vmax = max(vmax, math.sqrt(sp))
+        if code == TK.T_RUPTURE:
+            s = slot[i, j]
+            last = nb[0] - 1
+            if s != last:  # the last slot moves into the freed one
+                bi[s] = bi[last]
+                bj[s] = bj[last]
+                for d in range(D):
+                    r0[s, d] = r0[last, d]
+                t0[s] = t0[last]
+                first[s] = first[last]
+                tnext[s] = tnext[last]
+                knext[s] = knext[last]
+                slot[bi[s], bj[s]] = s
+                slot[bj[s], bi[s]] = s
+            nb[0] = last
+            slot[i, j] = -1
+            slot[j, i] = -1
+            deg[i] -= 1
+            deg[j] -= 1
+        elif code == TK.T_CORE or code == TK.T_REFLECT:
+            s = slot[i, j]
+            for d in range(D):  # back on the nominal sphere: no drift of |r|
+                r0[s, d] = radius * n[d]
+        _renext(i, vel, nb, bi, bj, r0, t0, rcrit, tnext, knext)
+        _renext(j, vel, nb, bi, bj, r0, t0, rcrit, tnext, knext)
+        if code == TK.T_CORE or code == TK.T_CAPTURE:
+            nc += 1
+            count[C_SINCE_KICK] += 1
+            if kick_every > 0 and count[C_SINCE_KICK] >= kick_every:
+                count[C_SINCE_KICK] = 0
+                for p in range(N):
+                    _rebase(p, tnow, vel, nb, bi, bj, r0, t0)
+                for d in range(D):
+                    mean = 0.0
+                    for p in range(N):
+                        mean += vel[p, d]
+                    mean /= N
+                    for p in range(N):
+                        vel[p, d] -= mean
+                kin = 0.0
+                for p in range(N):
+                    for d in range(D):
+                        kin += 0.5 * vel[p, d] * vel[p, d]
+                f = math.sqrt(K0 / kin)
+                kick_e[nk] = ne - 1
+                kick_f[nk] = f
+                for p in range(N):
+                    for d in range(D):
+                        kick_vm[nk, p, d] = vel[p, d]
+                        vel[p, d] *= f
+                nk += 1
+                for s in range(nb[0]):
+                    tnext[s], knext[s] = _bridge_next(s, vel, bi, bj, r0, t0, rcrit)
+                vmax = _speed_max(vel)
+    for p in range(N):
+        _rebase(p, tnow, vel, nb, bi, bj, r0, t0)
+    now[0] = tnow
+    return ((kind[:ne], t[:ne], ii[:ne], jj[:ne], nrm[:ne], vib[:ne], vjb[:ne], via[:ne],
+             vja[:ne], rad[:ne]), kick_e[:nk], kick_f[:nk], kick_vm[:nk])
+
+
+def _lam(dim: int, n: int, density: float) -> float:
+    S = math.pi ** ((dim - 1) / 2) / math.gamma((dim + 1) / 2)
+    return S * density / n
+
+
+def _check(dim, n, density, eloss, rcrit):
+    if dim not in (2, 3):
+        raise ParameterError("dim", dim, "2 or 3")
+    check_range("n", n, 2)
+    check_range("density", density, 0.0, lo_open=True)
+    check_range("eloss", eloss, 0.0)
+    check_range("rcrit", rcrit, 1.0, lo_open=True)
+
+
+def initial_velocities(dim: int, n: int, rng) -> np.ndarray:
+    """Maxwell velocities, zero momentum, scaled to T = 2 K / (D (N - 1)) = 1 exactly."""
+    vel = rng.normal(size=(n, dim))
+    vel -= vel.mean(axis=0)
+    return vel * math.sqrt(dim * (n - 1) / float(np.sum(vel * vel)))
+
+
+def wet_kac_log(dim: int, n: int, density: float, eloss: float, rcrit: float, *,
+                collisions: int, thermostat: bool = True, kick_every: int | None = None,
+                seed: int = 0):
+    """Generate the wet Kac process' event log alone (no tangent vectors).
+
+    Parameters
+    ----------
+    dim : {2, 3}
+    n : int
+        Grains (>= 2).
+    density : float
+        n sigma^D (sets the contact rate S n |v_i - v_j| / N).
+    eloss : float
+        E_loss >= 0 in units of the initial T (= 1).
+    rcrit : float
+        r_crit / sigma > 1.
+    collisions : int
+        Contacts + cores to generate.
+    thermostat : bool
+        Rescale every ``kick_every`` collisions (default N // 4, at least 1).
+    kick_every : int, optional
+    seed : int
+
+    Returns
+    -------
+    log : tuple
+        ``(kind, time, i, j, normal, vi_before, vj_before, vi_after, vj_after, radius)``,
+        arrays (M,) or (M, D), the form of :func:`wetgas.tangent._kernels.replay`.
+    kicks : tuple
+        ``(after, f, vel_mid)``: event index after which each kick came (M_k,), its
+        factor (M_k,), the mean-free velocities before it (M_k, N, D).
+    state : WetKacState
+        The state at the end (its ``count`` holds the counters ``C_*``).
+    """
+    _check(dim, n, density, eloss, rcrit)
+    check_range("collisions", collisions, 1)
+    every = _kick_every(n, thermostat, kick_every)
+    rng = np.random.default_rng(seed)
+    st = WetKacState(initial_velocities(dim, n, rng))
+    log, ke, kf, kvm = _wet_kernel(*st.arrays(), int(collisions), 8 * int(collisions) + 64,
+                                   _lam(dim, n, density), float(rcrit), float(eloss), every,
+                                   st.K0, rng)
+    return log, (ke, kf, kvm), st
+
+
+def _kick_every(n, thermostat, kick_every):
+    if not thermostat:
+        return 0
+    if kick_every is None:
+        return max(1, n // 4)
+    check_range("kick_every", kick_every, 1)
+    return int(kick_every)
+
+
+class _WetReplay(_Replay):
+    """:class:`_Replay` with the thermostat's kicks applied inside a segment."""
+
+    def _run(self, arrs, kicks, v, e0, e1):
+        ke, kf, kvm = kicks
+        N, D = self.N, self.D
+        a = e0
+        for q in range(int(np.searchsorted(ke, e0)), int(np.searchsorted(ke, e1))):
+            b = int(ke[q]) + 1
+            TK.replay(*arrs, self.x, v, self.tl, self.box, self.T, self.none, self.diag, a,
+                      b, self.w)
+            TK.sync_all(arrs[1][b - 1], self.x, v, self.tl, self.T, self.none)
+            Y = np.empty((self.T.shape[1], 2 * D * N))
+            TK.from_matrix(self.T, N, D, Y)
+            TK.to_matrix(kick_map(kvm[q], Y, kf[q]), N, D, self.T)
+            v[:] = kvm[q] * kf[q]
+            a = b
+        TK.replay(*arrs, self.x, v, self.tl, self.box, self.T, self.none, self.diag, a, e1,
+                  self.w)
+
+    def segment(self, arrs, kicks, vel0, e0, e1, t_end, max_spread, redone):
+        """As :meth:`_Replay.segment`, with the kicks after events e0 .. e1 - 1."""
+        T0, x0, tl0 = self.T.copy(), self.x.copy(), self.tl.copy()
+        v = vel0.copy()
+        self._run(arrs, kicks, v, e0, e1)
+        TK.sync_all(t_end, self.x, v, self.tl, self.T, self.none)
+        Q, logr = _qr(self.T)
+        if _spread(logr) <= max_spread:
+            self.T = Q
+            return [logr], v, redone
+        if e1 - e0 == 1:
+            raise ParameterError("max_spread", max_spread,
+                                 f"more than the {_spread(logr):.1f} nats one event "
+                                 "spread the tangent vectors (a larger max_spread, <= 36)")
+        self.T, self.x, self.tl = T0, x0, tl0
+        mid = (e0 + e1) // 2
+        first, v_mid, redone = self.segment(arrs, kicks, vel0, e0, mid, arrs[1][mid - 1],
+                                            max_spread, redone + 1)
+        second, v, redone = self.segment(arrs, kicks, v_mid, mid, e1, t_end, max_spread,
+                                         redone)
+        return first + second, v, redone
+
+
+def _ratio_error(num, den):
+    """Ratio of sums and the standard error of the block ratios."""
+    per = num / np.maximum(den, 1)
+    return float(num.sum() / max(den.sum(), 1)), float(per.std(ddof=1) / math.sqrt(len(per)))
+
+
+def _binomial(k, n):
+    p = k / n if n else float("nan")
+    return p, (math.sqrt(p * (1.0 - p) / n) if n else float("nan"))
+
+
+def kac_wet_lyapunov(dim: int, n: int, density: float, eloss: float, rcrit: float = 1.1, *,
+                     collisions: int, transient: int | None = None, k: int | None = None,
+                     thermostat: bool = True, kick_every: int | None = None,
+                     qr_every: int | None = None, max_spread: float = MAX_SPREAD,
+                     blocks: int = 10, seed: int = 0, progress=None) -> KacWetResult:
+    """Lyapunov exponents of the wet Kac process (module docstring).
+
+    Parameters
+    ----------
+    dim : {2, 3}
+    n : int
+        Grains (>= 2).
+    density : float
+        n sigma^D.
+    eloss : float
+        E_loss / T >= 0 (T = 1 initially and, with the thermostat, at every kick).
+    rcrit : float
+        r_crit / sigma > 1.
+    collisions : int
+        Measured collisions, contacts + cores (>= blocks).
+    transient : int, optional
+        Collisions before measuring (default 20 N).
+    k : int, optional
+        Tangent vectors (default D N - D - 1).
+    thermostat : bool
+        The rescaling thermostat (needed for E_loss > 0 to keep T).
+    kick_every : int, optional
+        Collisions between kicks (default N // 4).
+    qr_every : int, optional
+        Events between QR decompositions (default: chosen in the transient, as in
+        :func:`wetgas.analysis.kac_lyapunov.kac_lyapunov`).
+    max_spread : float
+        Precision a QR may lose (nats, 1..36).
+    blocks : int
+        Time blocks for the error bars.
+    seed : int
+    progress : callable, optional
+        ``progress(done, total)`` after every generated stretch.
+
+    Returns
+    -------
+    KacWetResult
+    """
+    _check(dim, n, density, eloss, rcrit)
+    D, N = int(dim), int(n)
+    check_range("blocks", blocks, 2)
+    check_range("collisions", collisions, blocks)
+    check_range("max_spread", max_spread, 1.0, 36.0)
+    k = D * N - D - 1 if k is None else int(k)
+    check_range("k", k, 1, 2 * D * N)
+    transient = 20 * N if transient is None else int(transient)
+    check_range("transient", transient, 0)
+    if qr_every is not None:
+        check_range("qr_every", qr_every, 1)
+    check_range("seed", seed, 0)
+    kev = _kick_every(N, thermostat, kick_every)
+    rng = np.random.default_rng(seed)
+    st = WetKacState(initial_velocities(D, N, rng))
+    lam = _lam(D, N, density)
+    rep = _WetReplay(N, D, k, rng)
+    every = 1 if qr_every is None else int(qr_every)
+    worst_rate = 0.0
+    edges = transient + np.linspace(0, collisions, blocks + 1).astype(np.int64)
+    blog = np.zeros((blocks, k))
+    btime = np.zeros(blocks)
+    bcnt = np.zeros((blocks, N_COUNTERS), dtype=np.int64)
+    worst, redone, done = 0.0, 0, 0
+    total = transient + int(collisions)
+    with _blas.limit(1):
+        while done < total:
+            meas = done >= transient
+            b = int(np.searchsorted(edges, done, side="right")) - 1
+            stop = int(edges[b + 1]) if meas else transient
+            c = min(stop - done, 64 * every)
+            v = st.vel.copy()
+            now0, cnt0 = float(st.now[0]), st.count.copy()
+            arrs, ke, kf, kvm = _wet_kernel(*st.arrays(), c, 8 * c + 64, lam, float(rcrit),
+                                            float(eloss), kev, st.K0, rng)
+            m = len(arrs[1])
+            kicks = (ke, kf, kvm)
+            e0 = 0
+            while e0 < m:
+                e1 = min(m, e0 + every)
+                t_end = arrs[1][e1 - 1]
+                logrs, v, redone = rep.segment(arrs, kicks, v, e0, e1, t_end, max_spread,
+                                               redone)
+                spreads = [_spread(lr) for lr in logrs]
+                worst = max(worst, *spreads)
+                if not meas:
+                    worst_rate = max(worst_rate, max(spreads) / (e1 - e0))
+                else:
+                    blog[b] += np.sum(logrs, axis=0)
+                e0 = e1
+            dcnt = st.count - cnt0
+            made = int(dcnt[C_CAPTURE] + dcnt[C_CORE])
+            if meas:
+                btime[b] += st.now[0] - now0
+                bcnt[b] += dcnt
+            done += made
+            if made == 0:
+                raise ParameterError("state", "no collisions in 8 * c + 64 events",
+                                     "a process that keeps colliding")
+            if done >= transient and not meas and qr_every is None and worst_rate > 0.0:
+                every = max(1, int(TARGET_FRACTION * max_spread / worst_rate))
+            if progress is not None:
+                progress(done, total)
+    lam_mean = blog.sum(axis=0) / btime.sum()
+    lam_err = (blog / btime[:, None]).std(axis=0, ddof=1) / math.sqrt(blocks)
+    pos = blog[:, lam_mean > 0].sum(axis=1)
+    cap = bcnt[:, C_CAPTURE]
+    coll = bcnt[:, C_CAPTURE] + bcnt[:, C_CORE]
+    h_enc, h_enc_err = _ratio_error(pos, 2 * cap)
+    h_all, h_all_err = _ratio_error(pos, 2 * coll)
+    tot = bcnt.sum(axis=0)
+    fb, fb_err = _binomial(int(tot[C_ALL_BOUND]), int(tot[C_ALL_FIRST]))
+    ff, ff_err = _binomial(int(tot[C_FREE_BOUND]), int(tot[C_FREE_FIRST]))
+    ncap = max(int(tot[C_CAPTURE]), 1)
+    return KacWetResult(
+        exponents=lam_mean, exponent_errors=lam_err, h_enc=h_enc, h_enc_error=h_enc_err,
+        h_all=h_all, h_all_error=h_all_err, bound_fraction=fb, bound_fraction_error=fb_err,
+        bound_fraction_free=ff, bound_fraction_free_error=ff_err,
+        bridged_capture_fraction=float(tot[C_CAP_BRIDGED]) / ncap,
+        cores_per_capture=float(tot[C_CORE]) / ncap,
+        ruptures_per_capture=float(tot[C_RUPTURE]) / ncap,
+        dim=D, n=N, density=float(density), eloss=float(eloss), rcrit=float(rcrit),
+        thermostat=bool(thermostat), collisions=int(collisions), captures=int(tot[C_CAPTURE]),
+        time=float(btime.sum()), qr_every=every, worst_spread=worst, redone=redone,
+        blocks=int(blocks))

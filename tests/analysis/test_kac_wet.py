@@ -1,0 +1,206 @@
+"""The wet Kac process: its log rebuilt by brute force, energy bookkeeping, the exact
+linearisation against finite differences, the dry limit, the binary bound fraction, the
+integrable bound pair and bad input."""
+
+import math
+
+import numpy as np
+import pytest
+
+from wetgas.analysis.kac_lyapunov import kac_lyapunov
+from wetgas.analysis.kac_wet import (
+    C_FREE_BOUND,
+    C_FREE_FIRST,
+    WetKacState,
+    _wet_kernel,
+    _WetReplay,
+    initial_velocities,
+    kac_wet_lyapunov,
+    wet_kac_log,
+)
+from wetgas.errors import ParameterError
+from wetgas.sim.observables import bound_fraction
+from wetgas.tangent import _kernels as TK
+
+RC = 1.1
+
+
+def _kinetic(v):
+    return 0.5 * float(np.sum(np.square(v)))
+
+
+def test_log_rebuilt_by_brute_force_and_energy_bookkeeping():
+    # every bridge's r is streamed here from the logged velocities alone (kicks included):
+    # its own events must sit on |r| = 1 or r_crit with the logged normal and the right
+    # sign of v_r, r must stay in the annulus, and only ruptures change the pair's energy,
+    # by exactly -E_loss (radial energy v_r^2 / 4 > E_loss, else a reflection)
+    E = 0.4
+    log, (ke, kf, kvm), st = wet_kac_log(2, 12, 0.08, E, RC, collisions=4000, seed=5)
+    kind, t, ii, jj, nrm, vib, vjb, via, vja, rad = log
+    vel0 = initial_velocities(2, 12, np.random.default_rng(5))  # the run's first draws
+    cur = dict(enumerate(vel0))
+    bridges = {}
+    q = 0
+    counts = dict.fromkeys((TK.T_CAPTURE, TK.T_CORE, TK.T_RUPTURE, TK.T_REFLECT), 0)
+
+    def stream(p, now):
+        for (a, b), br in bridges.items():
+            if p in (a, b):
+                br[0] = br[0] + (cur[b] - cur[a]) * (now - br[1])
+                br[1] = now
+                assert 1 - 1e-9 < np.linalg.norm(br[0]) < RC + 1e-9
+
+    for e in range(len(t)):
+        i, j = int(ii[e]), int(jj[e])
+        np.testing.assert_allclose(cur[i], vib[e], atol=1e-12)
+        np.testing.assert_allclose(cur[j], vjb[e], atol=1e-12)
+        stream(i, t[e])
+        stream(j, t[e])
+        vr = float((vjb[e] - vib[e]) @ nrm[e])
+        dK = _kinetic(via[e]) + _kinetic(vja[e]) - _kinetic(vib[e]) - _kinetic(vjb[e])
+        counts[int(kind[e])] += 1
+        if kind[e] == TK.T_CAPTURE:
+            assert (i, j) not in bridges and (j, i) not in bridges and vr < 0
+            bridges[(i, j)] = [nrm[e].copy(), t[e]]
+        else:
+            r = bridges[(i, j)][0]
+            assert abs(np.linalg.norm(r) - rad[e]) < 1e-9
+            np.testing.assert_allclose(nrm[e], r / np.linalg.norm(r), atol=1e-9)
+            if kind[e] == TK.T_CORE:
+                assert rad[e] == 1.0 and vr < 0
+            else:
+                assert rad[e] == RC and vr > 0
+                assert (kind[e] == TK.T_RUPTURE) == (vr * vr / 4 > E)
+        if kind[e] == TK.T_RUPTURE:
+            assert abs(dK + E) < 1e-12
+            del bridges[(i, j)]
+        else:
+            assert abs(dK) < 1e-12
+        cur[i], cur[j] = via[e].copy(), vja[e].copy()
+        while q < len(ke) and ke[q] == e:  # the thermostat: every grain streamed, rescaled
+            for p in range(12):
+                stream(p, t[e])
+            mean = np.mean(list(cur.values()), axis=0)
+            for p in range(12):
+                np.testing.assert_allclose(cur[p] - mean, kvm[q][p], atol=1e-12)
+                cur[p] = kvm[q][p] * kf[q]
+            q += 1
+    assert q == len(ke) and len(ke) == (counts[TK.T_CAPTURE] + counts[TK.T_CORE]) // 3
+    assert min(counts.values()) > 100  # every kind took part
+    for p in range(12):
+        stream(p, t[-1])
+    assert sorted(bridges) == sorted(zip(st.bi[: st.nb[0]], st.bj[: st.nb[0]], strict=True))
+    for s in range(st.nb[0]):
+        np.testing.assert_allclose(st.r0[s], bridges[(st.bi[s], st.bj[s])][0], atol=1e-9)
+    assert abs(_kinetic(vel0) - st.K0) < 1e-12 and abs(_kinetic(st.vel) - st.K0) < 1e-9
+
+
+def _pair(vel, r, eloss, events, kick_every, K0):
+    """A bridged pair run for ``events`` own events (no random contacts: it is bridged);
+    the thermostat's target ``K0`` stays that of the unperturbed run."""
+    st = WetKacState(vel)
+    st.nb[0], st.bi[0], st.bj[0], st.r0[0] = 1, 0, 1, r
+    st.slot[0, 1] = st.slot[1, 0] = 0
+    st.deg[:] = 1
+    out = _wet_kernel(*st.arrays(), 10**6, events, 1.0, RC, eloss, kick_every, K0,
+                      np.random.default_rng(0))
+    return out, st
+
+
+@pytest.mark.parametrize("eloss,kick_every", [(5.0, 0), (5.0, 2), (0.3, 1)])
+def test_tangent_of_a_bridged_pair_matches_finite_differences(eloss, kick_every):
+    # deterministic cycles (reflections / a rupture, cores, kicks): the replay's exact
+    # maps on this log against central differences of the generator itself; the kick
+    # removes the mean velocity, which its map (as the EDMD driver's) does not linearise:
+    # with kicks only the relative motion (r, v_1 - v_0) is compared
+    vel = np.array([[0.8, -0.35], [-0.8, 0.35]])
+    K0 = _kinetic(vel)
+    r = np.array([1.05, 0.02])
+    events = 9 if eloss > 1 else 2  # the unbound pair: a core, then the rupture
+    (arrs, ke, kf, kvm), st = _pair(vel, r, eloss, events, kick_every, K0)
+    assert len(ke) == (0 if kick_every == 0 else np.sum(arrs[0] == TK.T_CORE) // kick_every)
+    assert len(arrs[0]) == events
+    t_f = float(st.now[0]) + 0.01
+
+    def final(z):
+        _, s2 = _pair(z[:4].reshape(2, 2), z[4:], eloss, events, kick_every, K0)
+        u = s2.vel[1] - s2.vel[0]
+        return np.concatenate([s2.r0[0] + u * (t_f - s2.now[0]), s2.vel.ravel()])
+
+    z0 = np.concatenate([vel.ravel(), r])
+    h = 1e-6
+    rep = _WetReplay(2, 2, 6, np.random.default_rng(0))
+    rep.x = np.array([[0.0, 0.0], r])
+    rep.T[:] = 0.0
+    fd = np.empty((6, 6))
+    for a in range(6):  # directions: dv_0, dv_1 (4), dq_1 (2)
+        dz = np.zeros(6)
+        dz[a] = h
+        fd[a] = (final(z0 + dz) - final(z0 - dz)) / (2 * h)
+        row = [2, 3, 6, 7, 4, 5][a]
+        rep.T[row, a] = 1.0
+    v = vel.copy()
+    rep._run(arrs, (ke, kf, kvm), v, 0, events)
+    TK.sync_all(t_f, rep.x, v, rep.tl, rep.T, rep.none)
+    tan = np.stack([rep.T[4:6] - rep.T[0:2], rep.T[2:4], rep.T[6:8]]).reshape(6, 6).T
+    if kick_every:  # outputs (r, v_1 - v_0); directions (relative dv, dr)
+        rel = np.array([[1, 0, 0, 0, 0, 0], [0, 1, 0, 0, 0, 0],
+                        [0, 0, -1, 0, 1, 0], [0, 0, 0, -1, 0, 1]], dtype=float)
+        tan, fd = tan @ rel.T, fd @ rel.T
+    np.testing.assert_allclose(tan, fd, atol=2e-6 * max(1.0, np.abs(fd).max()))
+    assert rep.diag[TK.G_RADIUS] < 1e-9  # the pair's replayed positions are the real ones
+    np.testing.assert_allclose(v, st.vel, atol=1e-12)
+
+
+def test_no_energy_loss_is_the_dry_kac_process():
+    # E_loss = 0: a rupture changes nothing (skipped by the replay), a bridge only bars
+    # the pair's random contacts for the flight to r_crit: h per collision as the dry one
+    kw = {"collisions": 12_000, "blocks": 8, "seed": 4}
+    wet = kac_wet_lyapunov(2, 16, 0.03, 0.0, RC, thermostat=False, **kw)
+    dry = kac_lyapunov(2, 16, 0.03, **kw)
+    err = math.hypot(wet.h_all_error, dry.h_per_collision_error)
+    assert abs(wet.h_all - dry.h_per_collision) < 3.5 * err
+    assert err < 0.02 and wet.bound_fraction == 0.0
+    log, _, _ = wet_kac_log(2, 16, 0.03, 0.0, RC, collisions=2000, thermostat=False, seed=4)
+    rup = log[0] == TK.T_RUPTURE
+    assert rup.sum() > 1000
+    assert np.array_equal(log[5][rup], log[7][rup]) and np.array_equal(log[6][rup], log[8][rup])
+
+
+def test_bound_fraction_of_free_captures_is_the_binary_theory():
+    # molecular chaos: two free grains meet with the flux weight of a Maxwell gas, so the
+    # fraction bound at their first arrival at r_crit is the square well's P_bound
+    # (at E_loss / T = 0.1: long-lived bound pairs, as at 0.5, would hold the cold part of
+    # the energy and leave the free grains hotter than T)
+    log, _, st = wet_kac_log(2, 36, 0.02, 0.1, RC, collisions=400_000, seed=2)
+    n, k = int(st.count[C_FREE_FIRST]), int(st.count[C_FREE_BOUND])
+    p = k / n
+    assert n > 100_000
+    assert abs(p - bound_fraction(0.1, RC, 2)) < 3.0 * math.sqrt(p * (1 - p) / n)
+
+
+def test_a_bound_pair_is_integrable():
+    # N = 2, E_loss >> T: bound at the first capture for ever, an annulus billiard with
+    # conserved energy and angular momentum: tangent vectors grow at most linearly, so
+    # lambda_1 t <= ln(t_end / t_start) + O(1); the free pair (E_loss = 0, the random
+    # Lorentz gas) grows exponentially on the same run length
+    kw = {"collisions": 20_000, "transient": 200, "thermostat": False, "seed": 3}
+    bound = kac_wet_lyapunov(2, 2, 0.01, 100.0, RC, **kw)
+    free = kac_wet_lyapunov(2, 2, 0.01, 0.0, RC, **kw)
+    assert bound.captures == 0 and bound.ruptures_per_capture == 0.0  # bound in the transient
+    growth = bound.exponents[0] * bound.time
+    assert -3.0 < growth < math.log(20_200 / 200) + 3.0
+    assert free.exponents[0] * free.time > 100 * abs(growth) + 1000
+
+
+@pytest.mark.parametrize("kw,name", [({"dim": 4}, "dim"), ({"n": 1}, "n"),
+                                     ({"density": 0.0}, "density"), ({"eloss": -0.1}, "eloss"),
+                                     ({"rcrit": 1.0}, "rcrit"), ({"kick_every": 0}, "kick_every"),
+                                     ({"collisions": 3}, "collisions")])
+def test_bad_input_names_the_parameter(kw, name):
+    args = {"dim": 2, "n": 8, "density": 0.05, "eloss": 0.1, "rcrit": RC,
+            "collisions": 100} | kw
+    with pytest.raises(ParameterError) as exc:
+        kac_wet_lyapunov(args.pop("dim"), args.pop("n"), args.pop("density"),
+                         args.pop("eloss"), args.pop("rcrit"), **args)
+    assert exc.value.name == name
