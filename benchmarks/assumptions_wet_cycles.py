@@ -34,6 +34,7 @@ from wetgas.analysis.ensemble import jackknife  # noqa: E402
 CASES = {
     "wet2_e0.1": dict(dim=2, n=36, eloss=0.1, densities=[0.0255, 0.0637]),
     "wet2_e0.01": dict(dim=2, n=36, eloss=0.01, densities=[0.0255, 0.0637]),
+    "wet2_e0.1_n64": dict(dim=2, n=64, eloss=0.1, densities=[0.0637]),
     "wet3_e0.1": dict(dim=3, n=27, eloss=0.1, densities=[0.03]),
     "wet3_e0.01": dict(dim=3, n=27, eloss=0.01, densities=[0.03]),
 }
