@@ -77,6 +77,12 @@ class KacWetResult:
         grain-encounter pair, as in the EDMD runs) and its block error.
     h_all, h_all_error : float
         The same over N nu_all (every core collision: captures and internal cores).
+    kick_term : float
+        k sum(ln f) over the kicks, per N nu_enc: what the rescaling thermostat adds to
+        ``h_enc`` (every kick leaves the vectors with p . dp = 0, where its map is f times
+        the identity, so the k-volume grows by f^k; docs/assumptions.md derives it as
+        about E_loss / 2T per encounter).  ``h_enc - kick_term`` is the comparison with
+        the theory, which has no thermostat.
     bound_fraction, bound_fraction_error : float
         Captures bound at their first arrival at r_crit (reflected), all captures.
     bound_fraction_free, bound_fraction_free_error : float
@@ -96,6 +102,7 @@ class KacWetResult:
     h_enc_error: float
     h_all: float
     h_all_error: float
+    kick_term: float
     bound_fraction: float
     bound_fraction_error: float
     bound_fraction_free: float
@@ -625,6 +632,7 @@ def kac_wet_lyapunov(dim: int, n: int, density: float, eloss: float, rcrit: floa
     blog = np.zeros((blocks, k))
     btime = np.zeros(blocks)
     bcnt = np.zeros((blocks, N_COUNTERS), dtype=np.int64)
+    bkick = np.zeros(blocks)
     worst, redone, done = 0.0, 0, 0
     total = transient + int(collisions)
     with _blas.limit(1):
@@ -657,6 +665,7 @@ def kac_wet_lyapunov(dim: int, n: int, density: float, eloss: float, rcrit: floa
             if meas:
                 btime[b] += st.now[0] - now0
                 bcnt[b] += dcnt
+                bkick[b] += k * float(np.sum(np.log(kf)))
             done += made
             if made == 0:
                 raise ParameterError("state", "no collisions in 8 * c + 64 events",
@@ -678,7 +687,9 @@ def kac_wet_lyapunov(dim: int, n: int, density: float, eloss: float, rcrit: floa
     ncap = max(int(tot[C_CAPTURE]), 1)
     return KacWetResult(
         exponents=lam_mean, exponent_errors=lam_err, h_enc=h_enc, h_enc_error=h_enc_err,
-        h_all=h_all, h_all_error=h_all_err, bound_fraction=fb, bound_fraction_error=fb_err,
+        h_all=h_all, h_all_error=h_all_err,
+        kick_term=float(bkick.sum() / max(2 * int(cap.sum()), 1)),
+        bound_fraction=fb, bound_fraction_error=fb_err,
         bound_fraction_free=ff, bound_fraction_free_error=ff_err,
         bridged_capture_fraction=float(tot[C_CAP_BRIDGED]) / ncap,
         cores_per_capture=float(tot[C_CORE]) / ncap,

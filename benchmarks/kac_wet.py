@@ -1,0 +1,100 @@
+"""The wet Kac process' h per encounter against the theory: where B goes wrong, wet.
+
+Usage:  python benchmarks/kac_wet.py [--eps 0.01,0.1] [--densities 0.0255,0.0637]
+        [--n 36] [--rcrit 1.1] [--seeds 2] [--collisions 100000] [--blocks 10]
+
+2-D square well, rescaling thermostat every N // 4 collisions.  One JSON line per run
+(h/(N nu_enc) raw and with the thermostat's k sum(ln f) removed, h/(N nu_all), the bound
+fractions, captures on bridged grains, cores per capture, the theory's h_per_collision in
+both conventions, the wall time), one per (E/T, density) case (inverse-variance means over
+the seeds with a Birge factor) and one per density with the increment of the largest E/T
+over the smallest (B's increment at fixed density) against the theory's.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import time
+
+import numpy as np
+
+from wetgas.analysis.kac_wet import kac_wet_lyapunov
+from wetgas.theory.kse import h_per_collision
+
+KEYS = ("h_enc", "h_enc_corrected", "h_all")
+
+
+def _mean(vals, errs):
+    w = 1.0 / np.square(errs)
+    mean = float(np.sum(w * vals) / np.sum(w))
+    chi2 = float(np.sum(w * np.square(np.asarray(vals) - mean)))
+    birge = math.sqrt(max(1.0, chi2 / max(1, len(vals) - 1)))
+    return mean, float(birge / math.sqrt(np.sum(w)))
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--eps", default="0.01,0.1")
+    ap.add_argument("--densities", default="0.0255,0.0637")
+    ap.add_argument("--n", type=int, default=36)
+    ap.add_argument("--rcrit", type=float, default=1.1)
+    ap.add_argument("--seeds", type=int, default=2)
+    ap.add_argument("--collisions", type=int, default=100_000)
+    ap.add_argument("--blocks", type=int, default=10)
+    a = ap.parse_args(argv)
+    eps = [float(x) for x in a.eps.split(",")]
+    dens = [float(x) for x in a.densities.split(",")]
+    cases = {}
+    for x in dens:
+        for e in eps:
+            th = {c: float(h_per_collision(2, e, a.rcrit, x, model="squarewell", convention=c))
+                  for c in ("best", "paper")}
+            runs = []
+            for seed in range(1, a.seeds + 1):
+                t0 = time.perf_counter()
+                r = kac_wet_lyapunov(2, a.n, x, e, a.rcrit, collisions=a.collisions,
+                                     blocks=a.blocks, seed=seed)
+                row = {"eps": e, "density": x, "n": a.n, "seed": seed,
+                       "collisions": a.collisions, "captures": r.captures,
+                       "h_enc": r.h_enc, "h_enc_error": r.h_enc_error,
+                       "kick_term": r.kick_term, "h_enc_corrected": r.h_enc - r.kick_term,
+                       "h_enc_corrected_error": r.h_enc_error,
+                       "h_all": r.h_all, "h_all_error": r.h_all_error,
+                       "bound_fraction": r.bound_fraction,
+                       "bound_fraction_free": r.bound_fraction_free,
+                       "bound_fraction_free_error": r.bound_fraction_free_error,
+                       "bridged_capture_fraction": r.bridged_capture_fraction,
+                       "cores_per_capture": r.cores_per_capture,
+                       "theory_best": th["best"], "theory_paper": th["paper"],
+                       "qr_every": r.qr_every, "worst_spread": r.worst_spread,
+                       "wall_s": time.perf_counter() - t0}
+                runs.append(row)
+                print(json.dumps(row), flush=True)
+            case = {"case": f"eps={e:g},density={x:g}", "eps": e, "density": x,
+                    "seeds": len(runs), "theory_best": th["best"], "theory_paper": th["paper"]}
+            for key in KEYS:
+                case[key], case[key + "_error"] = _mean([q[key] for q in runs],
+                                                        [q[key + "_error"] for q in runs])
+            for key in ("bound_fraction", "bound_fraction_free", "bridged_capture_fraction",
+                        "cores_per_capture", "kick_term"):
+                case[key] = float(np.mean([q[key] for q in runs]))
+            cases[(e, x)] = case
+            print(json.dumps(case), flush=True)
+    lo, hi = min(eps), max(eps)
+    if lo == hi:
+        return
+    for x in dens:
+        c0, c1 = cases[(lo, x)], cases[(hi, x)]
+        out = {"increment": f"eps {hi:g} - {lo:g}", "density": x}
+        for key in ("h_enc", "h_enc_corrected"):
+            out[key] = c1[key] - c0[key]
+            out[key + "_error"] = math.hypot(c1[key + "_error"], c0[key + "_error"])
+        for key in ("theory_best", "theory_paper"):
+            out[key] = c1[key] - c0[key]
+        print(json.dumps(out), flush=True)
+
+
+if __name__ == "__main__":
+    main()
