@@ -186,3 +186,24 @@ def test_kac_log_has_the_molecular_chaos_ensemble():
         assert abs(st["mean_b"] - (D - 1) / D) < 4 * sd_b / math.sqrt(n)
         cc = st["consecutive_correlations"]
         assert abs(cc["impact_parameter"]) < 4 / math.sqrt(cc["pairs"])
+
+
+def test_open_bound_cycles_leave_the_bound_time_statistics_alone():
+    from wetgas.analysis.ensemble import _wet_statistics
+
+    # (0, 1) binds and ruptures after 2.0 with one third-grain hit; (2, 3) binds (its
+    # first reflection) and is still bound when the log ends: its outcome is known,
+    # its bound time and third-grain hits are not
+    ev = [("capture", 1.0, 0, 1, [1, 0], [1, 0], [-1, 0], [1, 0], [-1, 0]),
+          ("reflection", 1.5, 0, 1, [1, 0], [-1, 0], [1, 0], [1, 0], [-1, 0]),
+          ("capture", 2.0, 1, 4, [0, 1], [0, 1], [0, -1], [0, 1], [0, -1]),
+          ("rupture", 2.5, 1, 4, [0, 1], [0, 1], [0, -1], [0, 0.5], [0, -0.5]),
+          ("capture", 2.6, 2, 3, [1, 0], [1, 0], [-1, 0], [1, 0], [-1, 0]),
+          ("reflection", 2.8, 2, 3, [1, 0], [-1, 0], [1, 0], [1, 0], [-1, 0]),
+          ("rupture", 3.0, 0, 1, [1, 0], [-2, 0], [0, 0], [-1.5, 0], [0.5, 0])]
+    rec = scan_log(make_log(ev), 5, 2, wet=True).records()
+    out = _wet_statistics(rec, np.zeros(len(rec["outcome"]), dtype=np.int64), 1)
+    assert out["mean_bound_time"] == 2.0  # not (2.0 + 0) / 2
+    assert out["third_grain_hits_per_bound_cycle"] == 1.0
+    assert out["bound_cycles_hit_by_third_grain"] == 1.0
+    assert out["bound_fraction"] == pytest.approx(2 / 3)  # outcomes known: 2 bound, 1 not

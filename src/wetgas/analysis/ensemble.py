@@ -521,11 +521,14 @@ def _wet_statistics(rec, blk, B) -> dict:
         bound, closed & ~bridged & after)
     nb = max(int((bound & closed).sum()), 1)
     out["bound_cycles_from_bridged_capture"] = float(np.sum(bound & closed & bridged) / nb)
-    out["third_grain_hits_per_bound_cycle"] = float(np.sum(rec["third_hits"][bound & closed])
-                                                     / nb)
-    out["bound_cycles_hit_by_third_grain"] = float(np.mean(rec["third_hits"][bound & closed]
-                                                           > 0)) if nb else math.nan
+    # a bound outcome is known at the first reflection, its duration and third-grain hits
+    # only at the rupture: a cycle still bound when the log ends (t_cycle 0) is left out
+    ended = bound & (rec["t_cycle"] > 0)
+    ne = int(ended.sum())
+    out["third_grain_hits_per_bound_cycle"] = (float(np.mean(rec["third_hits"][ended]))
+                                               if ne else math.nan)
+    out["bound_cycles_hit_by_third_grain"] = (float(np.mean(rec["third_hits"][ended] > 0))
+                                              if ne else math.nan)
     out["captures_on_bound_pairs_fraction"] = float(np.mean(rec["on_bound_pair"] > 0))
-    out["mean_bound_time"] = (float(np.mean(rec["t_cycle"][bound & closed]))
-                              if np.any(bound & closed) else math.nan)
+    out["mean_bound_time"] = float(np.mean(rec["t_cycle"][ended])) if ne else math.nan
     return out
