@@ -85,3 +85,24 @@ def test_theory_kse_with_kac_stretching_adds_the_analytic_wet_increment():
     dry = kse_coefficients(2, 0.0, 1.1, quadrature=q).B
     assert out["wet_increment_analytic"] == pytest.approx(wet - dry, abs=1e-12)
     assert out["B"] == pytest.approx(direct.b_estimate + wet - dry, abs=out["B_error"])
+
+
+def test_theory_kse_kac_with_density_adds_the_wet_kac_process():
+    import json
+
+    from typer.testing import CliRunner
+
+    from wetgas.analysis.kac_wet import kac_wet_lyapunov
+    from wetgas.cli.main import app
+
+    args = ["theory", "kse", "--dim", "2", "--eps", "0.1", "--rcrit", "1.1", "--accuracy",
+            "fast", "--density", "0.05", "--stretching", "kac", "--kac-n", "6",
+            "--kac-collisions", "2000", "--seed", "2", "--json"]
+    res = CliRunner().invoke(app, args)
+    assert res.exit_code == 0, res.output
+    out = json.loads(res.stdout)
+    r = kac_wet_lyapunov(2, 6, 0.05, 0.1, 1.1, collisions=2000, seed=2)
+    assert out["h_per_collision_kac_wet"] == r.h_enc - r.kick_term  # thermostat term out
+    assert out["h_per_collision_kac_wet_error"] == r.h_enc_error > 0
+    bad = CliRunner().invoke(app, args + ["--model", "extended"])  # no wet Kac staircase
+    assert bad.exit_code == 2 and "--model" in bad.stderr

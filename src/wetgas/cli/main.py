@@ -172,6 +172,19 @@ def _kac_stretching(dim, rcrit, q, kw, b, b_err, n, collisions, seed):
     return (r.b_estimate + b - dry, math.hypot(r.h_per_collision_error, b_err), details)
 
 
+def _kac_wet(dim, eps, rcrit, density, n, collisions, seed) -> dict:
+    """h/(N nu_enc) of the wet Kac process at ``density``: exact square-well cycles between
+    uncorrelated partners (the rescaling thermostat's term E_loss/2T removed)."""
+    from wetgas.analysis.kac_wet import kac_wet_lyapunov
+
+    C = 1500 * n if collisions is None else int(collisions)
+    typer.echo(f"kac (wet): N = {n}, n sigma^{dim} = {density:g}, {C} collisions", err=True)
+    r = kac_wet_lyapunov(dim, n, density, eps, rcrit, collisions=C, seed=seed)
+    return {"h_per_collision_kac_wet": r.h_enc - r.kick_term,
+            "h_per_collision_kac_wet_error": r.h_enc_error,
+            "kac_wet_bound_fraction": r.bound_fraction}
+
+
 @theory_app.command("kse")
 @handle_errors
 def theory_kse(
@@ -200,7 +213,9 @@ def theory_kse(
         "analytic", help="analytic (the paper's velocity-space ln|det M| per cycle) | kac "
         "(the dry stretching measured on the tangent dynamics of the Kac molecular-chaos "
         "process, no assumption on the unstable manifold; a Monte Carlo, D = 2 or 3; the "
-        "wet increment stays the analytic one; docs/assumptions.md)"),
+        "wet increment of B stays the analytic one; with --eps > 0 and --density also "
+        "h_per_collision_kac_wet, the wet Kac process at that density; "
+        "docs/assumptions.md)"),
     kac_n: int = typer.Option(64, "--kac-n", help="grains of the Kac process (--stretching "
                               "kac; its B grows with N up to about 64)"),
     kac_collisions: int | None = typer.Option(None, "--kac-collisions", help="measured "
@@ -230,6 +245,10 @@ def theory_kse(
         if stretching == "kac":
             if dim not in (2, 3):
                 raise ParameterError("dim", dim, "2 or 3 with --stretching kac")
+            if eps > 0 and density is not None and model == "extended":
+                raise ParameterError("model", model, "minimal or squarewell with "
+                                     "--stretching kac, --eps > 0 and --density: the wet "
+                                     "Kac process runs the square well")
             # the tangent matrix holds 2 D N x (D N - D - 1) doubles: 0.3 GB at N = 1000
             check_range("kac_n", kac_n, 4, 1000)
             check_range("seed", seed, 0)
@@ -246,6 +265,8 @@ def theory_kse(
     if stretching == "kac":
         b, b_err, kac = _kac_stretching(dim, rcrit, q, kw, b, b_err, kac_n, kac_collisions,
                                         seed)
+        if eps > 0 and density is not None:
+            kac |= _kac_wet(dim, eps, rcrit, density, kac_n, kac_collisions, seed)
     result = {"dim": dim, "eps": eps, "r_crit": rcrit, "model": model, **res.choices,
               "stretching": stretching, **(kac or {}),
               "accuracy": accuracy, "A": a, "B": _earned(b, b_err), "B_error": b_err,
