@@ -1,9 +1,9 @@
 """The wet Kac process' h per encounter against the theory: where B goes wrong, wet.
 
-Usage:  python benchmarks/kac_wet.py [--eps 0.01,0.1] [--densities 0.0255,0.0637]
+Usage:  python benchmarks/kac_wet.py [--dim 2] [--eps 0.01,0.1] [--densities 0.0255,0.0637]
         [--n 36] [--rcrit 1.1] [--seeds 2] [--collisions 100000] [--blocks 10]
 
-2-D square well, rescaling thermostat every N // 4 collisions.  One JSON line per run
+Square well (D = 2 or 3), rescaling thermostat every N // 4 collisions.  One JSON line per run
 (h/(N nu_enc) raw and with the thermostat's k sum(ln f) removed, h/(N nu_all), the bound
 fractions, captures on bridged grains, cores per capture, the theory's h_per_collision in
 both conventions, the wall time), one per (E/T, density) case (inverse-variance means over
@@ -36,6 +36,7 @@ def _mean(vals, errs):
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--dim", type=int, default=2)
     ap.add_argument("--eps", default="0.01,0.1")
     ap.add_argument("--densities", default="0.0255,0.0637")
     ap.add_argument("--n", type=int, default=36)
@@ -49,12 +50,12 @@ def main(argv=None):
     cases = {}
     for x in dens:
         for e in eps:
-            th = {c: float(h_per_collision(2, e, a.rcrit, x, model="squarewell", convention=c))
+            th = {c: float(h_per_collision(a.dim, e, a.rcrit, x, model="squarewell", convention=c))
                   for c in ("best", "paper")}
             runs = []
             for seed in range(1, a.seeds + 1):
                 t0 = time.perf_counter()
-                r = kac_wet_lyapunov(2, a.n, x, e, a.rcrit, collisions=a.collisions,
+                r = kac_wet_lyapunov(a.dim, a.n, x, e, a.rcrit, collisions=a.collisions,
                                      blocks=a.blocks, seed=seed)
                 row = {"eps": e, "density": x, "n": a.n, "seed": seed,
                        "collisions": a.collisions, "captures": r.captures,
