@@ -106,3 +106,33 @@ def test_theory_kse_kac_with_density_adds_the_wet_kac_process():
     assert out["h_per_collision_kac_wet_error"] == r.h_enc_error > 0
     bad = CliRunner().invoke(app, args + ["--model", "extended"])  # no wet Kac staircase
     assert bad.exit_code == 2 and "--model" in bad.stderr
+
+
+def test_without_repeated_pairs_no_pair_collides_twice_in_a_row():
+    from wetgas.analysis.chaos import _kac_kernel
+
+    def repeats(no_repeat):
+        rng = np.random.default_rng(5)
+        vel = rng.normal(size=(4, 2))
+        last = np.full(4, -1, dtype=np.int64)
+        _, ij, *_ = _kac_kernel(vel, 4000, 0.01, rng, 2, last, no_repeat)
+        prev = {}
+        count = 0
+        for i, j in ij:  # brute force over the log: did i and j last meet each other?
+            count += prev.get(i) == j and prev.get(j) == i
+            prev[i], prev[j] = j, i
+        return count
+
+    assert repeats(False) > 200  # ~1/3 of the collisions of 4 grains repeat a pair
+    assert repeats(True) == 0
+
+
+def test_the_repeated_pairs_of_a_small_pool_lower_b():
+    # the plain Kac process re-draws the pair that has just collided (a fresh impact
+    # parameter), which a real gas cannot do; without it B is higher (0.68 against
+    # 0.635 at N = 16), with it B approaches the same value only as N grows
+    kw = dict(collisions=12_000, seed=2)
+    plain = kac_lyapunov(2, 8, 1e-3, **kw)
+    fixed = kac_lyapunov(2, 8, 1e-3, repeat_pairs=False, **kw)
+    err = math.hypot(plain.h_per_collision_error, fixed.h_per_collision_error)
+    assert fixed.b_estimate - plain.b_estimate > 5 * err

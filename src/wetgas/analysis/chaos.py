@@ -139,7 +139,10 @@ def free_distance_pdf_prediction(y, dim: int, measure: str = "flux", rate: str =
 
 
 @jit
-def _kac_kernel(vel, n_coll, lam, rng, D):
+def _kac_kernel(vel, n_coll, lam, rng, D, last, no_repeat):
+    """``n_coll`` Kac collisions from ``vel`` (moved on in place).  ``last[p]``: p's last
+    partner (updated); with ``no_repeat`` a pair whose two grains last met each other is
+    not drawn again until one of them has met another grain."""
     N = vel.shape[0]
     M = n_coll
     t = np.empty(M)
@@ -172,6 +175,8 @@ def _kac_kernel(vel, n_coll, lam, rng, D):
         gn = math.sqrt(gn)
         if rng.random() * gmax >= gn:
             continue
+        if no_repeat and last[i] == j and last[j] == i:
+            continue
         # impact parameter uniform in the cross-section: b = U^(1/(D-1)) sigma
         b = rng.random() ** (1.0 / (D - 1))
         # a random unit vector perpendicular to g
@@ -192,6 +197,8 @@ def _kac_kernel(vel, n_coll, lam, rng, D):
         for d in range(D):
             nrm[k, d] = ca * g[d] / gn + b * e[d] / en  # from i to j: (v_i - v_j).n > 0
             vn += g[d] * nrm[k, d]
+        last[i] = j
+        last[j] = i
         t[k] = now
         ij[k, 0] = i
         ij[k, 1] = j
@@ -251,7 +258,8 @@ def kac_event_log(dim: int, n: int, collisions: int, density: float = 0.01,
     vel -= vel.mean(axis=0)
     S = math.pi ** ((dim - 1) / 2) / math.gamma((dim + 1) / 2)
     lam = S * density / n  # pair rate S |g| / V with V = N / n
-    t, ij, nrm, vb, va = _kac_kernel(vel, int(collisions), lam, rng, dim)
+    last = np.full(int(n), -1, dtype=np.int64)
+    t, ij, nrm, vb, va = _kac_kernel(vel, int(collisions), lam, rng, dim, last, False)
     m = len(t)
     log = {"kind": np.array(["core"] * m, dtype=object), "time": t, "i": ij[:, 0],
            "j": ij[:, 1], "step": np.full(m, -1, dtype=np.int64), "normal": nrm,

@@ -169,7 +169,8 @@ def _log_arrays(t, ij, nrm, vb, va):
 def kac_lyapunov(dim: int, n: int, density: float, *, collisions: int,
                  transient: int | None = None, k: int | None = None,
                  qr_every: int | None = None, max_spread: float = MAX_SPREAD,
-                 blocks: int = 10, seed: int = 0, progress=None) -> KacLyapunovResult:
+                 blocks: int = 10, seed: int = 0, repeat_pairs: bool = True,
+                 progress=None) -> KacLyapunovResult:
     """Lyapunov exponents of the Kac hard-sphere process (module docstring).
 
     Parameters
@@ -195,6 +196,12 @@ def kac_lyapunov(dim: int, n: int, density: float, *, collisions: int,
     blocks : int
         Time blocks for the error bars.
     seed : int
+    repeat_pairs : bool
+        True: the plain Kac process, in which the pair that has just collided is drawn
+        again at the same rate as any other (with a fresh impact parameter; about 1 /
+        (N - 1) of a grain's collisions).  A real gas cannot do that, and it lowers B by
+        about 0.7 / N (2-D).  False: such a pair waits until one of its grains has met
+        another (docs/assumptions.md §3); the two agree as N -> infinity.
     progress : callable, optional
         Called as ``progress(done, total)`` after every generated stretch.
 
@@ -223,6 +230,7 @@ def kac_lyapunov(dim: int, n: int, density: float, *, collisions: int,
     S = math.pi ** ((D - 1) / 2) / math.gamma((D + 1) / 2)
     lam = S * density / N
     rep = _Replay(N, D, k, rng)
+    last = np.full(N, -1, dtype=np.int64)
     every = 1 if qr_every is None else int(qr_every)
     worst_rate = 0.0
     edges = transient + np.linspace(0, collisions, blocks + 1).astype(np.int64)
@@ -239,7 +247,7 @@ def kac_lyapunov(dim: int, n: int, density: float, *, collisions: int,
             stop = int(edges[b + 1]) if meas else transient
             c = min(stop - done, 64 * every)
             v = vel.copy()  # the kernel moves vel on to the stretch's end
-            t, ij, nrm, vb, va = _kac_kernel(vel, c, lam, rng, D)
+            t, ij, nrm, vb, va = _kac_kernel(vel, c, lam, rng, D, last, not repeat_pairs)
             t += now
             arrs = _log_arrays(t, ij, nrm, vb, va)
             e0 = 0
