@@ -2,6 +2,7 @@
 
 Usage:  python benchmarks/kac_wet.py [--dim 2] [--eps 0.01,0.1] [--densities 0.0255,0.0637]
         [--n 36] [--rcrit 1.1] [--seeds 2] [--collisions 100000] [--blocks 10]
+        [--no-bridged-captures] [--no-binding]
 
 Square well (D = 2 or 3), rescaling thermostat every N // 4 collisions.  One JSON line per run
 (h/(N nu_enc) raw and with the thermostat's k sum(ln f) removed, h/(N nu_all), the bound
@@ -9,6 +10,9 @@ fractions, captures on bridged grains, cores per capture, the theory's h_per_col
 both conventions, the wall time), one per (E/T, density) case (inverse-variance means over
 the seeds with a Birge factor) and one per density with the increment of the largest E/T
 over the smallest (B's increment at fixed density) against the theory's.
+``--no-bridged-captures`` / ``--no-binding`` switch the model's parts off (contacts of
+bridged grains form no bridge / sub-threshold arrivals are released without loss); every
+line names the switches.
 """
 
 from __future__ import annotations
@@ -44,10 +48,15 @@ def main(argv=None):
     ap.add_argument("--seeds", type=int, default=2)
     ap.add_argument("--collisions", type=int, default=100_000)
     ap.add_argument("--blocks", type=int, default=10)
+    ap.add_argument("--no-bridged-captures", dest="bridged_captures", action="store_false",
+                    help="contacts of bridged grains are elastic and form no bridge")
+    ap.add_argument("--no-binding", dest="binding", action="store_false",
+                    help="sub-threshold arrivals at r_crit are released without loss")
     a = ap.parse_args(argv)
     eps = [float(x) for x in a.eps.split(",")]
     dens = [float(x) for x in a.densities.split(",")]
     cases = {}
+    switches = {"bridged_captures": a.bridged_captures, "binding": a.binding}
     for x in dens:
         for e in eps:
             th = {c: float(h_per_collision(a.dim, e, a.rcrit, x, model="squarewell", convention=c))
@@ -56,8 +65,8 @@ def main(argv=None):
             for seed in range(1, a.seeds + 1):
                 t0 = time.perf_counter()
                 r = kac_wet_lyapunov(a.dim, a.n, x, e, a.rcrit, collisions=a.collisions,
-                                     blocks=a.blocks, seed=seed)
-                row = {"eps": e, "density": x, "n": a.n, "seed": seed,
+                                     blocks=a.blocks, seed=seed, **switches)
+                row = {"eps": e, "density": x, "n": a.n, "seed": seed, **switches,
                        "collisions": a.collisions, "captures": r.captures,
                        "h_enc": r.h_enc, "h_enc_error": r.h_enc_error,
                        "kick_term": r.kick_term, "h_enc_corrected": r.h_enc - r.kick_term,
@@ -67,19 +76,22 @@ def main(argv=None):
                        "bound_fraction_free": r.bound_fraction_free,
                        "bound_fraction_free_error": r.bound_fraction_free_error,
                        "bridged_capture_fraction": r.bridged_capture_fraction,
+                       "dry_contact_fraction": r.dry_contact_fraction,
                        "cores_per_capture": r.cores_per_capture,
+                       "releases_per_capture": r.releases_per_capture,
                        "theory_best": th["best"], "theory_paper": th["paper"],
                        "qr_every": r.qr_every, "worst_spread": r.worst_spread,
                        "wall_s": time.perf_counter() - t0}
                 runs.append(row)
                 print(json.dumps(row), flush=True)
-            case = {"case": f"eps={e:g},density={x:g}", "eps": e, "density": x,
+            case = {"case": f"eps={e:g},density={x:g}", "eps": e, "density": x, **switches,
                     "seeds": len(runs), "theory_best": th["best"], "theory_paper": th["paper"]}
             for key in KEYS:
                 case[key], case[key + "_error"] = _mean([q[key] for q in runs],
                                                         [q[key + "_error"] for q in runs])
             for key in ("bound_fraction", "bound_fraction_free", "bridged_capture_fraction",
-                        "cores_per_capture", "kick_term"):
+                        "dry_contact_fraction", "cores_per_capture", "releases_per_capture",
+                        "kick_term"):
                 case[key] = float(np.mean([q[key] for q in runs]))
             cases[(e, x)] = case
             print(json.dumps(case), flush=True)
@@ -88,7 +100,7 @@ def main(argv=None):
         return
     for x in dens:
         c0, c1 = cases[(lo, x)], cases[(hi, x)]
-        out = {"increment": f"eps {hi:g} - {lo:g}", "density": x}
+        out = {"increment": f"eps {hi:g} - {lo:g}", "density": x, **switches}
         for key in ("h_enc", "h_enc_corrected"):
             out[key] = c1[key] - c0[key]
             out[key + "_error"] = math.hypot(c1[key + "_error"], c0[key + "_error"])

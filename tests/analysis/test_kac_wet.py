@@ -1,6 +1,7 @@
-"""The wet Kac process: its log rebuilt by brute force, energy bookkeeping, the exact
-linearisation against finite differences, the dry limit, the binary bound fraction, the
-integrable bound pair and bad input."""
+"""The wet Kac process: its log rebuilt by brute force (with the switches
+bridged_captures / binding too), energy bookkeeping, the exact linearisation against
+finite differences, the dry limit, the binary bound fraction, the integrable bound pair,
+the default pinned to the run before the switches, and bad input."""
 
 import math
 
@@ -9,8 +10,11 @@ import pytest
 
 from wetgas.analysis.kac_lyapunov import kac_lyapunov
 from wetgas.analysis.kac_wet import (
+    C_CAP_BRIDGED,
+    C_CONTACT_DRY,
     C_FREE_BOUND,
     C_FREE_FIRST,
+    C_RELEASE,
     WetKacState,
     _wet_kernel,
     _WetReplay,
@@ -29,19 +33,26 @@ def _kinetic(v):
     return 0.5 * float(np.sum(np.square(v)))
 
 
-def test_log_rebuilt_by_brute_force_and_energy_bookkeeping():
+@pytest.mark.parametrize("bridged_captures,binding", [(True, True), (False, True),
+                                                      (True, False)])
+def test_log_rebuilt_by_brute_force_and_energy_bookkeeping(bridged_captures, binding):
     # every bridge's r is streamed here from the logged velocities alone (kicks included):
     # its own events must sit on |r| = 1 or r_crit with the logged normal and the right
     # sign of v_r, r must stay in the annulus, and only ruptures change the pair's energy,
-    # by exactly -E_loss (radial energy v_r^2 / 4 > E_loss, else a reflection)
+    # by exactly -E_loss (radial energy v_r^2 / 4 > E_loss, else a reflection, or with
+    # binding=False a release that changes no velocity); with bridged_captures=False no
+    # capture touches a bridged grain, such contacts are elastic cores of an unbridged pair
     E = 0.4
-    log, (ke, kf, kvm), st = wet_kac_log(2, 12, 0.08, E, RC, collisions=4000, seed=5)
+    log, (ke, kf, kvm), st = wet_kac_log(2, 12, 0.08, E, RC, collisions=4000, seed=5,
+                                         bridged_captures=bridged_captures, binding=binding)
     kind, t, ii, jj, nrm, vib, vjb, via, vja, rad = log
     vel0 = initial_velocities(2, 12, np.random.default_rng(5))  # the run's first draws
     cur = dict(enumerate(vel0))
     bridges = {}
     q = 0
     counts = dict.fromkeys((TK.T_CAPTURE, TK.T_CORE, TK.T_RUPTURE, TK.T_REFLECT), 0)
+    on_bridged = dry = released = 0
+    lost = 0.0  # by ruptures since the last kick
 
     def stream(p, now):
         for (a, b), br in bridges.items():
@@ -59,9 +70,16 @@ def test_log_rebuilt_by_brute_force_and_energy_bookkeeping():
         vr = float((vjb[e] - vib[e]) @ nrm[e])
         dK = _kinetic(via[e]) + _kinetic(vja[e]) - _kinetic(vib[e]) - _kinetic(vjb[e])
         counts[int(kind[e])] += 1
+        bridged = any(p in pair for pair in bridges for p in (i, j))
         if kind[e] == TK.T_CAPTURE:
             assert (i, j) not in bridges and (j, i) not in bridges and vr < 0
+            assert bridged_captures or not bridged
+            on_bridged += bridged
             bridges[(i, j)] = [nrm[e].copy(), t[e]]
+        elif (i, j) not in bridges:  # a contact that formed no bridge
+            assert not bridged_captures and bridged and (j, i) not in bridges
+            assert kind[e] == TK.T_CORE and rad[e] == 1.0 and vr < 0
+            dry += 1
         else:
             r = bridges[(i, j)][0]
             assert abs(np.linalg.norm(r) - rad[e]) < 1e-9
@@ -70,9 +88,15 @@ def test_log_rebuilt_by_brute_force_and_energy_bookkeeping():
                 assert rad[e] == 1.0 and vr < 0
             else:
                 assert rad[e] == RC and vr > 0
-                assert (kind[e] == TK.T_RUPTURE) == (vr * vr / 4 > E)
-        if kind[e] == TK.T_RUPTURE:
+                assert (kind[e] == TK.T_RUPTURE) == (vr * vr / 4 > E or not binding)
+        if kind[e] == TK.T_RUPTURE and vr * vr / 4 <= E:  # released without loss
+            assert not binding
+            assert np.array_equal(via[e], vib[e]) and np.array_equal(vja[e], vjb[e])
+            released += 1
+            del bridges[(i, j)]
+        elif kind[e] == TK.T_RUPTURE:
             assert abs(dK + E) < 1e-12
+            lost += E
             del bridges[(i, j)]
         else:
             assert abs(dK) < 1e-12
@@ -85,17 +109,30 @@ def test_log_rebuilt_by_brute_force_and_energy_bookkeeping():
                 np.testing.assert_allclose(cur[p] - mean, kvm[q][p], atol=1e-12)
                 cur[p] = kvm[q][p] * kf[q]
             q += 1
+            lost = 0.0
     assert q == len(ke) and len(ke) == (counts[TK.T_CAPTURE] + counts[TK.T_CORE]) // 3
-    assert min(counts.values()) > 100  # every kind took part
+    # cores come from bound pairs above all (27 of them with binding=False)
+    assert min(counts[TK.T_CAPTURE], counts[TK.T_RUPTURE]) > 100 and counts[TK.T_CORE] > 20
+    # each switch bites: what it removes is absent, what it adds is there
+    if binding:
+        assert counts[TK.T_REFLECT] > 100 and released == 0
+    else:
+        assert counts[TK.T_REFLECT] == 0 and released > 100
+    if bridged_captures:
+        assert on_bridged > 100 and dry == 0
+    else:
+        assert on_bridged == 0 and dry > 100
+    assert (st.count[C_CONTACT_DRY], st.count[C_RELEASE]) == (dry, released)
+    assert st.count[C_CAP_BRIDGED] == on_bridged
     for p in range(12):
         stream(p, t[-1])
     assert sorted(bridges) == sorted(zip(st.bi[: st.nb[0]], st.bj[: st.nb[0]], strict=True))
     for s in range(st.nb[0]):
         np.testing.assert_allclose(st.r0[s], bridges[(st.bi[s], st.bj[s])][0], atol=1e-9)
-    assert abs(_kinetic(vel0) - st.K0) < 1e-12 and abs(_kinetic(st.vel) - st.K0) < 1e-9
+    assert abs(_kinetic(vel0) - st.K0) < 1e-12 and abs(_kinetic(st.vel) + lost - st.K0) < 1e-9
 
 
-def _pair(vel, r, eloss, events, kick_every, K0):
+def _pair(vel, r, eloss, events, kick_every, K0, binding=True):
     """A bridged pair run for ``events`` own events (no random contacts: it is bridged);
     the thermostat's target ``K0`` stays that of the unperturbed run."""
     st = WetKacState(vel)
@@ -103,27 +140,30 @@ def _pair(vel, r, eloss, events, kick_every, K0):
     st.slot[0, 1] = st.slot[1, 0] = 0
     st.deg[:] = 1
     out = _wet_kernel(*st.arrays(), 10**6, events, 1.0, RC, eloss, kick_every, K0,
-                      np.random.default_rng(0))
+                      np.random.default_rng(0), True, binding)
     return out, st
 
 
-@pytest.mark.parametrize("eloss,kick_every", [(5.0, 0), (5.0, 2), (0.3, 1)])
-def test_tangent_of_a_bridged_pair_matches_finite_differences(eloss, kick_every):
+@pytest.mark.parametrize("eloss,kick_every,binding", [(5.0, 0, True), (5.0, 2, True),
+                                                      (0.3, 1, True), (5.0, 0, False)])
+def test_tangent_of_a_bridged_pair_matches_finite_differences(eloss, kick_every, binding):
     # deterministic cycles (reflections / a rupture, cores, kicks): the replay's exact
     # maps on this log against central differences of the generator itself; the kick
     # removes the mean velocity, which its map (as the EDMD driver's) does not linearise:
-    # with kicks only the relative motion (r, v_1 - v_0) is compared
+    # with kicks only the relative motion (r, v_1 - v_0) is compared; binding=False: a
+    # core, then the release at r_crit, whose map is the identity
     vel = np.array([[0.8, -0.35], [-0.8, 0.35]])
     K0 = _kinetic(vel)
     r = np.array([1.05, 0.02])
-    events = 9 if eloss > 1 else 2  # the unbound pair: a core, then the rupture
-    (arrs, ke, kf, kvm), st = _pair(vel, r, eloss, events, kick_every, K0)
+    events = 9 if eloss > 1 and binding else 2  # the unbound pair: a core, then the rupture
+    (arrs, ke, kf, kvm), st = _pair(vel, r, eloss, events, kick_every, K0, binding)
+    assert binding or arrs[0][-1] == TK.T_RUPTURE and st.nb[0] == 0
     assert len(ke) == (0 if kick_every == 0 else np.sum(arrs[0] == TK.T_CORE) // kick_every)
     assert len(arrs[0]) == events
     t_f = float(st.now[0]) + 0.01
 
     def final(z):
-        _, s2 = _pair(z[:4].reshape(2, 2), z[4:], eloss, events, kick_every, K0)
+        _, s2 = _pair(z[:4].reshape(2, 2), z[4:], eloss, events, kick_every, K0, binding)
         u = s2.vel[1] - s2.vel[0]
         return np.concatenate([s2.r0[0] + u * (t_f - s2.now[0]), s2.vel.ravel()])
 
@@ -191,6 +231,34 @@ def test_a_bound_pair_is_integrable():
     growth = bound.exponents[0] * bound.time
     assert -3.0 < growth < math.log(20_200 / 200) + 3.0
     assert free.exponents[0] * free.time > 100 * abs(growth) + 1000
+
+
+def test_default_is_the_model_before_the_switches():
+    # pinned on runs of the code before the switches existed (commit ee509b0): the
+    # default is that model, event for event; naming the defaults changes nothing
+    r = kac_wet_lyapunov(2, 12, 0.05, 0.1, RC, collisions=3000, seed=7)
+    assert r.captures == 2049 and r.dry_contact_fraction == r.releases_per_capture == 0.0
+    assert r.h_enc == pytest.approx(2.266481734231242, rel=1e-12)
+    assert r.kick_term == pytest.approx(0.04834341208738365, rel=1e-12)
+    assert r.bound_fraction == pytest.approx(0.05905319668130796, rel=1e-12)
+    named = kac_wet_lyapunov(2, 12, 0.05, 0.1, RC, collisions=3000, seed=7,
+                             bridged_captures=True, binding=True)
+    assert np.array_equal(named.exponents, r.exponents)
+    _, _, st = wet_kac_log(2, 12, 0.08, 0.4, RC, collisions=4000, seed=5)
+    assert st.count.tolist() == [812, 3188, 806, 4227, 434, 378, 111, 812, 283, 1, 0, 0]
+
+
+def test_switches_change_the_normalisation_consistently():
+    # with bridged_captures=False the contacts that formed no bridge are encounters too:
+    # h_enc / h_all is (contacts + cores) / contacts whatever the switch
+    for bc in (True, False):
+        r = kac_wet_lyapunov(2, 12, 0.08, 0.4, RC, collisions=3000, seed=3,
+                             bridged_captures=bc, binding=bc)
+        contacts = r.captures / (1.0 - r.dry_contact_fraction)
+        ratio = (contacts + r.cores_per_capture * r.captures) / contacts
+        assert r.h_enc / r.h_all == pytest.approx(ratio, rel=1e-9)
+        assert (r.dry_contact_fraction > 0.02) != bc and (r.bridged_capture_fraction > 0) == bc
+        assert (r.releases_per_capture > 0.1) != bc and (r.bound_fraction > 0.1)
 
 
 @pytest.mark.parametrize("kw,name", [({"dim": 4}, "dim"), ({"n": 1}, "n"),

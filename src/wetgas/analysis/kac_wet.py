@@ -28,6 +28,13 @@ Model
   default N // 4); the tangent vectors take its exact linearisation
   (:func:`wetgas.tangent.spectrum.kick_map`), which annihilates the energy direction
   (one exponent -inf, outside the k = D N - D - 1 computed here).
+* Two switches take the model apart (both True by default, the model above):
+  ``bridged_captures=False`` makes a random contact of a grain that already carries a
+  bridge an elastic core collision (log kind core, radius 1, no slot) that forms no new
+  bridge: no captures on bridged grains, the hit on the bound pair stays.
+  ``binding=False`` releases a sub-threshold arrival at r_crit without loss (log kind
+  rupture with v_r' = v_r, the bridge removed) instead of reflecting it: no bound cycles,
+  the losses of the scattering cycles unchanged.
 
 The log is in the replay's array form, so :func:`wetgas.tangent._kernels.replay` carries the
 tangent vectors through it with the exact pair maps (the logged normal and radius; the F'
@@ -35,7 +42,8 @@ rule of each kind); the segment / QR / precision-guard loop is that of
 :mod:`wetgas.analysis.kac_lyapunov`, with the kicks applied inside the segments.
 
 Outputs are normalised as the EDMD wet runs are: ``h / (N nu_enc)`` with nu_enc counting
-captures (new bridges), and ``h / (N nu_all)`` with every core collision (captures and the
+random contacts (captures, i.e. new bridges, and with ``bridged_captures=False`` the
+contacts that formed none), and ``h / (N nu_all)`` with every core collision (captures and the
 bridges' internal cores).  Checks: tests/analysis/test_kac_wet.py.
 """
 
@@ -59,7 +67,9 @@ C_CAP_BRIDGED = 4          # captures where i or j already carried a bridge
 C_FREE_FIRST, C_FREE_BOUND = 5, 6   # free captures resolved at r_crit / bound there
 C_ALL_FIRST, C_ALL_BOUND = 7, 8     # every capture resolved at r_crit / bound there
 C_SINCE_KICK = 9           # collisions since the last kick
-N_COUNTERS = 10
+C_CONTACT_DRY = 10         # contacts on bridged grains that formed no bridge (switch off)
+C_RELEASE = 11             # sub-threshold arrivals at r_crit released without loss
+N_COUNTERS = 12
 # pending first arrival at r_crit of a bridge: 0 none, 1 free capture, 2 on a bridged grain
 _FIRST_NONE, _FIRST_FREE, _FIRST_BRIDGED = 0, 1, 2
 
@@ -73,10 +83,11 @@ class KacWetResult:
     exponents, exponent_errors : ndarray, shape (k,)
         Lyapunov exponents (1 / time) and standard errors of block means.
     h_enc, h_enc_error : float
-        Sum of the positive exponents over N nu_enc (nu_enc: captures; 2 captures per
-        grain-encounter pair, as in the EDMD runs) and its block error.
+        Sum of the positive exponents over N nu_enc (nu_enc: random contacts, which are
+        all captures unless ``bridged_captures=False``; 2 per grain-encounter pair, as in
+        the EDMD runs) and its block error.
     h_all, h_all_error : float
-        The same over N nu_all (every core collision: captures and internal cores).
+        The same over N nu_all (every core collision: contacts and internal cores).
     kick_term : float
         k sum(ln f) over the kicks, per N nu_enc: what the rescaling thermostat adds to
         ``h_enc`` (every kick leaves the vectors with p . dp = 0, where its map is f times
@@ -84,13 +95,20 @@ class KacWetResult:
         about E_loss / 2T per encounter).  ``h_enc - kick_term`` is the comparison with
         the theory, which has no thermostat.
     bound_fraction, bound_fraction_error : float
-        Captures bound at their first arrival at r_crit (reflected), all captures.
+        Captures bound at their first arrival at r_crit (sub-threshold: reflected, or
+        with ``binding=False`` released without loss), all captures.
     bound_fraction_free, bound_fraction_free_error : float
         The same for captures of two grains that carried no bridge (binomial errors).
     bridged_capture_fraction : float
         Captures in which one of the grains already carried a bridge.
+    dry_contact_fraction : float
+        Random contacts that formed no bridge (0 unless ``bridged_captures=False``).
     cores_per_capture : float
-    ruptures_per_capture : float
+        Internal cores of the bridges per capture.
+    ruptures_per_capture, releases_per_capture : float
+        Lossy ruptures and no-loss releases (``binding=False``) per capture.
+    bridged_captures, binding : bool
+        The switches (module docstring).
     dim, n, density, eloss, rcrit, thermostat, collisions, captures, time, qr_every,
     worst_spread, redone, blocks
         The run (``collisions``: contacts + cores measured; ``time``: measured duration).
@@ -108,8 +126,12 @@ class KacWetResult:
     bound_fraction_free: float
     bound_fraction_free_error: float
     bridged_capture_fraction: float
+    dry_contact_fraction: float
     cores_per_capture: float
     ruptures_per_capture: float
+    releases_per_capture: float
+    bridged_captures: bool
+    binding: bool
     dim: int
     n: int
     density: float
@@ -216,9 +238,28 @@ def _speed_max(vel):
 
 
 @jit
+def _new_bridge(i, j, n, tnow, nb, bi, bj, r0, t0, first, slot, deg, w):
+    """Open a bridge of pair (i, j) in the next slot, r = sigma n at tnow, first mark w."""
+    s = nb[0]
+    nb[0] += 1
+    bi[s] = i
+    bj[s] = j
+    for d in range(r0.shape[1]):
+        r0[s, d] = n[d]
+    t0[s] = tnow
+    first[s] = w
+    slot[i, j] = s
+    slot[j, i] = s
+    deg[i] += 1
+    deg[j] += 1
+
+
+@jit
 def _wet_kernel(vel, now, nb, bi, bj, r0, t0, first, slot, deg, count, n_coll, max_events,
-                lam, rcrit, eloss, kick_every, K0, rng):
+                lam, rcrit, eloss, kick_every, K0, rng, bridged_captures, binding):
     """Generate events until ``n_coll`` collisions (contacts + cores) or ``max_events``.
+
+    ``bridged_captures`` and ``binding`` are the model's switches (module docstring).
 
     The state arrays are updated in place (``now`` and the bridges end streamed to the
     last event's time).  Returns the log (replay form) and the kicks: the index of the
@@ -265,6 +306,7 @@ def _wet_kernel(vel, now, nb, bi, bj, r0, t0, first, slot, deg, count, n_coll, m
                 sb = s
         if tb < t_cand:  # a bridge's own event (the candidate is redrawn after it)
             tnow = tb
+            own = sb
             i = bi[sb]
             j = bj[sb]
             _rebase(i, tnow, vel, nb, bi, bj, r0, t0)
@@ -284,17 +326,22 @@ def _wet_kernel(vel, now, nb, bi, bj, r0, t0, first, slot, deg, count, n_coll, m
                 count[C_CORE] += 1
             else:
                 radius = rcrit
-                if 0.25 * vr * vr > eloss:
+                sub = 0.25 * vr * vr <= eloss
+                if not sub:
                     code = TK.T_RUPTURE
                     vr2 = math.sqrt(vr * vr - 4.0 * eloss)
                     count[C_RUPTURE] += 1
-                else:
+                elif binding:
                     code = TK.T_REFLECT
                     vr2 = -vr
                     count[C_REFLECT] += 1
+                else:  # released as it arrives: no velocity change, the replay skips it
+                    code = TK.T_RUPTURE
+                    vr2 = vr
+                    count[C_RELEASE] += 1
                 w = first[sb]
                 if w != _FIRST_NONE:
-                    bound = 1 if code == TK.T_REFLECT else 0
+                    bound = 1 if sub else 0
                     count[C_ALL_FIRST] += 1
                     count[C_ALL_BOUND] += bound
                     if w == _FIRST_FREE:
@@ -303,6 +350,7 @@ def _wet_kernel(vel, now, nb, bi, bj, r0, t0, first, slot, deg, count, n_coll, m
                     first[sb] = _FIRST_NONE
         else:
             tnow = t_cand
+            own = -1
             i = rng.integers(0, N)
             j = rng.integers(0, N - 1)
             if j >= i:
@@ -339,22 +387,16 @@ def _wet_kernel(vel, now, nb, bi, bj, r0, t0, first, slot, deg, count, n_coll, m
             vr2 = -vr
             _rebase(i, tnow, vel, nb, bi, bj, r0, t0)
             _rebase(j, tnow, vel, nb, bi, bj, r0, t0)
-            count[C_CAPTURE] += 1
             on_bridged = deg[i] > 0 or deg[j] > 0
-            if on_bridged:
-                count[C_CAP_BRIDGED] += 1
-            s = nb[0]
-            nb[0] += 1
-            bi[s] = i
-            bj[s] = j
-            for d in range(D):
-                r0[s, d] = n[d]
-            t0[s] = tnow
-            first[s] = _FIRST_BRIDGED if on_bridged else _FIRST_FREE
-            slot[i, j] = s
-            slot[j, i] = s
-            deg[i] += 1
-            deg[j] += 1
+            if on_bridged and not bridged_captures:
+                code = TK.T_CORE  # the elastic hit alone: no bridge, no slot
+                count[C_CONTACT_DRY] += 1
+            else:
+                count[C_CAPTURE] += 1
+                if on_bridged:
+                    count[C_CAP_BRIDGED] += 1
+                _new_bridge(i, j, n, tnow, nb, bi, bj, r0, t0, first, slot, deg,
+                            _FIRST_BRIDGED if on_bridged else _FIRST_FREE)
         # the velocity change along n and the log
         dv = vr2 - vr
         kind[ne] = code
@@ -395,10 +437,9 @@ def _wet_kernel(vel, now, nb, bi, bj, r0, t0, first, slot, deg, count, n_coll, m
             slot[j, i] = -1
             deg[i] -= 1
             deg[j] -= 1
-        elif code == TK.T_CORE or code == TK.T_REFLECT:
-            s = slot[i, j]
+        elif own >= 0:  # an own core or reflection
             for d in range(D):  # back on the nominal sphere: no drift of |r|
-                r0[s, d] = radius * n[d]
+                r0[own, d] = radius * n[d]
         _renext(i, vel, nb, bi, bj, r0, t0, rcrit, tnext, knext)
         _renext(j, vel, nb, bi, bj, r0, t0, rcrit, tnext, knext)
         if code == TK.T_CORE or code == TK.T_CAPTURE:
@@ -460,7 +501,7 @@ def initial_velocities(dim: int, n: int, rng) -> np.ndarray:
 
 def wet_kac_log(dim: int, n: int, density: float, eloss: float, rcrit: float, *,
                 collisions: int, thermostat: bool = True, kick_every: int | None = None,
-                seed: int = 0):
+                seed: int = 0, bridged_captures: bool = True, binding: bool = True):
     """Generate the wet Kac process' event log alone (no tangent vectors).
 
     Parameters
@@ -480,6 +521,8 @@ def wet_kac_log(dim: int, n: int, density: float, eloss: float, rcrit: float, *,
         Rescale every ``kick_every`` collisions (default N // 4, at least 1).
     kick_every : int, optional
     seed : int
+    bridged_captures, binding : bool
+        The model's switches (module docstring; True: the full model).
 
     Returns
     -------
@@ -499,7 +542,7 @@ def wet_kac_log(dim: int, n: int, density: float, eloss: float, rcrit: float, *,
     st = WetKacState(initial_velocities(dim, n, rng))
     log, ke, kf, kvm = _wet_kernel(*st.arrays(), int(collisions), 8 * int(collisions) + 64,
                                    _lam(dim, n, density), float(rcrit), float(eloss), every,
-                                   st.K0, rng)
+                                   st.K0, rng, bool(bridged_captures), bool(binding))
     return log, (ke, kf, kvm), st
 
 
@@ -570,7 +613,8 @@ def kac_wet_lyapunov(dim: int, n: int, density: float, eloss: float, rcrit: floa
                      collisions: int, transient: int | None = None, k: int | None = None,
                      thermostat: bool = True, kick_every: int | None = None,
                      qr_every: int | None = None, max_spread: float = MAX_SPREAD,
-                     blocks: int = 10, seed: int = 0, progress=None) -> KacWetResult:
+                     blocks: int = 10, seed: int = 0, bridged_captures: bool = True,
+                     binding: bool = True, progress=None) -> KacWetResult:
     """Lyapunov exponents of the wet Kac process (module docstring).
 
     Parameters
@@ -602,6 +646,12 @@ def kac_wet_lyapunov(dim: int, n: int, density: float, eloss: float, rcrit: floa
     blocks : int
         Time blocks for the error bars.
     seed : int
+    bridged_captures : bool
+        False: a random contact of a grain that carries a bridge is an elastic core
+        collision that forms no bridge (no captures on bridged grains).
+    binding : bool
+        False: a sub-threshold arrival at r_crit is released without loss instead of
+        reflected (no bound cycles).
     progress : callable, optional
         ``progress(done, total)`` after every generated stretch.
 
@@ -644,7 +694,8 @@ def kac_wet_lyapunov(dim: int, n: int, density: float, eloss: float, rcrit: floa
             v = st.vel.copy()
             now0, cnt0 = float(st.now[0]), st.count.copy()
             arrs, ke, kf, kvm = _wet_kernel(*st.arrays(), c, 8 * c + 64, lam, float(rcrit),
-                                            float(eloss), kev, st.K0, rng)
+                                            float(eloss), kev, st.K0, rng,
+                                            bool(bridged_captures), bool(binding))
             m = len(arrs[1])
             kicks = (ke, kf, kvm)
             e0 = 0
@@ -661,7 +712,7 @@ def kac_wet_lyapunov(dim: int, n: int, density: float, eloss: float, rcrit: floa
                     blog[b] += np.sum(logrs, axis=0)
                 e0 = e1
             dcnt = st.count - cnt0
-            made = int(dcnt[C_CAPTURE] + dcnt[C_CORE])
+            made = int(dcnt[C_CAPTURE] + dcnt[C_CONTACT_DRY] + dcnt[C_CORE])
             if meas:
                 btime[b] += st.now[0] - now0
                 bcnt[b] += dcnt
@@ -677,8 +728,8 @@ def kac_wet_lyapunov(dim: int, n: int, density: float, eloss: float, rcrit: floa
     lam_mean = blog.sum(axis=0) / btime.sum()
     lam_err = (blog / btime[:, None]).std(axis=0, ddof=1) / math.sqrt(blocks)
     pos = blog[:, lam_mean > 0].sum(axis=1)
-    cap = bcnt[:, C_CAPTURE]
-    coll = bcnt[:, C_CAPTURE] + bcnt[:, C_CORE]
+    cap = bcnt[:, C_CAPTURE] + bcnt[:, C_CONTACT_DRY]  # random contacts
+    coll = cap + bcnt[:, C_CORE]
     h_enc, h_enc_err = _ratio_error(pos, 2 * cap)
     h_all, h_all_err = _ratio_error(pos, 2 * coll)
     tot = bcnt.sum(axis=0)
@@ -692,8 +743,11 @@ def kac_wet_lyapunov(dim: int, n: int, density: float, eloss: float, rcrit: floa
         bound_fraction=fb, bound_fraction_error=fb_err,
         bound_fraction_free=ff, bound_fraction_free_error=ff_err,
         bridged_capture_fraction=float(tot[C_CAP_BRIDGED]) / ncap,
+        dry_contact_fraction=float(tot[C_CONTACT_DRY]) / max(int(cap.sum()), 1),
         cores_per_capture=float(tot[C_CORE]) / ncap,
         ruptures_per_capture=float(tot[C_RUPTURE]) / ncap,
+        releases_per_capture=float(tot[C_RELEASE]) / ncap,
+        bridged_captures=bool(bridged_captures), binding=bool(binding),
         dim=D, n=N, density=float(density), eloss=float(eloss), rcrit=float(rcrit),
         thermostat=bool(thermostat), collisions=int(collisions), captures=int(tot[C_CAPTURE]),
         time=float(btime.sum()), qr_every=every, worst_spread=worst, redone=redone,
