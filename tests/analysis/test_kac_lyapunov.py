@@ -78,7 +78,8 @@ def test_theory_kse_with_kac_stretching_adds_the_analytic_wet_increment():
     res = CliRunner().invoke(app, args)
     assert res.exit_code == 0, res.output
     out = json.loads(res.stdout)
-    direct = kac_lyapunov(2, 6, out["kac_density"], collisions=3000, seed=4)
+    direct = kac_lyapunov(2, 6, out["kac_density"], collisions=3000, seed=4,
+                          repeat_pairs=False)
     assert out["B_dry_kac"] == direct.b_estimate  # the same Monte Carlo, reproducibly
     q = QUADRATURES["fast"]
     wet = kse_coefficients(2, 0.1, 1.1, quadrature=q).B

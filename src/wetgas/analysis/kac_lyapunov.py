@@ -287,7 +287,8 @@ def b_chain_data(measured: dict | None = None, *, quick: bool = True, seed: int 
                  progress=None) -> dict:
     """Data of :func:`wetgas.figures.assumptions.b_chain` (JSON-able), dry hard disks.
 
-    B(n) = h/(N nu) - (1/2) ln(1/n sigma^2) of the Kac process at three densities, beside
+    B(n) = h/(N nu) - (1/2) ln(1/n sigma^2) of the Kac process (no pair colliding twice in
+    a row: ``repeat_pairs=False``) at three densities, beside
     the measured one where ``measured`` (the dict of
     :func:`wetgas.runs.experiments.kse_density`, its ``eps = 0`` row) is given, and the
     analytic theory's B_2 in the paper's convention and on the ensemble of real collisions
@@ -302,7 +303,7 @@ def b_chain_data(measured: dict | None = None, *, quick: bool = True, seed: int 
     for x in (1e-3, 0.0255, 0.0637):
         if progress:
             progress(f"Kac process' spectrum: N = {n}, n sigma^2 = {x:g}")
-        r = kac_lyapunov(2, n, x, collisions=C, seed=seed)
+        r = kac_lyapunov(2, n, x, collisions=C, seed=seed, repeat_pairs=False)
         kac.append({"density": x, "B": r.b_estimate, "B_error": r.h_per_collision_error})
     edmd = []
     if measured is not None and 0.0 in measured["eps"]:

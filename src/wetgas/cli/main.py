@@ -164,7 +164,8 @@ def _kac_stretching(dim, rcrit, q, kw, b, b_err, n, collisions, seed):
             step[0] = 10 * done // total
             typer.echo(f"kac: {done} of {total} collisions", err=True)
 
-    r = kac_lyapunov(dim, n, KAC_DENSITY, collisions=C, seed=seed, progress=progress)
+    r = kac_lyapunov(dim, n, KAC_DENSITY, collisions=C, seed=seed, repeat_pairs=False,
+                     progress=progress)
     details = {"kac_n": n, "kac_density": KAC_DENSITY, "kac_collisions": C, "kac_seed": seed,
                "B_dry_kac": r.b_estimate, "B_dry_kac_error": r.h_per_collision_error,
                "B_dry_analytic": dry, "wet_increment_analytic": b - dry,
@@ -216,8 +217,9 @@ def theory_kse(
         "wet increment of B stays the analytic one; with --eps > 0 and --density also "
         "h_per_collision_kac_wet, the wet Kac process at that density; "
         "docs/assumptions.md)"),
-    kac_n: int = typer.Option(64, "--kac-n", help="grains of the Kac process (--stretching "
-                              "kac; its B grows with N up to about 64)"),
+    kac_n: int = typer.Option(36, "--kac-n", help="grains of the Kac process (--stretching "
+                              "kac; no pair collides twice in a row, which leaves its B "
+                              "flat in N within 0.005 from N = 8)"),
     kac_collisions: int | None = typer.Option(None, "--kac-collisions", help="measured "
                                               "collisions of the Kac run (default 1500 N)"),
     seed: int = typer.Option(1, help="seed of the Kac run"),
