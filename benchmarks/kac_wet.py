@@ -12,7 +12,9 @@ the seeds with a Birge factor) and one per density with the increment of the lar
 over the smallest (B's increment at fixed density) against the theory's.
 ``--no-bridged-captures`` / ``--no-binding`` switch the model's parts off (contacts of
 bridged grains form no bridge / sub-threshold arrivals are released without loss); every
-line names the switches.
+line names the switches.  In 2-D every line also carries ``theory_best_no_binding``: the
+best theory for the gas without binding, its bound cycles replaced by the elastic
+deflections that the released pairs make (module function ``theory_no_binding``).
 """
 
 from __future__ import annotations
@@ -23,9 +25,10 @@ import math
 import time
 
 import numpy as np
+from scipy import integrate, special
 
 from wetgas.analysis.kac_wet import kac_wet_lyapunov
-from wetgas.theory.kse import h_per_collision
+from wetgas.theory.kse import h_per_collision, kse_coefficients
 
 KEYS = ("h_enc", "h_enc_corrected", "h_all")
 
@@ -36,6 +39,29 @@ def _mean(vals, errs):
     chi2 = float(np.sum(w * np.square(np.asarray(vals) - mean)))
     birge = math.sqrt(max(1.0, chi2 / max(1, len(vals) - 1)))
     return mean, float(birge / math.sqrt(np.sum(w)))
+
+
+def theory_no_binding(eps, rcrit, density):
+    """The best 2-D theory's h / (N nu) for the gas whose sub-threshold pairs are released.
+
+    Such a pair's orbit is the elastic one, theta = pi - 2 arcsin b, so its bound-cycle
+    term (and the P_bound / 2 in A) gives way to <ln sigma|dtheta/db|> = <ln 2/sqrt(1-b^2)>
+    over the sub-threshold pairs.  Those are computed here on their own: flux measure, b
+    uniform, g^2 / 4 ~ Gamma(3/2), sub-threshold iff g^2 (1 - b^2/r_crit^2) / 4 <= E_loss
+    (the straight exit after the core); their weight must equal the theory's P_bound.
+    """
+    def p_sub(b):
+        return special.gammainc(1.5, eps / (1.0 - b * b / rcrit**2))
+
+    pb = integrate.quad(p_sub, 0.0, 1.0, limit=200)[0]
+    dry = integrate.quad(lambda b: p_sub(b) * math.log(2.0 / math.sqrt(1.0 - b * b)),
+                         0.0, 1.0, limit=200)[0]
+    c = kse_coefficients(2, eps, rcrit, "squarewell", convention="best")
+    if abs(pb - float(c.P_bound)) > 1e-4:
+        raise RuntimeError(f"P_bound {pb} against the theory's {float(c.P_bound)}")
+    h = float(h_per_collision(2, eps, rcrit, density, model="squarewell", convention="best"))
+    bound = float(c.terms["log_dtheta_db_bound"])  # includes + P_bound ln(n sigma^2)
+    return h + 0.5 * float(c.P_bound) * math.log(density) - 0.5 * bound + 0.5 * dry
 
 
 def main(argv=None):
@@ -61,6 +87,8 @@ def main(argv=None):
         for e in eps:
             th = {c: float(h_per_collision(a.dim, e, a.rcrit, x, model="squarewell", convention=c))
                   for c in ("best", "paper")}
+            if a.dim == 2:
+                th["best_no_binding"] = theory_no_binding(e, a.rcrit, x)
             runs = []
             for seed in range(1, a.seeds + 1):
                 t0 = time.perf_counter()
@@ -79,13 +107,13 @@ def main(argv=None):
                        "dry_contact_fraction": r.dry_contact_fraction,
                        "cores_per_capture": r.cores_per_capture,
                        "releases_per_capture": r.releases_per_capture,
-                       "theory_best": th["best"], "theory_paper": th["paper"],
+                       **{"theory_" + c: v for c, v in th.items()},
                        "qr_every": r.qr_every, "worst_spread": r.worst_spread,
                        "wall_s": time.perf_counter() - t0}
                 runs.append(row)
                 print(json.dumps(row), flush=True)
             case = {"case": f"eps={e:g},density={x:g}", "eps": e, "density": x, **switches,
-                    "seeds": len(runs), "theory_best": th["best"], "theory_paper": th["paper"]}
+                    "seeds": len(runs), **{"theory_" + c: v for c, v in th.items()}}
             for key in KEYS:
                 case[key], case[key + "_error"] = _mean([q[key] for q in runs],
                                                         [q[key + "_error"] for q in runs])
@@ -104,7 +132,7 @@ def main(argv=None):
         for key in ("h_enc", "h_enc_corrected"):
             out[key] = c1[key] - c0[key]
             out[key + "_error"] = math.hypot(c1[key + "_error"], c0[key + "_error"])
-        for key in ("theory_best", "theory_paper"):
+        for key in [q for q in c1 if q.startswith("theory_")]:
             out[key] = c1[key] - c0[key]
         print(json.dumps(out), flush=True)
 
