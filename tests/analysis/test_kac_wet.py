@@ -180,7 +180,8 @@ def test_tangent_of_a_bridged_pair_matches_finite_differences(eloss, kick_every,
         row = [2, 3, 6, 7, 4, 5][a]
         rep.T[row, a] = 1.0
     v = vel.copy()
-    rep._run(arrs, (ke, kf, kvm), v, 0, events)
+    rep.kicks = (ke, kf, kvm)
+    rep._run(arrs, v, 0, events)
     TK.sync_all(t_f, rep.x, v, rep.tl, rep.T, rep.none)
     tan = np.stack([rep.T[4:6] - rep.T[0:2], rep.T[2:4], rep.T[6:8]]).reshape(6, 6).T
     if kick_every:  # outputs (r, v_1 - v_0); directions (relative dv, dr)

@@ -133,14 +133,19 @@ class _Replay:
         self.w = np.empty((3, k))  # the replay kernel's scratch
         self.none = np.empty((m, 0))  # no adjoint vectors
 
+    def _run(self, arrs, v, e0, e1):
+        """Carry the vectors through events e0..e1-1 (a subclass adds what acts between
+        events: the wet process' thermostat kicks)."""
+        TK.replay(*arrs, self.x, v, self.tl, self.box, self.T, self.none, self.diag, e0, e1,
+                  self.w)
+
     def segment(self, arrs, vel0, e0, e1, t_end, max_spread, redone):
         """Replay events e0..e1-1 from velocities ``vel0`` and QR at ``t_end``; a segment
         that spread more than ``max_spread`` is undone and replayed in halves.
         Returns (list of ln|R_ii| arrays, velocities after, redone)."""
         T0, x0, tl0 = self.T.copy(), self.x.copy(), self.tl.copy()
         v = vel0.copy()
-        TK.replay(*arrs, self.x, v, self.tl, self.box, self.T, self.none, self.diag, e0, e1,
-                  self.w)
+        self._run(arrs, v, e0, e1)
         TK.sync_all(t_end, self.x, v, self.tl, self.T, self.none)
         Q, logr = _qr(self.T)
         if _spread(logr) <= max_spread:
@@ -148,7 +153,7 @@ class _Replay:
             return [logr], v, redone
         if e1 - e0 == 1:
             raise ParameterError("max_spread", max_spread,
-                                 f"more than the {_spread(logr):.1f} nats one collision "
+                                 f"more than the {_spread(logr):.1f} nats one event "
                                  "spread the tangent vectors (a larger max_spread, <= 36)")
         self.T, self.x, self.tl = T0, x0, tl0
         mid = (e0 + e1) // 2

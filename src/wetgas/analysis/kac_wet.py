@@ -55,7 +55,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from wetgas._jit import jit
-from wetgas.analysis.kac_lyapunov import MAX_SPREAD, TARGET_FRACTION, _qr, _Replay, _spread
+from wetgas.analysis.kac_lyapunov import MAX_SPREAD, TARGET_FRACTION, _Replay, _spread
 from wetgas.errors import ParameterError, check_range
 from wetgas.tangent import _blas
 from wetgas.tangent import _kernels as TK
@@ -556,46 +556,26 @@ def _kick_every(n, thermostat, kick_every):
 
 
 class _WetReplay(_Replay):
-    """:class:`_Replay` with the thermostat's kicks applied inside a segment."""
+    """:class:`_Replay` with the thermostat's kicks (``self.kicks``: the index of the event
+    each follows, the factors f and the velocities before rescaling) applied inside a
+    segment."""
 
-    def _run(self, arrs, kicks, v, e0, e1):
-        ke, kf, kvm = kicks
+    kicks: tuple
+
+    def _run(self, arrs, v, e0, e1):
+        ke, kf, kvm = self.kicks
         N, D = self.N, self.D
         a = e0
         for q in range(int(np.searchsorted(ke, e0)), int(np.searchsorted(ke, e1))):
             b = int(ke[q]) + 1
-            TK.replay(*arrs, self.x, v, self.tl, self.box, self.T, self.none, self.diag, a,
-                      b, self.w)
+            super()._run(arrs, v, a, b)
             TK.sync_all(arrs[1][b - 1], self.x, v, self.tl, self.T, self.none)
             Y = np.empty((self.T.shape[1], 2 * D * N))
             TK.from_matrix(self.T, N, D, Y)
             TK.to_matrix(kick_map(kvm[q], Y, kf[q]), N, D, self.T)
             v[:] = kvm[q] * kf[q]
             a = b
-        TK.replay(*arrs, self.x, v, self.tl, self.box, self.T, self.none, self.diag, a, e1,
-                  self.w)
-
-    def segment(self, arrs, kicks, vel0, e0, e1, t_end, max_spread, redone):
-        """As :meth:`_Replay.segment`, with the kicks after events e0 .. e1 - 1."""
-        T0, x0, tl0 = self.T.copy(), self.x.copy(), self.tl.copy()
-        v = vel0.copy()
-        self._run(arrs, kicks, v, e0, e1)
-        TK.sync_all(t_end, self.x, v, self.tl, self.T, self.none)
-        Q, logr = _qr(self.T)
-        if _spread(logr) <= max_spread:
-            self.T = Q
-            return [logr], v, redone
-        if e1 - e0 == 1:
-            raise ParameterError("max_spread", max_spread,
-                                 f"more than the {_spread(logr):.1f} nats one event "
-                                 "spread the tangent vectors (a larger max_spread, <= 36)")
-        self.T, self.x, self.tl = T0, x0, tl0
-        mid = (e0 + e1) // 2
-        first, v_mid, redone = self.segment(arrs, kicks, vel0, e0, mid, arrs[1][mid - 1],
-                                            max_spread, redone + 1)
-        second, v, redone = self.segment(arrs, kicks, v_mid, mid, e1, t_end, max_spread,
-                                         redone)
-        return first + second, v, redone
+        super()._run(arrs, v, a, e1)
 
 
 def _ratio_error(num, den):
@@ -697,13 +677,12 @@ def kac_wet_lyapunov(dim: int, n: int, density: float, eloss: float, rcrit: floa
                                             float(eloss), kev, st.K0, rng,
                                             bool(bridged_captures), bool(binding))
             m = len(arrs[1])
-            kicks = (ke, kf, kvm)
+            rep.kicks = (ke, kf, kvm)
             e0 = 0
             while e0 < m:
                 e1 = min(m, e0 + every)
                 t_end = arrs[1][e1 - 1]
-                logrs, v, redone = rep.segment(arrs, kicks, v, e0, e1, t_end, max_spread,
-                                               redone)
+                logrs, v, redone = rep.segment(arrs, v, e0, e1, t_end, max_spread, redone)
                 spreads = [_spread(lr) for lr in logrs]
                 worst = max(worst, *spreads)
                 if not meas:
