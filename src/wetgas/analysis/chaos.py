@@ -139,6 +139,31 @@ def free_distance_pdf_prediction(y, dim: int, measure: str = "flux", rate: str =
 
 
 @jit
+def contact_normal(g, gn, rng, e, n):
+    """The unit normal n (from i to j, (v_i - v_j) . n > 0) of a Kac contact whose relative
+    velocity is g = v_i - v_j, |g| = gn: impact parameter uniform in the cross-section,
+    b = U^(1/(D-1)) sigma, about g in a uniformly random direction.  ``e`` is scratch (D,).
+    """
+    D = g.shape[0]
+    b = rng.random() ** (1.0 / (D - 1))
+    while True:  # a random unit vector perpendicular to g
+        en = 0.0
+        dot = 0.0
+        for d in range(D):
+            e[d] = rng.normal()
+            dot += e[d] * g[d]
+        for d in range(D):
+            e[d] -= dot * g[d] / (gn * gn)
+            en += e[d] * e[d]
+        en = math.sqrt(en)
+        if en > 1e-12:
+            break
+    ca = math.sqrt(1.0 - b * b)
+    for d in range(D):
+        n[d] = ca * g[d] / gn + b * e[d] / en
+
+
+@jit
 def _kac_kernel(vel, n_coll, lam, rng, D, last, no_repeat):
     """``n_coll`` Kac collisions from ``vel`` (moved on in place).  ``last[p]``: p's last
     partner (updated); with ``no_repeat`` a pair whose two grains last met each other is
@@ -177,25 +202,9 @@ def _kac_kernel(vel, n_coll, lam, rng, D, last, no_repeat):
             continue
         if no_repeat and last[i] == j and last[j] == i:
             continue
-        # impact parameter uniform in the cross-section: b = U^(1/(D-1)) sigma
-        b = rng.random() ** (1.0 / (D - 1))
-        # a random unit vector perpendicular to g
-        while True:
-            en = 0.0
-            dot = 0.0
-            for d in range(D):
-                e[d] = rng.normal()
-                dot += e[d] * g[d]
-            for d in range(D):
-                e[d] -= dot * g[d] / (gn * gn)
-                en += e[d] * e[d]
-            en = math.sqrt(en)
-            if en > 1e-12:
-                break
-        ca = math.sqrt(1.0 - b * b)
+        contact_normal(g, gn, rng, e, nrm[k])
         vn = 0.0
         for d in range(D):
-            nrm[k, d] = ca * g[d] / gn + b * e[d] / en  # from i to j: (v_i - v_j).n > 0
             vn += g[d] * nrm[k, d]
         last[i] = j
         last[j] = i

@@ -55,6 +55,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from wetgas._jit import jit
+from wetgas.analysis.chaos import contact_normal
 from wetgas.analysis.kac_lyapunov import MAX_SPREAD, TARGET_FRACTION, _Replay, _spread
 from wetgas.errors import ParameterError, check_range
 from wetgas.tangent import _blas
@@ -364,23 +365,9 @@ def _wet_kernel(vel, now, nb, bi, bj, r0, t0, first, slot, deg, count, n_coll, m
             gn = math.sqrt(gn)
             if rng.random() * gmax >= gn:
                 continue
-            bimp = rng.random() ** (1.0 / (D - 1))  # uniform in the cross-section
-            while True:  # a random unit vector perpendicular to g
-                en = 0.0
-                dot = 0.0
-                for d in range(D):
-                    e[d] = rng.normal()
-                    dot += e[d] * g[d]
-                for d in range(D):
-                    e[d] -= dot * g[d] / (gn * gn)
-                    en += e[d] * e[d]
-                en = math.sqrt(en)
-                if en > 1e-12:
-                    break
-            ca = math.sqrt(1.0 - bimp * bimp)
+            contact_normal(g, gn, rng, e, n)  # i -> j, approaching
             vr = 0.0
             for d in range(D):
-                n[d] = ca * g[d] / gn + bimp * e[d] / en  # i -> j, approaching
                 vr -= g[d] * n[d]
             code = TK.T_CAPTURE
             radius = 1.0
