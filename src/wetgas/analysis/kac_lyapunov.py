@@ -171,6 +171,22 @@ def _log_arrays(t, ij, nrm, vb, va):
             np.ascontiguousarray(va[:, 0]), np.ascontiguousarray(va[:, 1]), np.ones(c))
 
 
+def run_parameters(D, N, *, k, transient, collisions, blocks, qr_every, max_spread, seed):
+    """Validate the run parameters a Kac tangent run shares; returns (k, transient) with
+    their defaults: the D N - D - 1 positive exponents, 20 N collisions of transient."""
+    check_range("blocks", blocks, 2)
+    check_range("collisions", collisions, blocks)
+    check_range("max_spread", max_spread, 1.0, 36.0)
+    k = D * N - D - 1 if k is None else int(k)
+    check_range("k", k, 1, 2 * D * N)
+    transient = 20 * N if transient is None else int(transient)
+    check_range("transient", transient, 0)
+    if qr_every is not None:
+        check_range("qr_every", qr_every, 1)
+    check_range("seed", seed, 0)
+    return k, transient
+
+
 def kac_lyapunov(dim: int, n: int, density: float, *, collisions: int,
                  transient: int | None = None, k: int | None = None,
                  qr_every: int | None = None, max_spread: float = MAX_SPREAD,
@@ -219,16 +235,9 @@ def kac_lyapunov(dim: int, n: int, density: float, *, collisions: int,
     N, D = int(n), int(dim)
     check_range("n", N, 2)
     check_range("density", density, 0.0, lo_open=True)
-    check_range("blocks", blocks, 2)
-    check_range("collisions", collisions, blocks)
-    check_range("max_spread", max_spread, 1.0, 36.0)
-    k = D * N - D - 1 if k is None else int(k)
-    check_range("k", k, 1, 2 * D * N)
-    transient = 20 * N if transient is None else int(transient)
-    check_range("transient", transient, 0)
-    if qr_every is not None:
-        check_range("qr_every", qr_every, 1)
-    check_range("seed", seed, 0)
+    k, transient = run_parameters(D, N, k=k, transient=transient, collisions=collisions,
+                                  blocks=blocks, qr_every=qr_every, max_spread=max_spread,
+                                  seed=seed)
     rng = np.random.default_rng(seed)
     vel = rng.normal(size=(N, D))
     vel -= vel.mean(axis=0)

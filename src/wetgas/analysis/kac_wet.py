@@ -56,7 +56,13 @@ import numpy as np
 
 from wetgas._jit import jit
 from wetgas.analysis.chaos import contact_normal
-from wetgas.analysis.kac_lyapunov import MAX_SPREAD, TARGET_FRACTION, _Replay, _spread
+from wetgas.analysis.kac_lyapunov import (
+    MAX_SPREAD,
+    TARGET_FRACTION,
+    _Replay,
+    _spread,
+    run_parameters,
+)
 from wetgas.errors import ParameterError, check_range
 from wetgas.tangent import _blas
 from wetgas.tangent import _kernels as TK
@@ -628,16 +634,9 @@ def kac_wet_lyapunov(dim: int, n: int, density: float, eloss: float, rcrit: floa
     """
     _check(dim, n, density, eloss, rcrit)
     D, N = int(dim), int(n)
-    check_range("blocks", blocks, 2)
-    check_range("collisions", collisions, blocks)
-    check_range("max_spread", max_spread, 1.0, 36.0)
-    k = D * N - D - 1 if k is None else int(k)
-    check_range("k", k, 1, 2 * D * N)
-    transient = 20 * N if transient is None else int(transient)
-    check_range("transient", transient, 0)
-    if qr_every is not None:
-        check_range("qr_every", qr_every, 1)
-    check_range("seed", seed, 0)
+    k, transient = run_parameters(D, N, k=k, transient=transient, collisions=collisions,
+                                  blocks=blocks, qr_every=qr_every, max_spread=max_spread,
+                                  seed=seed)
     kev = _kick_every(N, thermostat, kick_every)
     rng = np.random.default_rng(seed)
     st = WetKacState(initial_velocities(D, N, rng))
