@@ -2,7 +2,7 @@
 
 Usage:  python benchmarks/kac_wet.py [--dim 2] [--eps 0.01,0.1] [--densities 0.0255,0.0637]
         [--n 36] [--rcrit 1.1] [--seeds 2] [--collisions 100000] [--blocks 10]
-        [--no-bridged-captures] [--no-binding]
+        [--no-bridged-captures] [--no-binding] [--no-repeat-pairs]
 
 Square well (D = 2 or 3), rescaling thermostat every N // 4 collisions.  One JSON line per run
 (h/(N nu_enc) raw and with the thermostat's k sum(ln f) removed, h/(N nu_all), the bound
@@ -11,8 +11,10 @@ both conventions, the wall time), one per (E/T, density) case (inverse-variance 
 the seeds with a Birge factor) and one per density with the increment of the largest E/T
 over the smallest (B's increment at fixed density) against the theory's.
 ``--no-bridged-captures`` / ``--no-binding`` switch the model's parts off (contacts of
-bridged grains form no bridge / sub-threshold arrivals are released without loss); every
-line names the switches.  In 2-D every line also carries ``theory_best_no_binding``: the
+bridged grains form no bridge / sub-threshold arrivals are released without loss);
+``--no-repeat-pairs`` keeps a pair whose grains last met each other from a random contact
+until one has met another grain (as a real gas does); every line names the switches.
+In 2-D every line also carries ``theory_best_no_binding``: the
 best theory for the gas without binding, its bound cycles replaced by the elastic
 deflections that the released pairs make (module function ``theory_no_binding``).
 """
@@ -78,11 +80,14 @@ def main(argv=None):
                     help="contacts of bridged grains are elastic and form no bridge")
     ap.add_argument("--no-binding", dest="binding", action="store_false",
                     help="sub-threshold arrivals at r_crit are released without loss")
+    ap.add_argument("--no-repeat-pairs", dest="repeat_pairs", action="store_false",
+                    help="a pair that has just met is not drawn again at once")
     a = ap.parse_args(argv)
     eps = [float(x) for x in a.eps.split(",")]
     dens = [float(x) for x in a.densities.split(",")]
     cases = {}
-    switches = {"bridged_captures": a.bridged_captures, "binding": a.binding}
+    switches = {"bridged_captures": a.bridged_captures, "binding": a.binding,
+                "repeat_pairs": a.repeat_pairs}
     for x in dens:
         for e in eps:
             th = {c: float(h_per_collision(a.dim, e, a.rcrit, x, model="squarewell", convention=c))

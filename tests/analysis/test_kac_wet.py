@@ -140,7 +140,7 @@ def _pair(vel, r, eloss, events, kick_every, K0, binding=True):
     st.slot[0, 1] = st.slot[1, 0] = 0
     st.deg[:] = 1
     out = _wet_kernel(*st.arrays(), 10**6, events, 1.0, RC, eloss, kick_every, K0,
-                      np.random.default_rng(0), True, binding)
+                      np.random.default_rng(0), True, binding, True)
     return out, st
 
 
@@ -273,3 +273,19 @@ def test_bad_input_names_the_parameter(kw, name):
         kac_wet_lyapunov(args.pop("dim"), args.pop("n"), args.pop("density"),
                          args.pop("eloss"), args.pop("rcrit"), **args)
     assert exc.value.name == name
+
+
+def test_without_repeated_pairs_a_pair_that_just_met_gets_no_contact():
+    def repeats(repeat_pairs):
+        log, _, _ = wet_kac_log(2, 4, 0.05, 0.1, 1.1, collisions=6000, seed=3,
+                                repeat_pairs=repeat_pairs)
+        kind, ii, jj = log[0], log[2], log[3]
+        prev, count = {}, 0
+        for k, i, j in zip(kind, ii, jj, strict=True):  # brute force over the log
+            if k == TK.T_CAPTURE:
+                count += prev.get(i) == j and prev.get(j) == i
+            prev[i], prev[j] = j, i
+        return count
+
+    assert repeats(True) > 100  # a ruptured pair of 4 grains is often drawn again at once
+    assert repeats(False) == 0

@@ -176,11 +176,12 @@ class WetKacState:
         self.slot = np.full((N, N), -1, dtype=np.int64)
         self.deg = np.zeros(N, dtype=np.int64)
         self.count = np.zeros(N_COUNTERS, dtype=np.int64)
+        self.lastp = np.full(N, -1, dtype=np.int64)  # each grain's partner in its last event
         self.K0 = 0.5 * float(np.sum(self.vel * self.vel))
 
     def arrays(self):
         return (self.vel, self.now, self.nb, self.bi, self.bj, self.r0, self.t0, self.first,
-                self.slot, self.deg, self.count)
+                self.slot, self.deg, self.count, self.lastp)
 
 
 @jit
@@ -262,11 +263,15 @@ def _new_bridge(i, j, n, tnow, nb, bi, bj, r0, t0, first, slot, deg, w):
 
 
 @jit
-def _wet_kernel(vel, now, nb, bi, bj, r0, t0, first, slot, deg, count, n_coll, max_events,
-                lam, rcrit, eloss, kick_every, K0, rng, bridged_captures, binding):
+def _wet_kernel(vel, now, nb, bi, bj, r0, t0, first, slot, deg, count, lastp, n_coll,
+                max_events, lam, rcrit, eloss, kick_every, K0, rng, bridged_captures, binding,
+                repeat_pairs):
     """Generate events until ``n_coll`` collisions (contacts + cores) or ``max_events``.
 
-    ``bridged_captures`` and ``binding`` are the model's switches (module docstring).
+    ``bridged_captures``, ``binding`` and ``repeat_pairs`` are the model's switches (module
+    docstring; without ``repeat_pairs`` a pair whose grains' last events were with each
+    other, e.g. a pair that has just ruptured, gets no random contact until one of them
+    has met another grain).
 
     The state arrays are updated in place (``now`` and the bridges end streamed to the
     last event's time).  Returns the log (replay form) and the kicks: the index of the
@@ -371,6 +376,8 @@ def _wet_kernel(vel, now, nb, bi, bj, r0, t0, first, slot, deg, count, n_coll, m
             gn = math.sqrt(gn)
             if rng.random() * gmax >= gn:
                 continue
+            if not repeat_pairs and lastp[i] == j and lastp[j] == i:
+                continue
             contact_normal(g, gn, rng, e, n)  # i -> j, approaching
             vr = 0.0
             for d in range(D):
@@ -406,6 +413,8 @@ def _wet_kernel(vel, now, nb, bi, bj, r0, t0, first, slot, deg, count, n_coll, m
             via[ne, d] = vel[i, d]
             vja[ne, d] = vel[j, d]
         ne += 1
+        lastp[i] = j
+        lastp[j] = i
         for p in (i, j):
             sp = 0.0
             for d in range(D):
@@ -494,7 +503,8 @@ def initial_velocities(dim: int, n: int, rng) -> np.ndarray:
 
 def wet_kac_log(dim: int, n: int, density: float, eloss: float, rcrit: float, *,
                 collisions: int, thermostat: bool = True, kick_every: int | None = None,
-                seed: int = 0, bridged_captures: bool = True, binding: bool = True):
+                seed: int = 0, bridged_captures: bool = True, binding: bool = True,
+                repeat_pairs: bool = True):
     """Generate the wet Kac process' event log alone (no tangent vectors).
 
     Parameters
@@ -514,8 +524,8 @@ def wet_kac_log(dim: int, n: int, density: float, eloss: float, rcrit: float, *,
         Rescale every ``kick_every`` collisions (default N // 4, at least 1).
     kick_every : int, optional
     seed : int
-    bridged_captures, binding : bool
-        The model's switches (module docstring; True: the full model).
+    bridged_captures, binding, repeat_pairs : bool
+        The model's switches (:func:`kac_wet_lyapunov`; True: the full, plain model).
 
     Returns
     -------
@@ -535,7 +545,8 @@ def wet_kac_log(dim: int, n: int, density: float, eloss: float, rcrit: float, *,
     st = WetKacState(initial_velocities(dim, n, rng))
     log, ke, kf, kvm = _wet_kernel(*st.arrays(), int(collisions), 8 * int(collisions) + 64,
                                    _lam(dim, n, density), float(rcrit), float(eloss), every,
-                                   st.K0, rng, bool(bridged_captures), bool(binding))
+                                   st.K0, rng, bool(bridged_captures), bool(binding),
+                                   bool(repeat_pairs))
     return log, (ke, kf, kvm), st
 
 
@@ -587,7 +598,8 @@ def kac_wet_lyapunov(dim: int, n: int, density: float, eloss: float, rcrit: floa
                      thermostat: bool = True, kick_every: int | None = None,
                      qr_every: int | None = None, max_spread: float = MAX_SPREAD,
                      blocks: int = 10, seed: int = 0, bridged_captures: bool = True,
-                     binding: bool = True, progress=None) -> KacWetResult:
+                     binding: bool = True, repeat_pairs: bool = True,
+                     progress=None) -> KacWetResult:
     """Lyapunov exponents of the wet Kac process (module docstring).
 
     Parameters
@@ -625,6 +637,10 @@ def kac_wet_lyapunov(dim: int, n: int, density: float, eloss: float, rcrit: floa
     binding : bool
         False: a sub-threshold arrival at r_crit is released without loss instead of
         reflected (no bound cycles).
+    repeat_pairs : bool
+        False: a pair whose grains' last events were with each other (a pair that has
+        just ruptured, say) gets no random contact until one of them has met another
+        grain, as in a real gas (:func:`wetgas.analysis.kac_lyapunov.kac_lyapunov`).
     progress : callable, optional
         ``progress(done, total)`` after every generated stretch.
 
@@ -661,7 +677,8 @@ def kac_wet_lyapunov(dim: int, n: int, density: float, eloss: float, rcrit: floa
             now0, cnt0 = float(st.now[0]), st.count.copy()
             arrs, ke, kf, kvm = _wet_kernel(*st.arrays(), c, 8 * c + 64, lam, float(rcrit),
                                             float(eloss), kev, st.K0, rng,
-                                            bool(bridged_captures), bool(binding))
+                                            bool(bridged_captures), bool(binding),
+                                            bool(repeat_pairs))
             m = len(arrs[1])
             rep.kicks = (ke, kf, kvm)
             e0 = 0
