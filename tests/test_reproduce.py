@@ -71,6 +71,7 @@ def test_reproduce_quick_writes_everything(tmp_path):
     assert kac["B"] > chain["theory"]["best"] + 0.5 and chain["edmd"]
     assert (tmp_path / "figures" / "fig_b_chain.png").stat().st_size > 5000
     assert "B_2 of dry disks (fig_b_chain): Kac process " in res.stdout
+    assert "(about 0.05 of it from the rescaling thermostat), theory flux" in res.stdout
     assert "figures/" not in res.stdout and len(res.stdout.splitlines()) <= 7
     phases = [ln for ln in res.stderr.splitlines() if ln.startswith("[")]
     for words in ("paper check", "theory tables", "bond numbers", "free cooling",

@@ -368,7 +368,10 @@ def _kse_density_line(kse: dict) -> str:
         th = kse["theory"][measure]
         t_inc = (th["A"][-1] - th["A"][0]) * -math.log(d) + th["B"][-1] - th["B"][0]
         lines.append(f"{measure} {t_inc:.3f}")
+    # the rescaling thermostat's kicks add E_loss/(2T) per encounter to the measured h
+    # (docs/assumptions.md section 3); the theory has no thermostat
     return (f"KS entropy (fig_kse_measured): wet - dry h/(N nu_enc) at E_loss/T = {e:g}, "
-            f"n sigma^{kse['params']['dim']} = {d:g}: {inc:.3f} +- {inc_err:.3f} measured, "
-            f"theory {', '.join(lines)}")
+            f"n sigma^{kse['params']['dim']} = {d:g}: {inc:.3f} +- {inc_err:.3f} measured "
+            f"(about {e / 2:.2f} of it from the rescaling thermostat), theory "
+            f"{', '.join(lines)}")
 
