@@ -139,6 +139,22 @@ def free_distance_pdf_prediction(y, dim: int, measure: str = "flux", rate: str =
 
 
 @jit
+def draw_pair(vel, rng, g):
+    """A uniformly random pair i != j of the N grains, its relative velocity g = v_i - v_j
+    (written into ``g``) and |g|: the candidate of a Kac process' thinning step."""
+    N, D = vel.shape
+    i = rng.integers(0, N)
+    j = rng.integers(0, N - 1)
+    if j >= i:
+        j += 1
+    gn = 0.0
+    for d in range(D):
+        g[d] = vel[i, d] - vel[j, d]
+        gn += g[d] * g[d]
+    return i, j, math.sqrt(gn)
+
+
+@jit
 def contact_normal(g, gn, rng, e, n):
     """The unit normal n (from i to j, (v_i - v_j) . n > 0) of a Kac contact whose relative
     velocity is g = v_i - v_j, |g| = gn: impact parameter uniform in the cross-section,
@@ -189,15 +205,7 @@ def _kac_kernel(vel, n_coll, lam, rng, D, last, no_repeat):
     while k < M:
         gmax = 2.0 * vmax  # |v_i - v_j| <= 2 max |v|: a strict majorant of every pair rate
         now += rng.exponential(1.0 / (npairs * lam * gmax))
-        i = rng.integers(0, N)
-        j = rng.integers(0, N - 1)
-        if j >= i:
-            j += 1
-        gn = 0.0
-        for d in range(D):
-            g[d] = vel[i, d] - vel[j, d]
-            gn += g[d] * g[d]
-        gn = math.sqrt(gn)
+        i, j, gn = draw_pair(vel, rng, g)
         if rng.random() * gmax >= gn:
             continue
         if no_repeat and last[i] == j and last[j] == i:

@@ -55,7 +55,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from wetgas._jit import jit
-from wetgas.analysis.chaos import contact_normal
+from wetgas.analysis.chaos import contact_normal, draw_pair
 from wetgas.analysis.kac_lyapunov import (
     MAX_SPREAD,
     TARGET_FRACTION,
@@ -363,17 +363,9 @@ def _wet_kernel(vel, now, nb, bi, bj, r0, t0, first, slot, deg, count, lastp, n_
         else:
             tnow = t_cand
             own = -1
-            i = rng.integers(0, N)
-            j = rng.integers(0, N - 1)
-            if j >= i:
-                j += 1
+            i, j, gn = draw_pair(vel, rng, g)
             if slot[i, j] >= 0:
                 continue  # a bridged pair has no random contacts
-            gn = 0.0
-            for d in range(D):
-                g[d] = vel[i, d] - vel[j, d]
-                gn += g[d] * g[d]
-            gn = math.sqrt(gn)
             if rng.random() * gmax >= gn:
                 continue
             if not repeat_pairs and lastp[i] == j and lastp[j] == i:
