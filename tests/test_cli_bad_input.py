@@ -76,6 +76,7 @@ NUMBERS = [
     (KSE, "--convention", "newest"), (KSE, "--accuracy", "perfect"),
     (KSE, "--stretching", "exact"), (KAC, "--dim", 4), (KAC, "--kac-n", 2),
     (KAC, "--kac-collisions", 10), (KAC, "--seed", -1), (KAC, "--kac-n", HUGE),
+    (KAC, "--kac-collisions", HUGE), (KAC, "--seed", HUGE), (KAC, "--kac-collisions", "nan"),
     (SIM, "--model", "wet"),
     (SIM, "--thermostat", "nose-hoover"), (SIM, "--formats", "pdb"),
 ]

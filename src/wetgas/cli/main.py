@@ -21,6 +21,7 @@ from wetgas.cli.sweep import sweep_app
 from wetgas.cli.tables import fitted_table
 from wetgas.errors import ParameterError, check_dimension, check_range
 from wetgas.io.text import dumps, key_values
+from wetgas.runs.config import MAX_COLLISIONS, MAX_SEED
 
 app = typer.Typer(add_completion=False, no_args_is_help=True,
                   help="Physics of dilute wet granular gases (Capillary Model).")
@@ -253,9 +254,9 @@ def theory_kse(
                                      "Kac process runs the square well")
             # the tangent matrix holds 2 D N x (D N - D - 1) doubles: 0.3 GB at N = 1000
             check_range("kac_n", kac_n, 4, 1000)
-            check_range("seed", seed, 0)
+            check_range("seed", seed, 0, MAX_SEED)
             if kac_collisions is not None:
-                check_range("kac_collisions", kac_collisions, 1000)
+                check_range("kac_collisions", kac_collisions, 1000, MAX_COLLISIONS)
         q = kse.QUADRATURES[accuracy]
         kw = {"model": model, "measure": measure, "bound_time": bound_time, "dimer": dimer,
               "c_eps": c_eps, "convention": convention}
