@@ -42,4 +42,8 @@ def test_the_2d_map_is_the_grid_of_issue_9():
     assert len(spec.tasks) == len(spec.point_hash) - 2 * len(dens) * len(c["seed"])
     three = load_sweep(sweep_file("kse_map_3d"))
     assert next(iter(three.tasks.values())).config["dim"] == 3
+    c3 = coords(three)
+    assert c3["rcrit"] == [1.05, 1.1, 1.2]       # the r_crit range of issue 16
+    assert c3["eloss_over_t"][0] == 0.0 and c3["eloss_over_t"][-1] == 0.3
+    assert len(c3["density"]) >= 5 and len(c3["seed"]) >= 3
     assert len(three.tasks) < len(spec.tasks)
