@@ -21,11 +21,11 @@ from wetgas.analysis.clusters import cluster_entropy
 def table(path: str) -> str:
     rows = [json.loads(line) for line in open(path)]
     out = ["| D | s | r_crit | rotation | g_s (nats per core collision) | lambda_max per collision"
-           " | seeds | collisions |", "|---|---|---|---|---|---|---|---|"]
+           " | seeds (failed) | collisions |", "|---|---|---|---|---|---|---|---|"]
     for r in rows:
         out.append(f"| {r['dim']} | {r['size']} | {r['rcrit']} | {r['rotation']} | "
                    f"{r['g']:.3f} ± {r['g_error']:.3f} | {r['lam']:.3f} ± {r['lam_error']:.3f} | "
-                   f"{len(r['seeds'])} | {r['collisions']} |")
+                   f"{len(r['seeds'])} ({len(r['failed_seeds'])}) | {r['collisions']} |")
     return "\n".join(out)
 
 

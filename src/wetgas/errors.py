@@ -64,3 +64,11 @@ class InelasticCollapse(WetgasError):
     The event-driven dynamics has no continuation past that instant.  The message says
     how far the run got and how to avoid it (``elastic_speed``).
     """
+
+
+class NoCollisions(WetgasError):
+    """A run with an event log makes events but not the core collisions it counts.
+
+    Its log would fill the memory before the run ends (an isolated bound pair whose
+    impact parameter exceeds sigma reflects at r_crit for ever without touching).
+    """

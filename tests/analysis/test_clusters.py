@@ -91,3 +91,21 @@ def test_the_trimer_exponent_agrees_with_finite_differences_of_two_trajectories(
                           collisions=a.counters["collisions"], blocks=8)
     assert fd > 1.0                                   # clearly chaotic
     assert abs(fd - r.exponents[0]) < 3 * np.hypot(fd_err, r.errors[0])
+
+
+def test_a_circling_pair_with_a_log_stops_with_a_clear_error(monkeypatch):
+    """A bound pair whose impact parameter exceeds sigma never collides; a logged run of
+    it used to fill the memory (23 GB before the OOM killer) instead of ending."""
+    import wetgas.sim.engine as engine
+    from wetgas.errors import NoCollisions
+    from wetgas.sim.state import SimState
+
+    monkeypatch.setattr(engine, "MAX_LOGGED_EVENTS", 20_000)
+    st = SimState(dim=2, box=np.full(2, 50.0), pos=np.array([[25.0, 25.0], [26.05, 25.0]]),
+                  vel=np.array([[0.0, -0.5], [0.0, 0.5]]),      # b = 1.05 > sigma
+                  bonds=np.array([[0, 1]]), bond_step=np.zeros(1, np.int64),
+                  bond_pending=np.zeros(1, bool))
+    sim = Simulation(st, model="squarewell", eloss=10.0, rcrit=1.1, log_events=True)
+    with pytest.raises(NoCollisions, match="without colliding"):
+        sim.run(collisions=1)
+    assert sim.counters()["collisions"] == 0

@@ -38,6 +38,9 @@ class ClusterEntropy:
     ``g_seed``/``g_seed_error``: per seed (block error of that run); ``g``/``g_error``:
     the mean over seeds and its standard error (the seeds differ in shape and angular
     momentum, so their scatter is the physics' as much as the noise's).
+    ``failed_seeds``: (seed, message) of runs the tangent replay's precision guard
+    stopped (a core collision that spread the vectors beyond double precision); they
+    are left out of the means, and said so.
     """
 
     dim: int
@@ -54,6 +57,7 @@ class ClusterEntropy:
     g_seed_error: tuple
     lam_seed: tuple
     bonds_seed: tuple
+    failed_seeds: tuple = ()
 
 
 def bound_cluster_state(dim: int, size: int, rcrit: float, seed: int = 0,
@@ -132,7 +136,7 @@ def cluster_entropy(dim: int, size: int, rcrit: float, seeds=(1, 2, 3),
     seeds = tuple(int(s) for s in seeds)
     if not seeds:
         raise ParameterError("seeds", seeds, "at least one seed")
-    g, ge, lam, bonds = [], [], [], []
+    g, ge, lam, bonds, failed = [], [], [], [], []
     for seed in seeds:
         for attempt in range(100):
             st = bound_cluster_state(dim, size, rcrit, seed=[seed, attempt], rotation=rotation)
@@ -141,8 +145,16 @@ def cluster_entropy(dim: int, size: int, rcrit: float, seeds=(1, 2, 3),
         else:
             raise ParameterError("rotation", rotation,
                                  f"a state that collides (seed {seed}: none in 100 draws)")
-        r = lyapunov_spectrum(st, model="squarewell", eloss=_eloss(st), rcrit=rcrit,
-                              collisions=int(collisions), blocks=blocks)
+        # k = D s vectors: the expanding half and the zero modes, all h_KS needs; the
+        # contracting half would widen the spread a near-grazing core collision opens
+        try:
+            r = lyapunov_spectrum(st, model="squarewell", eloss=_eloss(st), rcrit=rcrit,
+                                  collisions=int(collisions), blocks=blocks, k=dim * size)
+        except ParameterError as err:
+            if err.name != "max_spread":
+                raise
+            failed.append((seed, str(err)))
+            continue
         if r.counts["rupture"]:
             raise RuntimeError("a bridge of the isolated cluster ruptured")  # cannot happen
         ex = np.asarray(r.exponents)
@@ -151,10 +163,12 @@ def cluster_entropy(dim: int, size: int, rcrit: float, seeds=(1, 2, 3),
         ge.append(r.ks_error * per)
         lam.append(ex[0] * per)
         bonds.append(len(st.bonds))
+    if not g:
+        raise RuntimeError(f"every seed failed the precision guard: {failed}")
     g_arr, lam_arr = np.array(g), np.array(lam)
     sem = (lambda a: float(a.std(ddof=1) / np.sqrt(len(a))) if len(a) > 1 else float("nan"))
     return ClusterEntropy(dim=dim, size=size, rcrit=float(rcrit), rotation=rotation,
                           collisions=int(collisions), seeds=seeds, g=float(g_arr.mean()),
                           g_error=sem(g_arr), lam=float(lam_arr.mean()), lam_error=sem(lam_arr),
                           g_seed=tuple(g), g_seed_error=tuple(ge), lam_seed=tuple(lam),
-                          bonds_seed=tuple(bonds))
+                          bonds_seed=tuple(bonds), failed_seeds=tuple(failed))

@@ -76,12 +76,17 @@ import time as _time
 
 import numpy as np
 
-from wetgas.errors import InelasticCollapse, ParameterError, check_range
+from wetgas.errors import InelasticCollapse, NoCollisions, ParameterError, check_range
 from wetgas.models.bridge import BridgeModel
 from wetgas.sim import _kernels as K
 from wetgas.sim.state import SimState, unit_ball_volume, validate_state
 
 MODEL_NAMES = ("dry", "minimal", "squarewell", "extended")
+
+#: Most logged events held before the log is read (160 B each: 3.2 GB); a run whose log
+#: grows past it without reaching its collisions raises NoCollisions instead of filling
+#: the machine's memory
+MAX_LOGGED_EVENTS = 20_000_000
 
 #: Kinds of logged events, by code.
 EVENT_KINDS = {K.LOG_CORE: "core", K.LOG_CAPTURE: "capture", K.LOG_STEP_IN: "step_in",
@@ -362,6 +367,7 @@ class Simulation:
         self.logi = np.zeros((self._log_cap, 4), dtype=np.int64)
         self.logf = np.zeros((self._log_cap, 16))
         self._log_chunks: list[tuple[np.ndarray, np.ndarray]] = []
+        self._logged = 0   # rows in _log_chunks
         self.interrupted = False
         self.wall = 0.0
         self.history: list[dict] = []
@@ -723,7 +729,15 @@ class Simulation:
             li = self.logi[:m].copy()
             li[:, 1:3] = self.ids[li[:, 1:3]]  # internal slots -> particle ids
             self._log_chunks.append((li, lf))
+            self._logged += m
         self.cnt[K.C_NLOG] = 0
+        if self._logged > MAX_LOGGED_EVENTS:
+            raise NoCollisions(
+                f"the event log holds {self._logged} events since it was last read, with "
+                f"{int(self.cnt[K.C_COLL])} core collisions in all: the system makes events "
+                f"without colliding (an isolated bound pair whose impact parameter exceeds "
+                f"sigma circles for ever, say); give it states that collide, or read the log "
+                f"more often")
 
     def event_log(self, clear: bool = True) -> dict:
         """The logged physical events since the last call (``log_events=True`` only).
@@ -745,6 +759,7 @@ class Simulation:
               else np.zeros((0, 16)))
         if clear:
             self._log_chunks = []
+            self._logged = 0
         D = self.dim
         return {"kind": np.array([EVENT_KINDS[k] for k in li[:, 0]], dtype=object),
                 "time": lf[:, 0],
