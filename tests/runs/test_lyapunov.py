@@ -157,8 +157,9 @@ def test_thermostat_spectrum_has_no_pairing_and_null_for_minus_infinity():
     got = run_lyapunov(make(thermostat="rescale"))
     assert got["pair_sum_max"] is None and got["thermostat"] == "rescale"
     assert got["thermostat_every"] == 4 and got["andersen_fraction"] is None
-    # the kick annihilates the kinetic-energy direction: -inf up to round-off
-    assert got["exponents"][-1] < -10 * got["lambda_max"]
+    # the kick annihilates the kinetic-energy direction: -inf, null in the summary
+    assert got["exponents"][-1] is None and got["errors"][-1] is None
+    assert all(x is not None for x in got["exponents"][:-1])
     a = run_lyapunov(make(thermostat="andersen", andersen_fraction=0.25))
     assert a["thermostat"] == "andersen" and a["andersen_fraction"] == 0.25
     assert a["temperature_end"] == pytest.approx(1.0, rel=1e-12)  # kicked back to T0

@@ -32,7 +32,9 @@ velocity is removed and the velocities are multiplied by f = sqrt(K0 / K) (K the
 energy, K0 the initial one), and the
 tangent vectors by the exact linearisation of that kick,
 dp' = f (dp - p (p . dp) / (2 K)).  This map is singular: it annihilates the
-kinetic-energy direction (p . dp' = 0), so one exponent is -inf (reported as such);
+kinetic-energy direction (p . dp' = 0), so one exponent is -inf (reported as such: the
+QR sees only round-off there, ln|R_kk| ~ ln(2^-52) per kick, a finite number that
+depends on the kick rate and carries no physics);
 it also breaks the pairing of the spectrum.  The positive exponents are those of the
 kicked (thermostatted) dynamics.
 
@@ -274,9 +276,11 @@ class LyapunovResult:
     Attributes
     ----------
     exponents : ndarray, shape (k,)
-        lambda_1 >= ... >= lambda_k, inverse time units.
+        lambda_1 >= ... >= lambda_k, inverse time units; -inf for the directions a
+        thermostat's kicks annihilate (1 for 'rescale', D m for 'andersen', where k
+        exceeds the rank of the kick's map).
     errors : ndarray, shape (k,)
-        Standard errors from block averages.
+        Standard errors from block averages (NaN where the exponent is -inf).
     block_exponents : ndarray, shape (blocks, k)
     ks_entropy, ks_error : float
         h_KS = sum of the positive exponents (only meaningful for k = 2 D N or k large
@@ -935,6 +939,11 @@ class LyapunovRun:
         with np.errstate(invalid="ignore"):
             lam = blog.sum(axis=0) / ttot
             blam = blog / btime[:, None]
+        if self._skip:
+            # the directions a kick annihilates: their exact exponent is -inf; what the
+            # QR measured there is round-off, ~ln(2^-52) per kick
+            lam[-self._skip:] = -math.inf
+            blam[:, -self._skip:] = -math.inf
         order = np.argsort(-lam, kind="stable")
         lam, blam = lam[order], blam[:, order]
         with np.errstate(invalid="ignore"):
