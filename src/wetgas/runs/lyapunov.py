@@ -42,12 +42,15 @@ Ctrl-C
 In the main thread the first SIGINT stops the run at the end of the current piece,
 writes a checkpoint there and raises :class:`~wetgas.runs.simulate.RunInterrupted`, whose
 message says how to resume; a second one stops at once, keeping the last checkpoint (the
-resumed run is still bitwise, it only repeats the pieces since).  A ``progress``
+resumed run is still bitwise, it only repeats the pieces since).  Without an output
+directory there is nothing to save, and the first SIGINT stops at once.  A ``progress``
 callback that returns True or raises KeyboardInterrupt stops like the first Ctrl-C.
 """
 
 from __future__ import annotations
 
+import contextlib
+import functools
 import math
 import os
 import platform
@@ -58,10 +61,15 @@ import numpy as np
 
 from wetgas.errors import ParameterError
 from wetgas.io.atomic import atomic_write
-from wetgas.io.checkpoint import CheckpointMismatchError, read_checkpoint, write_checkpoint
+from wetgas.io.checkpoint import (
+    CheckpointCorruptError,
+    CheckpointMismatchError,
+    read_checkpoint,
+    write_checkpoint,
+)
 from wetgas.io.text import dumps, to_jsonable
 from wetgas.runs.config import ConfigError, LyapunovConfig, read_toml
-from wetgas.runs.simulate import RunInterrupted, _catch_sigint
+from wetgas.runs.simulate import RunInterrupted, _catch_sigint, check_memory
 from wetgas.sim.initial import random_state
 from wetgas.tangent.spectrum import LyapunovRun
 
@@ -82,6 +90,13 @@ WALL_KEYS = ("wall_s", "collisions_per_s")
 ZERO_FRACTION = 0.02
 #: Version of the driver entries stored beside the LyapunovRun state in a checkpoint.
 DRIVER_FORMAT = 1
+#: Bytes per entry of the tangent matrix (2 D N rows, k columns of doubles): the matrix
+#: and the copies its QR makes, measured 3.5 - 4 times 8 bytes (D = 2, N = 400 and 800,
+#: k = 2 D N: 83 and 290 MB).
+BYTES_PER_TANGENT_ENTRY = 32
+#: Bytes per core collision of the event log of one piece (``lyapunov.chunk`` of them):
+#: 160 B per logged event, a wet gas logs about two per core collision.
+BYTES_PER_LOGGED_COLLISION = 320
 
 
 class LyapunovFiles:
@@ -247,6 +262,11 @@ def _load(files: LyapunovFiles, config: LyapunovConfig, kwargs: dict):
     except CheckpointMismatchError:
         raise ParameterError("config", os.fspath(files.dir), "the configuration of the run "
                              f"in that directory ({_differences(files, config)})") from None
+    except CheckpointCorruptError as exc:
+        raise ParameterError("resume", os.fspath(files.checkpoint), f"an intact checkpoint "
+                             f"({exc}). Move the damaged file away and resume again to run "
+                             f"the run from the beginning in {files.dir} (its config.toml "
+                             "is kept), or start it again in another directory") from None
     if d.get("driver.format") != DRIVER_FORMAT:
         raise ParameterError("resume", os.fspath(files.checkpoint),
                              "a checkpoint written by wetgas.runs.lyapunov.run_lyapunov")
@@ -256,6 +276,34 @@ def _load(files: LyapunovFiles, config: LyapunovConfig, kwargs: dict):
 
 
 # -- the run -------------------------------------------------------------------------------
+def _discarding_failed_starts(fn):
+    """A fresh run that fails before its first checkpoint removes what it created (its
+    config.toml, the directory if it made it), so the corrected command -- or its
+    ``--resume`` -- is not refused; Ctrl-C keeps them (resume starts from the beginning)."""
+
+    @functools.wraps(fn)
+    def wrapper(config, *, out=None, resume: bool = False, **kwargs):
+        files = None if out is None else LyapunovFiles(out)
+        fresh = files is not None and not (resume and files.checkpoint.exists())
+        before = set(files.previous_run()) if fresh else set()
+        made_dir = fresh and not files.dir.exists()
+        try:
+            return fn(config, out=out, resume=resume, **kwargs)
+        except Exception:
+            if fresh and files.dir.is_dir() and not files.checkpoint.exists():
+                for p in files.previous_run():
+                    if p not in before:
+                        with contextlib.suppress(OSError):
+                            p.unlink()
+                if made_dir:
+                    with contextlib.suppress(OSError):
+                        files.dir.rmdir()  # only if empty
+            raise
+
+    return wrapper
+
+
+@_discarding_failed_starts
 def run_lyapunov(config: LyapunovConfig, *, out=None, progress=None, resume: bool = False,
                  checkpoint_seconds: float | None = 60.0,
                  checkpoint_every: int | None = None, catch_sigint: bool = True) -> dict:
@@ -320,10 +368,10 @@ def run_lyapunov(config: LyapunovConfig, *, out=None, progress=None, resume: boo
         Bad input, naming it: ``config``, ``out`` (a file; a previous run there without
         ``resume``; missing for ``resume``), ``checkpoint_seconds``,
         ``checkpoint_every``, a configuration that differs from the checkpointed
-        run's, and the errors of the initialiser and the engine.  Nothing is written
-        before the run has been built.
-    CheckpointCorruptError
-        On resume: a damaged checkpoint.
+        run's, ``n`` or ``lyapunov.k`` (more than the machine's available memory holds),
+        ``resume`` (a damaged checkpoint, with what to do), and the errors of the
+        initialiser and the engine.  Nothing is written before the run has been built,
+        and a fresh run that fails before its first checkpoint removes what it wrote.
     """
     if not isinstance(config, LyapunovConfig):
         raise ParameterError("config", type(config).__name__, "a LyapunovConfig "
@@ -343,6 +391,12 @@ def run_lyapunov(config: LyapunovConfig, *, out=None, progress=None, resume: boo
     if files is not None and files.dir.exists() and not files.dir.is_dir():
         raise ParameterError("out", os.fspath(files.dir), "a directory (this is a file)")
     kwargs = _tangent_kwargs(config)
+    lyap = config.lyapunov
+    check_memory(config.n, BYTES_PER_TANGENT_ENTRY * 2 * config.dim * config.n * lyap.k
+                 + BYTES_PER_LOGGED_COLLISION * lyap.chunk,
+                 extra_key=("lyapunov.k", lyap.k),
+                 what=f"a tangent run with k = {lyap.k} vectors of 2 D N = "
+                      f"{2 * config.dim * config.n} entries")
     wall_before = 0.0
     if resume and files.checkpoint.exists():
         run, wall_before = _load(files, config, kwargs)
@@ -409,7 +463,7 @@ def run_lyapunov(config: LyapunovConfig, *, out=None, progress=None, resume: boo
         return RunInterrupted(msg, files.checkpoint, done, run.phase, True)
 
     last_t, last_c = _time.perf_counter(), run.collisions_done
-    with _catch_sigint(catch_sigint) as sigint:
+    with _catch_sigint(catch_sigint, at_once=files is None) as sigint:
         while not run.finished:
             if stop or (sigint is not None and sigint.presses):
                 raise interrupted()
@@ -418,6 +472,8 @@ def run_lyapunov(config: LyapunovConfig, *, out=None, progress=None, resume: boo
             try:
                 run.advance(1)  # exactly one piece
             except KeyboardInterrupt:
+                if files is None:  # nothing to save: the first Ctrl-C stops at once
+                    raise interrupted() from None
                 # within a piece (a second Ctrl-C, or SIGINT not ours): the run's state
                 # is half-updated, so no checkpoint; the last one stays valid
                 kept = None if files is None or not files.checkpoint.exists() else \

@@ -252,22 +252,47 @@ def available_memory() -> int | None:
             return None
 
 
-def check_memory(n: int) -> None:
+def check_memory(n: int, extra: int = 0, *, per_particle: int = BYTES_PER_PARTICLE,
+                 extra_key: tuple | None = None, what: str = "a run") -> None:
     """Refuse a run of ``n`` particles that the machine's available memory cannot hold.
+
+    Parameters
+    ----------
+    n : int
+        Particles.
+    extra : int
+        Further bytes the run needs beyond ``per_particle`` each (the tangent vectors of
+        a Lyapunov run, the records of an ensemble measurement).
+    per_particle : int
+        Bytes per particle (default :data:`BYTES_PER_PARTICLE`, the engine's).
+    extra_key : (str, value), optional
+        The parameter (and its value) to name when the particles alone fit and
+        ``extra`` does not (default: ``n`` in every case).
+    what : str
+        What needs the memory, for the message (``"a run"``, ``"a tangent run with
+        k = 64 vectors"``).
 
     Raises
     ------
     ParameterError
-        Named ``n``, with the largest N that fits.
+        Named ``n`` (with the largest N that fits), or ``extra_key``.
     """
-    need = BYTES_BASE + BYTES_PER_PARTICLE * int(n)
+    n = int(n)
+    need = BYTES_BASE + per_particle * n + int(extra)
     avail = available_memory()
-    if avail is not None and need > avail:
-        most = max(0, (avail - BYTES_BASE) // BYTES_PER_PARTICLE)
-        raise ParameterError("n", n, f"at most about {most:,} particles on this machine (a "
-                             f"run needs ~{BYTES_PER_PARTICLE} bytes per particle: "
-                             f"{need / 2**30:.3g} GiB for n = {n}, and "
-                             f"{avail / 2**30:.3g} GiB are available)")
+    if avail is None or need <= avail:
+        return
+    have = f"{need / 2**30:.3g} GiB for n = {n}, and {avail / 2**30:.3g} GiB are available"
+    if extra_key is not None and BYTES_BASE + per_particle * n <= avail:
+        raise ParameterError(*extra_key, f"less: {what} needs ~{extra / 2**30:.3g} "
+                             f"GiB for it on top of the particles ({have})")
+    if extra:
+        raise ParameterError("n", n, f"fewer particles on this machine ({what} needs "
+                             f"~{per_particle} bytes per particle and ~{extra / 2**30:.3g} "
+                             f"GiB more: {have})")
+    most = max(0, (avail - BYTES_BASE) // per_particle)
+    raise ParameterError("n", n, f"at most about {most:,} particles on this machine ({what} "
+                         f"needs ~{per_particle} bytes per particle: {have})")
 
 
 def _discard_failed_start(files: RunFiles, before: set, made_dir: bool) -> None:
@@ -386,15 +411,20 @@ def _state_digest(state: SimState) -> str:
 class _Sigint:
     """SIGINT handler: the first press asks for a stop at the next synchronisation point;
     further presses raise KeyboardInterrupt, but only while the engine runs (never in the
-    middle of writing a file)."""
+    middle of writing a file).  ``at_once`` (a run with nothing to save): the first press
+    raises too."""
 
-    def __init__(self):
+    def __init__(self, at_once: bool = False):
         self.presses = 0
         self.in_run = False
+        self.at_once = at_once
 
     def __call__(self, signum, frame):
         self.presses += 1
-        if self.presses == 1:
+        if self.at_once:
+            if self.in_run:
+                raise KeyboardInterrupt
+        elif self.presses == 1:
             sys.stderr.write("\nwetgas: interrupt: stopping at the next synchronisation "
                              "point to write a checkpoint (Ctrl-C again to stop at once)\n")
             sys.stderr.flush()
@@ -403,13 +433,13 @@ class _Sigint:
 
 
 @contextlib.contextmanager
-def _catch_sigint(enabled: bool):
+def _catch_sigint(enabled: bool, at_once: bool = False):
     usable = (enabled and threading.current_thread() is threading.main_thread()
               and signal.getsignal(signal.SIGINT) is signal.default_int_handler)
     if not usable:
         yield None
         return
-    handler = _Sigint()
+    handler = _Sigint(at_once)
     old = signal.signal(signal.SIGINT, handler)
     try:
         yield handler
