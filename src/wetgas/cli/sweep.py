@@ -99,9 +99,17 @@ def sweep_run(
 
     if scheduler is not None and executor == "serial":
         executor = "dask"
+    report = ProgressReport()
+
+    def progress(info):
+        for path, why in info.get("unreadable", {}).items():  # at the start
+            typer.echo(f"wetgas: warning: {path} cannot be read ({why}): its task is run "
+                       "again", err=True)
+        report(info)
+
     try:
         counts = run_sweep(sweep_file, store, executor=executor, workers=workers,
-                           scheduler=scheduler, progress=ProgressReport())
+                           scheduler=scheduler, progress=progress)
     except KeyboardInterrupt:
         typer.echo(f"wetgas: sweep interrupted; the finished tasks are in {store}: run the "
                    "same command again to continue", err=True)
@@ -127,10 +135,13 @@ def sweep_status(
         typer.echo(dumps(info))
         return
     errors = info.pop("errors")
+    unreadable = info.pop("unreadable_files")
     info["dims"] = ", ".join(f"{k}: {v}" for k, v in info["dims"].items())
     typer.echo(key_values(info))
     for h, err in errors.items():
         typer.echo(f"failed {h[:12]}: {err}")
+    for path, why in unreadable.items():
+        typer.echo(f"unreadable {path}: {why} (not done: 'wetgas sweep run' runs it again)")
 
 
 @sweep_app.command("gather")
@@ -141,6 +152,11 @@ def sweep_gather(
 ):
     """Gather a store into one netCDF file: grid keys and seed as dimensions, every summary
     key a variable (open it with xarray.open_dataset(FILE, engine="h5netcdf"))."""
-    from wetgas.sweep import gather
+    from wetgas.sweep import gather, status
 
     typer.echo(gather(store, out))
+    info = status(store)
+    if info["done"] < info["tasks"]:
+        typer.echo(f"wetgas: warning: {info['done']} of {info['tasks']} tasks are done "
+                   f"({info['failed']} failed, {info['pending']} pending): the others hold "
+                   "NaN (\"\" for strings) and task_status says why", err=True)

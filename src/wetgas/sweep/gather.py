@@ -72,7 +72,8 @@ def open_store(path):
     Raises
     ------
     SweepError
-        ``store``: not a store, or a task file that cannot be read (named).
+        ``store``: not a store, a task file that cannot be read (named), or a store
+        without any finished task.
     """
     import xarray as xr
 
@@ -82,7 +83,15 @@ def open_store(path):
     names = [d["name"] for d in dims]
     shape = tuple(len(next(iter(d["coords"].values()))) for d in dims)
     hashes = meta["point_hash"]
-    done = st.done()
+    done, broken = st.scan()
+    for h in dict.fromkeys(hashes):
+        if h in broken:
+            raise SweepError("store", os.fspath(st.task_path(h)), f"a readable netCDF task "
+                             f"file ({broken[h]}); 'wetgas sweep run' runs its task again")
+    if not done & set(hashes):
+        raise SweepError("store", os.fspath(st.path), "a store with at least one finished "
+                         "task (it has none: run 'wetgas sweep run' first; 'wetgas sweep "
+                         "status' shows the failed ones)")
     failed = st.failed()
     per_task = {}
     for h in dict.fromkeys(hashes):

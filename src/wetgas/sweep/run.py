@@ -11,6 +11,7 @@ retry -- still leaves exactly one file.
 
 from __future__ import annotations
 
+import os
 import time
 
 from wetgas.sweep.executors import check_executor, open_executor, results
@@ -44,7 +45,9 @@ def run_sweep(sweep, store, *, executor="serial", workers: int | None = None,
         ``progress(info)`` before the first task and after each: ``info`` has ``tasks``
         (distinct tasks of the sweep), ``skipped``, ``to_run``, ``done``, ``failed`` (of
         this run), ``elapsed_s``, ``eta_s`` (None until a task finished), and ``last``
-        (the result dict of the task just finished, absent at the start).
+        (the result dict of the task just finished, absent at the start); at the start
+        ``unreadable``: {path: why} of the task files that cannot be read (truncated,
+        damaged), whose tasks are run again.
 
     Returns
     -------
@@ -63,8 +66,10 @@ def run_sweep(sweep, store, *, executor="serial", workers: int | None = None,
     Store.check(store, spec)
     cls = config_class(spec.command)
     st = Store(store)
-    finished = st.done() if st.meta_path.exists() else set()
+    finished, broken = st.scan() if st.meta_path.exists() else (set(), {})
     todo = [t for h, t in spec.tasks.items() if h not in finished]
+    broken = {os.fspath(st.task_path(h)): why for h, why in broken.items()
+              if h in spec.tasks}
     counts = {"tasks": len(spec.tasks), "done": 0,
               "skipped": len(spec.tasks) - len(todo), "failed": 0}
     t0 = time.perf_counter()
@@ -78,6 +83,8 @@ def run_sweep(sweep, store, *, executor="serial", workers: int | None = None,
         info = {**counts, "to_run": len(todo), "elapsed_s": elapsed, "eta_s": eta}
         if last is not None:
             info["last"] = last
+        else:
+            info["unreadable"] = broken
         progress(info)
 
     if not todo:
@@ -105,16 +112,23 @@ def status(store) -> dict:
     -------
     dict
         ``store``, ``command``, ``sweep_hash``, ``points`` (grid points), ``tasks``
-        (distinct), ``done``, ``failed``, ``pending``, ``dims`` ({name: size}) and
-        ``errors`` ({hash: one-line error} of the failed tasks).
+        (distinct), ``done``, ``failed``, ``unreadable`` (task files that cannot be read:
+        not done, a rerun runs them again), ``pending``, ``dims`` ({name: size}) and
+        ``errors`` ({hash: one-line error} of the failed tasks) and
+        ``unreadable_files`` ({path: why}).
     """
     st = Store.open(store)
     meta = st.meta()
     hashes = set(meta["point_hash"])
-    done = st.done() & hashes
-    failed = {h: r.get("error") for h, r in st.failed().items() if h in hashes and h not in done}
+    done, broken = st.scan()
+    done &= hashes
+    broken = {h: why for h, why in broken.items() if h in hashes}
+    failed = {h: r.get("error") for h, r in st.failed().items()
+              if h in hashes and h not in done and h not in broken}
     return {"store": str(st.path), "command": meta["command"], "sweep_hash": meta["hash"],
             "points": len(meta["point_hash"]), "tasks": len(hashes), "done": len(done),
-            "failed": len(failed), "pending": len(hashes) - len(done) - len(failed),
+            "failed": len(failed), "unreadable": len(broken),
+            "pending": len(hashes) - len(done) - len(failed) - len(broken),
             "dims": {d["name"]: len(next(iter(d["coords"].values()))) for d in meta["dims"]},
-            "errors": failed}
+            "errors": failed,
+            "unreadable_files": {os.fspath(st.task_path(h)): why for h, why in broken.items()}}

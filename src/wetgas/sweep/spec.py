@@ -45,14 +45,18 @@ from pydantic import BaseModel, field_validator
 from wetgas.errors import ParameterError
 from wetgas.runs.config import ConfigError, _Model, read_toml
 
-__all__ = ["SweepError", "SweepSpec", "Task", "Dimension", "COMMANDS", "DERIVED", "load_sweep",
-           "parse_sweep", "config_class"]
+__all__ = ["SweepError", "SweepSpec", "Task", "Dimension", "COMMANDS", "DERIVED", "MAX_POINTS",
+           "load_sweep", "parse_sweep", "config_class"]
 
 #: The commands a sweep can run: name -> (configuration class, in wetgas.runs.config).
 COMMANDS = {"simulate": "RunConfig", "lyapunov": "LyapunovConfig"}
 
 #: Derived grid keys: name -> (the run key it sets, what it means).
 DERIVED = {"eloss_over_t": ("eloss", "E_loss / T0: sets eloss = eloss_over_t * temperature")}
+
+#: Most grid points a sweep may have (seeds included): every point's configuration is
+#: validated before anything runs, ~0.3 ms each, so 30 s at the limit.
+MAX_POINTS = 100_000
 
 #: Run-key tables a sweep may not set: the store keeps each task's results.
 FORBIDDEN_TABLES = {"output": "a sweep keeps each task's summary in its store; runs of a "
@@ -90,9 +94,10 @@ class _SweepTable(_Model):
     @field_validator("seeds")
     @classmethod
     def _seeds(cls, v):
-        if isinstance(v, int) and v < 1:
-            raise ParameterError("sweep.seeds", v, "an integer count >= 1 or a list of "
-                                 "seeds >= 0")
+        if isinstance(v, int) and not 1 <= v <= MAX_POINTS:
+            raise ParameterError("sweep.seeds", v, f"an integer count >= 1 and <= "
+                                 f"{MAX_POINTS:,} (the most grid points of a sweep), or a "
+                                 "list of seeds >= 0")
         if isinstance(v, list):
             if not v:
                 raise ParameterError("sweep.seeds", v, "a non-empty list of seeds >= 0")
@@ -269,6 +274,16 @@ def _scalar(v) -> bool:
     return isinstance(v, bool | int | float | str)
 
 
+def _label(v) -> str:
+    """A grid value as a label: numbers by value (1 and 1.0 are one point), the rest by
+    their JSON text (True is not 1)."""
+    if isinstance(v, float) and math.isfinite(v) and v.is_integer():
+        return str(int(v))
+    if isinstance(v, int | float) and not isinstance(v, bool):
+        return repr(v)
+    return json.dumps(v)
+
+
 def _fmt_point(point: dict) -> str:
     return "{" + ", ".join(f"{k} = {v!r}" for k, v in point.items()) + "}"
 
@@ -380,9 +395,9 @@ def parse_sweep(text: str, source: str | None = None) -> SweepSpec:
                 raise SweepError(f"{where}.{key}", values, "a list of numbers, strings or "
                                  "booleans")
             index = where == "sweep.grid" or key == next(iter(group))  # a dimension's values
-            if index and len({json.dumps(v) for v in values}) != len(values):
+            if index and len({_label(v) for v in values}) != len(values):
                 raise SweepError(f"{where}.{key}", values, "distinct values (they label a "
-                                 "dimension)")
+                                 "dimension; 1 and 1.0 are one value)")
             if _has(base, key) or (key in DERIVED and _has(base, DERIVED[key][0])):
                 name = key if _has(base, key) else DERIVED[key][0]
                 raise SweepError(f"base.{name}", _get(base, name), f"left out of [base]: "
@@ -399,6 +414,13 @@ def parse_sweep(text: str, source: str | None = None) -> SweepSpec:
         if key in seen and (other in seen or _has(base, other)):
             raise SweepError(f"{seen[key]}.{key}", key, f"one of phi and density: {other} is "
                              f"set too ({'[base]' if _has(base, other) else seen[other]})")
+    n_seeds = 1 if table.seeds is None else (
+        table.seeds if isinstance(table.seeds, int) else len(table.seeds))
+    points = math.prod(d.size for d in dims) * n_seeds
+    if points > MAX_POINTS:
+        sizes = " x ".join([str(d.size) for d in dims] + [f"{n_seeds} seeds"])
+        raise SweepError("sweep", f"{points:,} grid points ({sizes})", f"at most "
+                         f"{MAX_POINTS:,} grid points (split the sweep into several)")
     seeds = _seed_list(table, base)
     if not dims and table.seeds is None:
         raise SweepError("sweep", "an empty grid", "at least one key in grid or zip, or "

@@ -31,6 +31,7 @@ from __future__ import annotations
 
 import json
 import os
+import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -192,6 +193,29 @@ def unpack(packed):
     return xr.Dataset(data, attrs={**attrs, **meta["attrs"]})
 
 
+def _probe_write(directory: Path) -> None:
+    """Create and remove a file in ``directory``: OSError if it cannot be written (a
+    read-only filesystem, no permission)."""
+    fd, name = tempfile.mkstemp(prefix=".probe-", dir=directory)
+    os.close(fd)
+    os.unlink(name)
+
+
+def _unreadable(path: Path) -> str | None:
+    """Why a task file cannot be read (None if it can): HDF5 checks the file's length
+    against its superblock, so a truncated file fails here, and its hash attribute must
+    name it."""
+    import h5py
+
+    try:
+        with h5py.File(path, "r") as f:
+            if f.attrs.get("config_hash") != path.name[:-3]:
+                return "not the task file of this hash"
+    except (OSError, ValueError, KeyError) as exc:
+        return f"{type(exc).__name__}: {exc}"
+    return None
+
+
 class Store:
     """A sweep's results directory (see the module docstring).
 
@@ -292,6 +316,8 @@ class Store:
                 with atomic_write(st.path / "sweep.toml") as fh:
                     fh.write(spec.text.encode("utf-8"))
             st._mkdirs()
+            for d in (st.tasks_dir, st.failed_dir):  # an existing store may be read-only
+                _probe_write(d)
         except OSError as exc:
             raise SweepError("store", os.fspath(st.path), f"a directory that can be written "
                              f"({exc.strerror or exc})") from None
@@ -301,6 +327,20 @@ class Store:
         self.tasks_dir.mkdir(exist_ok=True)
         self.failed_dir.mkdir(exist_ok=True)
 
+    def scan(self) -> tuple[set[str], dict[str, str]]:
+        """The finished tasks: (hashes of the readable task files, {hash: why} of those
+        that cannot be read -- truncated, damaged -- which count as not done)."""
+        done, bad = set(), {}
+        if self.tasks_dir.is_dir():
+            for p in self.tasks_dir.iterdir():
+                if p.name.endswith(".nc") and not p.name.startswith("."):
+                    why = _unreadable(p)
+                    if why is None:
+                        done.add(p.name[:-3])
+                    else:
+                        bad[p.name[:-3]] = why
+        return done, bad
+
     # ------------------------------------------------------------------ tasks
     def task_path(self, h: str) -> Path:
         return self.tasks_dir / f"{h}.nc"
@@ -309,11 +349,8 @@ class Store:
         return self.failed_dir / f"{h}.json"
 
     def done(self) -> set[str]:
-        """Hashes of the finished tasks."""
-        if not self.tasks_dir.is_dir():
-            return set()
-        return {p.name[:-3] for p in self.tasks_dir.iterdir()
-                if p.name.endswith(".nc") and not p.name.startswith(".")}
+        """Hashes of the finished tasks (whose task file can be read: :meth:`scan`)."""
+        return self.scan()[0]
 
     def failed(self) -> dict[str, dict]:
         """Error records of the tasks whose last attempt failed, by hash."""
