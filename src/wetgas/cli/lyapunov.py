@@ -5,8 +5,8 @@ so a run from flags is validated exactly like one from a file, and both go throu
 :func:`wetgas.runs.lyapunov.run_lyapunov`.  ``--json`` prints the summary and nothing
 else on stdout; otherwise a readable table.  A progress line with ETA goes to stderr
 when stderr is a terminal.  Bad input exits with status 2 and a message naming the
-parameter, before anything is written; Ctrl-C writes a checkpoint, says how to resume
-and exits with status 130.
+parameter, before anything is written; Ctrl-C writes a checkpoint (with ``--out``; without
+one it stops at once), says how to resume and exits with status 130.
 """
 
 from __future__ import annotations
@@ -18,7 +18,7 @@ import typer
 
 from wetgas.cli.errors import handle_errors, rename_parameters
 from wetgas.cli.simulate import FLAGS as SIMULATE_FLAGS
-from wetgas.cli.simulate import ProgressLine, layer_flags
+from wetgas.cli.simulate import ProgressLine, layer_flags, refuse_flags_that_cannot_act
 from wetgas.io.text import dumps, key_values
 
 __all__ = ["lyapunov", "build_config", "render"]
@@ -150,8 +150,9 @@ def lyapunov(
                                     "only with one)"),
     resume: bool = typer.Option(False, "--resume", help="continue the run in --out DIR "
                                 "from its checkpoint (bitwise as if never interrupted)"),
-    checkpoint_seconds: float = typer.Option(
-        60.0, "--checkpoint-seconds", help="wall seconds between checkpoints (with --out)"),
+    checkpoint_seconds: float | None = typer.Option(
+        None, "--checkpoint-seconds", help="wall seconds between checkpoints (with --out; "
+        "default 60)"),
     checkpoint_every: int | None = typer.Option(
         None, "--checkpoint-every", help="core collisions between checkpoints (with --out)"),
     as_json: bool = typer.Option(False, "--json", help="print the summary as JSON only"),
@@ -166,7 +167,7 @@ def lyapunov(
 
     Continue an interrupted run: wetgas lyapunov --out DIR --resume
     """
-    from wetgas.errors import WetgasError
+    from wetgas.errors import ParameterError, WetgasError
 
     overrides = {"dim": dim, "n": n, "phi": phi, "density": density, "model": model,
                  "steps": steps, "eloss": eloss, "rcrit": rcrit, "temperature": temperature,
@@ -178,6 +179,15 @@ def lyapunov(
                  "full_method": full_method, "seed": seed}
     typed = {("lyapunov." + k if k in TABLE_KEYS else k) for k, v in overrides.items()
              if v is not None} | {"checkpoint_seconds", "checkpoint_every", "out"}
+    if out is None:  # a checkpoint cadence without a directory to write to is a mistake
+        for name, value in (("checkpoint_every", checkpoint_every),
+                            ("checkpoint_seconds", checkpoint_seconds)):
+            if value is not None:
+                raise ParameterError(FLAGS[name], value, "an output directory to write "
+                                     "checkpoints to (--out DIR): nothing is written "
+                                     "without one")
+    if checkpoint_seconds is None:
+        checkpoint_seconds = 60.0
     try:
         summary = _configure_and_run(config_file, overrides, out, resume, checkpoint_seconds,
                                      checkpoint_every)
@@ -224,6 +234,7 @@ def _configure_and_run(config_file, overrides, out, resume, checkpoint_seconds,
                                      "configuration too")
             source = None
     config = build_config(source, overrides)
+    refuse_flags_that_cannot_act(config, overrides)
     if resume and not LyapunovFiles(out).checkpoint.exists():
         typer.echo(f"wetgas: no checkpoint in {out}: starting the run from the beginning",
                    err=True)

@@ -218,12 +218,14 @@ def theory_kse(
         "wet increment of B stays the analytic one; with --eps > 0 and --density also "
         "h_per_collision_kac_wet, the wet Kac process at that density; "
         "docs/assumptions.md)"),
-    kac_n: int = typer.Option(36, "--kac-n", help="grains of the Kac process (--stretching "
-                              "kac; no pair collides twice in a row, which leaves its B "
-                              "flat in N within 0.005 from N = 8)"),
+    kac_n: int | None = typer.Option(None, "--kac-n", help="grains of the Kac process "
+                                     "(--stretching kac; default 36; no pair collides "
+                                     "twice in a row, which leaves its B flat in N within "
+                                     "0.005 from N = 8)"),
     kac_collisions: int | None = typer.Option(None, "--kac-collisions", help="measured "
                                               "collisions of the Kac run (default 1500 N)"),
-    seed: int = typer.Option(1, help="seed of the Kac run"),
+    seed: int | None = typer.Option(None, help="seed of the Kac run (--stretching kac; "
+                                    "default 1)"),
     as_json: bool = typer.Option(False, "--json", help="print JSON"),
 ):
     """Density-expansion coefficients of the KS entropy: h_KS/(N nu) = -A ln(n s^D) + B."""
@@ -245,6 +247,14 @@ def theory_kse(
             raise ParameterError("accuracy", accuracy, "one of " + ", ".join(kse.QUADRATURES))
         if stretching not in ("analytic", "kac"):
             raise ParameterError("stretching", stretching, "analytic or kac")
+        if stretching != "kac":  # the Kac run's flags cannot act: refused, not ignored
+            for name, value in (("kac_n", kac_n), ("kac_collisions", kac_collisions),
+                                ("seed", seed)):
+                if value is not None:
+                    raise ParameterError(name, value, "only with --stretching kac (the "
+                                         "analytic stretching has no Monte Carlo run)")
+        kac_n = 36 if kac_n is None else kac_n
+        seed = 1 if seed is None else seed
         if stretching == "kac":
             if dim not in (2, 3):
                 raise ParameterError("dim", dim, "2 or 3 with --stretching kac")

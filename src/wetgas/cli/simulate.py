@@ -21,7 +21,8 @@ import typer
 from wetgas.cli.errors import handle_errors, rename_parameters
 from wetgas.io.text import dumps, key_values
 
-__all__ = ["simulate", "ProgressLine", "build_config", "FLAGS"]
+__all__ = ["simulate", "ProgressLine", "build_config", "FLAGS",
+           "refuse_flags_that_cannot_act"]
 
 #: The flag of each configuration key (what a message names when the user typed it).
 FLAGS = {"dim": "--dim", "n": "--n", "phi": "--phi", "density": "--density",
@@ -153,6 +154,19 @@ def build_config(config_file: Path | None, overrides: dict, output: dict):
         if config_file is not None:
             exc.args = (f"{exc.args[0]} [in {os.fspath(config_file)}]",)
         raise
+
+
+def refuse_flags_that_cannot_act(config, overrides: dict) -> None:
+    """A flag that cannot change the run is refused, not ignored: ``--eloss`` and
+    ``--rcrit`` of a dry run (it has no bridges).  Only what was typed: a file's (or a
+    sweep's) wet keys of a dry run are dropped as before, so its hash is kept."""
+    from wetgas.errors import ParameterError
+
+    if config.model == "dry":
+        for key in ("eloss", "rcrit"):
+            if overrides.get(key) is not None:
+                raise ParameterError(key, overrides[key], "only for a wet model (minimal or "
+                                     "extended): a dry run has no bridges, leave it out")
 
 
 def layer_flags(data: dict, overrides: dict, exclusive, table_name: str,
@@ -305,6 +319,7 @@ def _configure(config_file, overrides, output, resume: bool, typed: set):
                                          "too")
                 source = None
     config = build_config(source, overrides, output)
+    refuse_flags_that_cannot_act(config, overrides)
     if resume and config.output.dir is None:
         raise ParameterError("output.dir", None, "the directory of the run to resume "
                              "(--out DIR)")
