@@ -28,6 +28,7 @@ LYAP = ["lyapunov", "--dim", 2, "--n", 16, "--phi", 0.05, "--model", "dry",
         "--temperature", 1, "--transient", 50, "--collisions", 200, "--seed", 1]
 ENSEMBLE = ["ensemble", "--dim", 2, "--n", 64, "--phi", 0.05, "--model", "dry",
             "--temperature", 1, "--collisions", 500, "--seed", 1]
+BIG_N = 1_000_000_000  # no machine holds it: refused at once, before any allocation
 
 
 def invoke(*args):
@@ -51,6 +52,12 @@ def assert_refused(res, *named):
     assert res.stdout == ""
     for text in named:
         assert str(text) in res.stderr, (text, res.stderr)
+
+
+SIM_DRY = [a for a in SIM if a not in ("--eloss", 0.1, "--rcrit", 1.1)]
+SIM_DRY[SIM_DRY.index("minimal")] = "dry"
+LYAP_WET = [*LYAP[:LYAP.index("dry")], "minimal", "--eloss", 0.1, "--rcrit", 1.1,
+            *LYAP[LYAP.index("dry") + 1:]]
 
 
 # -- numbers: the flag (and the value) named in the message ------------------------------
@@ -79,6 +86,20 @@ NUMBERS = [
     (KAC, "--kac-collisions", HUGE), (KAC, "--seed", HUGE), (KAC, "--kac-collisions", "nan"),
     (SIM, "--model", "wet"),
     (SIM, "--thermostat", "nose-hoover"), (SIM, "--formats", "pdb"),
+    # issue 19: the new commands bounded like the run layer (a traceback, or minutes of
+    # full CPU, before) and their memory checked before anything is allocated
+    (ENSEMBLE, "--collisions", HUGE), (ENSEMBLE, "--warmup-collisions", HUGE),
+    (ENSEMBLE, "--seed", HUGE), (ENSEMBLE, "--blocks", 1_000_000),
+    (ENSEMBLE, "--blocks", 501), (ENSEMBLE, "--n", BIG_N), (ENSEMBLE, "--collisions", 10**14),
+    (LYAP, "--n", BIG_N), (LYAP_WET, "--n", BIG_N),
+    (set_flag(LYAP, "--n", 200_000), "--k", 200_000),
+    # flags that cannot act are refused, not ignored
+    (ENSEMBLE, "--steps", 3), (set_flag(ENSEMBLE, "--model", "minimal"), "--steps", 3),
+    (ENSEMBLE, "--eloss", 0.2), (ENSEMBLE, "--rcrit", 1.1),
+    (SIM_DRY, "--eloss", 0.2), (SIM_DRY, "--rcrit", 1.1),
+    (LYAP, "--eloss", 0.2), (LYAP, "--rcrit", 1.1),
+    (LYAP, "--checkpoint-every", 100), (LYAP, "--checkpoint-seconds", 5),
+    (KSE, "--kac-n", 5), (KSE, "--kac-collisions", 5000), (KSE, "--seed", 3),
 ]
 
 
@@ -273,3 +294,200 @@ def test_a_half_written_frame_is_not_grown_into_fill_values(tmp_path):
         H5MDWriter(path, n=8, dim=2, box=[4.0, 4.0], mode="a", resume_step=20)
     with H5MDWriter(path, n=8, dim=2, box=[4.0, 4.0], mode="a", resume_step=10) as w:
         assert w.n_frames == 2  # cutting back before the damage is safe
+
+
+# -- issue 19: what a table row cannot express ----------------------------------------------
+def test_a_failed_lyapunov_start_leaves_nothing_that_blocks_the_rerun(tmp_path):
+    out = tmp_path / "rms"
+    res = invoke(*LYAP, "--max-spread", 1, "--out", out)  # refused inside the run
+    assert_refused(res, "--max-spread")
+    assert not out.exists()
+    res = invoke(*LYAP, "--out", out, "--json")  # the corrected command
+    assert res.exit_code == 0, res.output
+    assert (out / "summary.json").is_file()
+
+
+def _interrupted_lyapunov(out):
+    """A lyapunov run in ``out`` stopped (as by Ctrl-C) after its first checkpoint."""
+    from wetgas.cli import lyapunov as lyap_cli
+    from wetgas.runs.lyapunov import run_lyapunov
+
+    def interrupted(config, **kw):
+        kw["progress"] = lambda info: info["collisions"] >= 100
+        return run_lyapunov(config, **kw)
+
+    toml = out.parent / "chunked.toml"  # pieces of 50 collisions, so that it can stop
+    toml.write_text('dim = 2\nn = 16\nphi = 0.05\nmodel = "dry"\ntemperature = 1.0\n'
+                    'seed = 2\n[lyapunov]\ntransient = 50\ncollisions = 200\nchunk = 50\n')
+    real = lyap_cli._run
+    lyap_cli._run = interrupted
+    try:
+        res = invoke("lyapunov", toml, "--out", out, "--checkpoint-every", 10)
+    finally:
+        lyap_cli._run = real
+    assert res.exit_code == 130, res.output
+
+
+def test_a_damaged_lyapunov_checkpoint_says_what_to_do(tmp_path):
+    from wetgas.runs.lyapunov import LyapunovFiles
+
+    out = tmp_path / "run"
+    _interrupted_lyapunov(out)
+    files = LyapunovFiles(out)
+    raw = files.checkpoint.read_bytes()
+    files.checkpoint.write_bytes(raw[: len(raw) // 3])
+    res = invoke("lyapunov", "--out", out, "--resume")
+    assert_refused(res, str(files.checkpoint), "Move the damaged file away")
+    # the advice works: without the damaged file the run starts again from the beginning
+    files.checkpoint.rename(tmp_path / "damaged.npz")
+    res = invoke("lyapunov", "--out", out, "--resume", "--json")
+    assert res.exit_code == 0, res.output
+    assert json.loads(res.stdout)["collisions"] == 200
+
+
+def test_ctrl_c_without_out_stops_at_once(tmp_path):
+    """No output directory, nothing to save: the first Ctrl-C stops within the piece
+    (before, it promised a checkpoint and ran the piece -- here the whole run -- on)."""
+    import os
+    import signal
+    import threading
+    import time
+
+    from wetgas.runs.config import LyapunovConfig
+    from wetgas.runs.lyapunov import run_lyapunov
+    from wetgas.runs.simulate import RunInterrupted
+
+    if (signal.getsignal(signal.SIGINT) is not signal.default_int_handler
+            or threading.current_thread() is not threading.main_thread()):
+        pytest.skip("SIGINT is not Python's default handler here")
+    # one piece of ~10 s of tangent work (chunk = the whole run)
+    cfg = LyapunovConfig.from_dict({"dim": 2, "n": 100, "phi": 0.05, "model": "dry",
+                                    "temperature": 1.0, "seed": 1,
+                                    "lyapunov": {"transient": 0, "collisions": 60_000,
+                                                 "chunk": 60_000, "reortho_every": 50}})
+    sent = []
+
+    def ctrl_c():  # once the run's handler is in place, and the piece under way
+        while signal.getsignal(signal.SIGINT) is signal.default_int_handler:
+            time.sleep(0.01)
+        time.sleep(0.5)
+        sent.append(time.perf_counter())
+        os.kill(os.getpid(), signal.SIGINT)
+
+    timer = threading.Thread(target=ctrl_c, daemon=True)
+    timer.start()
+    with pytest.raises(RunInterrupted) as ri:
+        run_lyapunov(cfg, checkpoint_seconds=None)
+    stopped = time.perf_counter()
+    timer.join()
+    assert stopped - sent[0] < 2.0  # the whole piece takes ~10 s
+    assert ri.value.checkpoint is None and "nothing was saved" in str(ri.value)
+    assert "checkpoint" not in str(ri.value).replace("nothing was saved", "")
+
+
+SWEEP_BASE = """
+command = "simulate"
+[base]
+dim = 2
+n = 20
+density = 0.5
+model = "dry"
+temperature = 1.0
+collisions = 300
+"""
+
+
+def test_a_huge_sweep_is_refused_at_once(tmp_path):
+    import time
+
+    sw = tmp_path / "sw.toml"
+    store = tmp_path / "store"
+    for sweep, named in (("[sweep]\nseeds = 10000000\n", "sweep.seeds"),
+                         ("[sweep]\ngrid = { restitution = [1.0, 0.9] }\nseeds = 60000\n",
+                          "120,000 grid points")):
+        sw.write_text(SWEEP_BASE + sweep)
+        t0 = time.perf_counter()
+        assert_refused(invoke("sweep", "run", sw, "--store", store), named)
+        assert time.perf_counter() - t0 < 5 and not store.exists()
+
+
+def test_a_repeated_grid_value_is_refused(tmp_path):
+    sw = tmp_path / "sw.toml"
+    sw.write_text(SWEEP_BASE.replace("temperature = 1.0\n", "")
+                  + "[sweep]\ngrid = { temperature = [1, 1.0] }\nseeds = [1]\n")
+    assert_refused(invoke("sweep", "run", sw, "--store", tmp_path / "s"),
+                   "sweep.grid.temperature", "distinct values")
+
+
+def _sweep_store(tmp_path, run=True):
+    sw = tmp_path / "sw.toml"
+    sw.write_text(SWEEP_BASE + "[sweep]\ngrid = { restitution = [1.0, 0.95] }\n"
+                  "seeds = [1, 2]\n")
+    store = tmp_path / "store"
+    if run:
+        res = invoke("sweep", "run", sw, "--store", store)
+        assert res.exit_code == 0, (res.output, invoke("sweep", "status", store).output)
+    return sw, store
+
+
+def test_a_truncated_task_file_is_not_done_and_is_run_again(tmp_path):
+    sw, store = _sweep_store(tmp_path)
+    task = sorted((store / "tasks").iterdir())[0]
+    good = task.read_bytes()
+    task.write_bytes(good[: len(good) // 2])
+    res = invoke("sweep", "status", store, "--json")
+    info = json.loads(res.stdout)
+    assert (info["done"], info["unreadable"], info["pending"]) == (3, 1, 0)
+    assert list(info["unreadable_files"]) == [str(task)]
+    res = invoke("sweep", "status", store)
+    assert f"unreadable {task}" in res.stdout
+    assert_refused(invoke("sweep", "gather", store, "--out", tmp_path / "g.nc"), str(task),
+                   "sweep run")
+    res = invoke("sweep", "run", sw, "--store", store, "--json")
+    assert res.exit_code == 0, res.output
+    assert json.loads(res.stdout) == {"tasks": 4, "done": 1, "skipped": 3, "failed": 0}
+    assert f"{task} cannot be read" in res.stderr and "3 done before, 1 to run" in res.stderr
+    assert json.loads(invoke("sweep", "status", store, "--json").stdout)["done"] == 4
+    res = invoke("sweep", "gather", store, "--out", tmp_path / "g.nc")
+    assert res.exit_code == 0, res.output
+
+
+def test_a_read_only_store_is_refused_before_a_task_runs(tmp_path, monkeypatch):
+    import errno
+    import os
+
+    import wetgas.sweep.executors as ex
+    import wetgas.sweep.store as ss
+
+    sw, store = _sweep_store(tmp_path)
+    victim = sorted((store / "tasks").iterdir())[0]
+    victim.unlink()  # one task pending
+    ran = []
+    real_run_task = ex.run_task
+    monkeypatch.setattr(ex, "run_task", lambda *a, **k: ran.append(a) or
+                        real_run_task(*a, **k))
+    for d in (store / "tasks", store / "failed"):
+        d.chmod(0o555)
+    if os.geteuid() == 0:  # root writes through the mode bits: a read-only filesystem
+        def read_only(directory):
+            raise OSError(errno.EROFS, os.strerror(errno.EROFS), str(directory))
+
+        monkeypatch.setattr(ss, "_probe_write", read_only, raising=False)
+    try:
+        res = invoke("sweep", "run", sw, "--store", store)
+    finally:
+        for d in (store / "tasks", store / "failed"):
+            d.chmod(0o755)
+    assert_refused(res, str(store), "can be written")
+    assert ran == [] and not victim.exists()
+
+
+def test_gather_of_a_store_without_finished_tasks_is_refused(tmp_path):
+    from wetgas.sweep import load_sweep
+    from wetgas.sweep.store import Store
+
+    sw, store = _sweep_store(tmp_path, run=False)
+    Store.create_or_open(store, load_sweep(sw))  # created, nothing run
+    out = tmp_path / "g.nc"
+    assert_refused(invoke("sweep", "gather", store, "--out", out), "no", "sweep run")
+    assert not out.exists()

@@ -41,6 +41,13 @@ def test_wet_summary_has_the_cycle_classes(tmp_path, warm_engine):
     wet = json.loads((tmp_path / "summary.json").read_text())["wet"]
     assert 0 < wet["bound_fraction"] < 1
     assert wet["captures"] >= wet["closed_cycles"] > 0
+    # the bound and binding statistics are in --json and the table too (issue 19)
+    wet_args = BASE + ["--model", "minimal", "--eloss", "0.3", "--rcrit", "1.1",
+                       "--thermostat", "rescale"]
+    doc = json.loads(runner.invoke(app, wet_args + ["--json"]).stdout)
+    assert tuple(doc) == (*JSON_KEYS, "wet") and doc["wet"] == wet
+    table = runner.invoke(app, wet_args).stdout
+    assert "wet.bound_fraction" in table and "wet.bind_probability_free" in table
 
 
 @pytest.mark.parametrize("extra, name", [(["--model", "wet"], "--model"),

@@ -283,8 +283,37 @@ def test_wet_rescaled_spectrum_has_one_annihilated_direction():
                           blocks=2, thermostat="rescale")
     assert r.temperature[1] == pytest.approx(r.temperature[0], rel=1e-9)
     assert r.counts["capture"] > 0 and r.counts["rupture"] > 0
-    assert r.exponents[-1] < -20 * abs(r.exponents[0])  # the kick's null direction
+    assert r.exponents[-1] == -np.inf  # the kick's null direction
     assert r.ks_entropy > 0 and np.isfinite(r.h_per_encounter)
+
+
+def test_a_rescaling_kick_annihilates_its_direction_exactly_so_its_exponent_is_minus_inf():
+    """The kick maps every velocity on a ray to the same point: the radial direction is
+    annihilated (not contracted), so its exponent is -inf.  The QR sees only round-off
+    there, ln|R_kk| ~ ln(2^-52) at every kick, which made a finite number (-17 at N = 16)
+    out of an undefined one."""
+    import math
+
+    from wetgas.tangent.spectrum import LyapunovRun, rescale_kick
+
+    st = random_state(2, 16, 0.05, seed=3)
+    v, K0 = st.vel, st.kinetic_energy()
+    for h in (1e-3, 0.1):  # finite differences of the kick itself, along v
+        moved = rescale_kick(v * (1 + h), K0)[0] - rescale_kick(v, K0)[0]
+        assert np.max(np.abs(moved)) <= 4 * np.finfo(float).eps * np.max(np.abs(v))
+    diag = []
+    run = LyapunovRun(st, model="dry", collisions=800, blocks=2, transient=100,
+                      thermostat="rescale", reortho_every=4,  # a QR at every kick
+                      on_qr=lambda run, Q, R, t: diag.append(np.log(np.abs(np.diag(R)))))
+    while not run.finished:
+        run.advance(1)
+    d = np.array(diag)
+    assert np.all(d[:, -1] < -30) and np.all(d[:, :-1] > -10)
+    assert abs(np.median(d[:, -1]) - math.log(2.0 ** -52)) < 3
+    r = run.result()
+    assert r.exponents[-1] == -math.inf and np.isnan(r.errors[-1])
+    assert np.all(np.isfinite(r.exponents[:-1])) and np.all(np.isfinite(r.errors[:-1]))
+    assert np.all(r.block_exponents[:, -1] == -math.inf)
 
 
 def test_validation():

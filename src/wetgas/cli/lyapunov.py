@@ -32,6 +32,7 @@ FLAGS = {**{k: f for k, f in SIMULATE_FLAGS.items()
             if k not in ("warmup_collisions", "collisions", "time", "collisions/time")
             and not k.startswith("output.") and k != "initial"},
          **{f"lyapunov.{k}": "--" + k.replace("_", "-") for k in TABLE_KEYS},
+         "max_spread": "--max-spread",  # as the tangent driver names it
          "out": "--out", "checkpoint_seconds": "--checkpoint-seconds",
          "checkpoint_every": "--checkpoint-every"}
 

@@ -699,7 +699,9 @@ class LyapunovRun:
             kick = nxt <= end
             end = min(end, nxt)
         t0 = sim.time
-        reason = sim.run(collisions=end - done)
+        # Ctrl-C inside the engine: KeyboardInterrupt (the piece is abandoned), not a
+        # short piece
+        reason = sim.run(collisions=end - done, on_interrupt="raise")
         if reason != "collisions":
             raise ParameterError("state", f"a gas without further collisions ({reason} "
                                  f"after {sim.counters()['collisions'] - c_abs} of "
