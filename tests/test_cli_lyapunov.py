@@ -168,8 +168,8 @@ def test_a_real_ctrl_c_checkpoints_and_exits_130(tmp_path):
     import time
 
     out = tmp_path / "run"
-    args = [str(a) for a in FLAGS] + ["--model", "dry", "--collisions", 2_000_000,
-                                      "--out", out]
+    dry = [a for a in FLAGS if a not in ("--eloss", 0.005, "--rcrit", 1.1)]  # (refused)
+    args = [str(a) for a in dry] + ["--model", "dry", "--collisions", 2_000_000, "--out", out]
     proc = subprocess.Popen([sys.executable, "-c", "from wetgas.cli.main import app; app()",
                              "lyapunov", *map(str, args)], stderr=subprocess.PIPE)
     files = LyapunovFiles(out)

@@ -263,10 +263,10 @@ def _load(files: LyapunovFiles, config: LyapunovConfig, kwargs: dict):
         raise ParameterError("config", os.fspath(files.dir), "the configuration of the run "
                              f"in that directory ({_differences(files, config)})") from None
     except CheckpointCorruptError as exc:
-        raise ParameterError("resume", os.fspath(files.checkpoint), f"an intact checkpoint "
-                             f"({exc}). Move the damaged file away and resume again to run "
-                             f"the run from the beginning in {files.dir} (its config.toml "
-                             "is kept), or start it again in another directory") from None
+        exc.args = (f"{exc.args[0]}. Move the damaged file away and resume again to run "
+                    f"the run from the beginning in {files.dir} (its config.toml is kept), "
+                    "or start it again in another directory",)
+        raise
     if d.get("driver.format") != DRIVER_FORMAT:
         raise ParameterError("resume", os.fspath(files.checkpoint),
                              "a checkpoint written by wetgas.runs.lyapunov.run_lyapunov")
@@ -369,9 +369,11 @@ def run_lyapunov(config: LyapunovConfig, *, out=None, progress=None, resume: boo
         ``resume``; missing for ``resume``), ``checkpoint_seconds``,
         ``checkpoint_every``, a configuration that differs from the checkpointed
         run's, ``n`` or ``lyapunov.k`` (more than the machine's available memory holds),
-        ``resume`` (a damaged checkpoint, with what to do), and the errors of the
-        initialiser and the engine.  Nothing is written before the run has been built,
-        and a fresh run that fails before its first checkpoint removes what it wrote.
+        and the errors of the initialiser and the engine.  Nothing is written before the
+        run has been built, and a fresh run that fails before its first checkpoint
+        removes what it wrote.
+    CheckpointCorruptError
+        On resume: a damaged checkpoint (the message says what to do).
     """
     if not isinstance(config, LyapunovConfig):
         raise ParameterError("config", type(config).__name__, "a LyapunovConfig "
