@@ -3,7 +3,8 @@
 Runs a gas, scans its event log at every encounter (dry: core collision; wet: capture)
 and prints <x_i/l>, <ln x_i/l> with block errors, the mean free path, consecutive
 correlations and the recollision fraction, against the paper's Eq. (average) and the
-molecular-chaos ensemble of real collisions (docs/assumptions.md).  ``--out DIR``
+molecular-chaos ensemble of real collisions (docs/assumptions.md), and for a wet gas its
+bound and binding statistics (``wet``).  ``--out DIR``
 writes ``summary.json`` (every statistic, the wet-gas cycle classes included) and
 ``histograms.nc`` (netCDF4 through xarray/h5netcdf), both atomically.
 """
