@@ -18,8 +18,6 @@ import json
 import math
 from collections import defaultdict
 
-import numpy as np
-
 from wetgas.sim.engine import Simulation
 from wetgas.sim.initial import random_state
 
