@@ -23,7 +23,7 @@ def warm_engine():
         ``seconds``: wall time of the warm-up (compilation, or cache load, included);
         ``dry``, ``wet``: the two summaries.
     """
-    from wetgas.sim.engine import run_simulation
+    from wetgas.sim.quick import run_simulation
 
     t0 = time.perf_counter()
     dry = run_simulation(dim=3, n=32, phi=0.1, model="dry", collisions=100, seed=0)

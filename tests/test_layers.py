@@ -62,3 +62,94 @@ def test_an_upward_import_is_caught(tmp_path):
     ((line, module),) = wetgas_imports(bad)
     assert (line, layer_of(module)) == (2, "sim")
     assert LAYERS.index("sim") < LAYERS.index("theory")
+
+
+def module_name(path: Path, pkg: Path = PKG) -> str:
+    """Dotted name of a file of the package in the folder ``pkg``."""
+    return ".".join(path.relative_to(pkg.parent).with_suffix("").parts).removesuffix(
+        ".__init__")
+
+
+def import_graph(pkg: Path) -> dict[str, set[str]]:
+    """module -> the package's modules it imports (lazy imports too).
+
+    ``from a.b import c`` is an edge to the module ``a.b.c`` where that is one, else to
+    ``a.b``; a module's own name is left out (``import a.b`` inside ``a.b``'s package).
+    """
+    files = {module_name(path, pkg): path for path in sorted(pkg.rglob("*.py"))}
+    graph: dict[str, set[str]] = {}
+    for here, path in files.items():
+        targets = set()
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.ImportFrom) and node.level == 0 and node.module in files:
+                for alias in node.names:
+                    sub = f"{node.module}.{alias.name}"
+                    targets.add(sub if sub in files else node.module)
+            elif isinstance(node, ast.Import):
+                targets |= {alias.name for alias in node.names if alias.name in files}
+        graph[here] = targets - {here}
+    return graph
+
+
+def import_cycles(graph: dict[str, set[str]]) -> list[list[str]]:
+    """The strongly connected components with more than one module (Tarjan), sorted."""
+    index: dict[str, int] = {}
+    low: dict[str, int] = {}
+    stack: list[str] = []
+    cycles = []
+
+    def visit(v):
+        index[v] = low[v] = len(index)
+        stack.append(v)
+        for w in sorted(graph.get(v, ())):
+            if w not in index:
+                visit(w)
+                low[v] = min(low[v], low[w])
+            elif w in stack:
+                low[v] = min(low[v], index[w])
+        if low[v] == index[v]:
+            component = []
+            while True:
+                w = stack.pop()
+                component.append(w)
+                if w == v:
+                    break
+            if len(component) > 1:
+                cycles.append(sorted(component))
+
+    for v in sorted(graph):
+        if v not in index:
+            visit(v)
+    return sorted(cycles)
+
+
+def test_no_import_cycles():
+    """No two modules import each other, directly or round a longer circle, lazily or not.
+
+    With the imports pointing down the layers, a cycle can only lie inside one layer.
+    """
+    cycles = import_cycles(import_graph(PKG))
+    assert not cycles, "import cycles:\n" + "\n".join(" <-> ".join(c) for c in cycles)
+
+
+def test_an_import_cycle_is_caught(tmp_path):
+    """The checker itself: a lazy circle of three modules and a from-import of a module."""
+    pkg = tmp_path / "wetgas"
+    (pkg / "sim").mkdir(parents=True)
+    for name in ("__init__", "sim/__init__", "sim/d"):
+        (pkg / f"{name}.py").write_text("")
+    (pkg / "sim" / "a.py").write_text("from wetgas.sim import b\n")
+    (pkg / "sim" / "b.py").write_text("import wetgas.sim.d\nfrom wetgas.sim.c import f\n")
+    (pkg / "sim" / "c.py").write_text("def f():\n    from wetgas.sim.a import g\n")
+    graph = import_graph(pkg)
+    assert graph["wetgas.sim.a"] == {"wetgas.sim.b"}
+    assert graph["wetgas.sim.b"] == {"wetgas.sim.c", "wetgas.sim.d"}
+    assert import_cycles(graph) == [["wetgas.sim.a", "wetgas.sim.b", "wetgas.sim.c"]]
+    (pkg / "sim" / "c.py").write_text("def f():\n    pass\n")
+    assert import_cycles(import_graph(pkg)) == []
+
+
+def test_the_package_docstring_lists_these_layers():
+    """``wetgas.__doc__`` names the layers in this file's order (it once listed old ones)."""
+    chain = wetgas.__doc__.split("):", 1)[1].split(", with", 1)[0]
+    assert [name.strip() for name in chain.split("->")] == LAYERS[:-1]

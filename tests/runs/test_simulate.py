@@ -22,7 +22,8 @@ from wetgas.models.bridge import BridgeModel
 from wetgas.runs import simulate as driver
 from wetgas.runs.config import RunConfig, parse_config
 from wetgas.runs.simulate import RunFiles, RunInterrupted, load_initial, run_config
-from wetgas.sim.engine import SUMMARY_KEYS, Simulation, run_simulation, staircase
+from wetgas.sim.engine import SUMMARY_KEYS, Simulation, staircase
+from wetgas.sim.quick import run_simulation
 
 pytestmark = pytest.mark.usefixtures("warm_engine")
 

@@ -257,7 +257,7 @@ def test_records_and_rows_stay_on_cache_lines(model):
 
 
 def test_run_simulation_summary_and_output(tmp_path):
-    from wetgas.sim.engine import run_simulation
+    from wetgas.sim.quick import run_simulation
 
     kw = {"dim": 3, "n": 120, "phi": 0.1, "model": "minimal", "eloss": 0.2, "rcrit": 1.1,
           "temperature": 1.5, "warmup_collisions": 500, "collisions": 2000, "seed": 4}

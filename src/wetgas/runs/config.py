@@ -69,7 +69,7 @@ FORMATS = ("h5md", "xyz", "gsd")
 #: Largest packing fraction the initialiser is asked to reach, per dimension.
 MAX_PHI = {2: 0.6, 3: 0.5}
 #: Staircase steps used for ``model = "extended"`` when ``steps`` is not given (the same
-#: default as the engine's ``run_simulation``).
+#: default as ``wetgas.sim.quick.run_simulation``).
 DEFAULT_STEPS = 8
 #: Largest collision count a key may hold (the engine's int64 counters are far larger;
 #: 1e15 collisions are years of computing at 1e7 per second).
@@ -629,7 +629,7 @@ elastic_speed, thermostat, andersen_fraction, seed
         return self
 
     def run_kwargs(self) -> dict:
-        """Keyword arguments for the engine's ``run_simulation`` (plain values, no output).
+        """Keyword arguments for :func:`wetgas.sim.quick.run_simulation` (plain values).
 
         ``phi`` is always the packing fraction (converted from ``density`` if that was
         given); entries that do not apply (``steps`` unless extended, ``eloss`` and

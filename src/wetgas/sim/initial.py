@@ -20,6 +20,7 @@ import math
 import numpy as np
 
 from wetgas.errors import ParameterError, check_dimension, check_range
+from wetgas.sim.engine import Simulation
 from wetgas.sim.state import SimState, unit_ball_volume, validate_state
 
 #: Highest packing fraction the initialiser promises (and tests) per dimension.
@@ -140,8 +141,6 @@ def random_state(dim: int, n: int, phi: float, temperature: float = 1.0, seed=0,
     state = SimState(dim=dim, box=box, pos=pos, vel=vel, params=p,
                      rng_state=rng.bit_generator.state)
     if melt > 0:
-        from wetgas.sim.engine import Simulation
-
         sim = Simulation(state, model="dry")
         sim.run(collisions=int(math.ceil(melt * n / 2.0)))
         st = sim.state()
