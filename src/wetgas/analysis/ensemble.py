@@ -279,7 +279,7 @@ class EncounterScanner:
         self.t_last = -math.inf
 
     def add(self, log: dict) -> None:
-        """Scan one event-log chunk (the dict of :meth:`Simulation.event_log`), in order."""
+        """Scan one event-log chunk (the dict of :meth:`.Simulation.event_log`), in order."""
         kind = kind_codes(log["kind"])
         if kind.size == 0:
             return

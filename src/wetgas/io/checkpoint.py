@@ -158,7 +158,7 @@ def write_checkpoint(path, state, *, config_hash: str | None = None, config=None
     config_hash : str, optional
         Hash of the run's configuration, checked by :func:`read_checkpoint`.
     config : RunConfig, optional
-        Alternative to ``config_hash``: its :meth:`~wetgas.runs.config.RunConfig.config_hash`
+        Alternative to ``config_hash``: its :meth:`~wetgas.runs.config.GasConfig.config_hash`
         is stored.
 
     Returns

@@ -16,13 +16,17 @@ the relative motion is w^2 - 1 in units of E_loss, w = v / v_loss.
 
 Models
 ------
-minimal    constant force (Minimal Capillary Model):         g = (r_c - r) / (r_c - 1)
-extended   force falling linearly to zero (Extended model):  g = ((r_c - r) / (r_c - 1))^2
-squarewell all the force at r_c (a delta function): g = 1 on [1, r_c), 0 at r_c.  This is
-           the hysteretic square well run by the event-driven engine; it has the Minimal
-           model's v_crit and final speed but free flight inside the bridge.
-custom     any attractive force law f(s) of the surface separation s = r - 1 (e.g. the
-           Willett-type law of :mod:`wetgas.models.forcelaw`), tabulated and normalised.
+minimal
+    constant force (Minimal Capillary Model): g = (r_c - r) / (r_c - 1)
+extended
+    force falling linearly to zero (Extended model): g = ((r_c - r) / (r_c - 1))^2
+squarewell
+    all the force at r_c (a delta function): g = 1 on [1, r_c), 0 at r_c.  This is the
+    hysteretic square well run by the event-driven engine; it has the Minimal model's
+    v_crit and final speed but free flight inside the bridge.
+custom
+    any attractive force law f(s) of the surface separation s = r - 1 (e.g. the
+    Willett-type law of :mod:`wetgas.models.forcelaw`), tabulated and normalised.
 
 All models coincide in the short-bridge limit r_crit -> 1.
 """

@@ -3,7 +3,7 @@
 Reduced units: lengths in sigma, relative speeds w = v / v_loss, energies in E_loss, times
 in sigma / v_loss (E_loss = m v_loss^2 / 4).  After the first contact the relative motion has
 energy w^2 - 1 in the effective potential w^2 b^2 / r^2 - g(r) (g: the model's depth
-profile, :meth:`BridgeModel.depth`), so the squared radial speed is
+profile, :meth:`~wetgas.models.bridge.BridgeModel.depth`), so the squared radial speed is
 
     Q(r) = w^2 - 1 + g(r) - b^2 w^2 / r^2 = w^2 q(r),
     q(r) = 1 - b^2 / r^2 - (1 - g(r)) / w^2,

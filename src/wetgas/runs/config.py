@@ -676,7 +676,7 @@ class LyapunovTable(_Model):
     collisions : int
         Core collisions measured, ``>= blocks``.
     blocks : int
-        Blocks for the error bars, ``2 <= blocks <=`` :data:`MAX_BLOCKS` (default 10).
+        Blocks for the error bars, ``2 <= blocks <= MAX_BLOCKS`` (default 10).
     chunk : int, optional
         Core collisions between the engine's synchronisation points, ``>= 1`` (default
         ``max(10 N, 10000)``).  Part of the trajectory's definition; a run can be

@@ -16,18 +16,22 @@ Units: sigma = m = k_B = 1; exponents and frequencies in inverse engine time uni
 
 Files (``out=DIR``)
 -------------------
-``config.toml``          the normalised configuration (what ``--resume`` reads back);
-``checkpoint.ckpt.npz``  :meth:`LyapunovRun.state_dict
-                         <wetgas.tangent.spectrum.LyapunovRun.state_dict>` (engine state,
-                         tangent vectors, block accumulators, counters, the Andersen
-                         generator) plus the driver's wall time, atomic and checksummed,
-                         keyed by the configuration hash; written at the first piece
-                         boundary after every ``checkpoint_seconds`` of wall time and/or
-                         ``checkpoint_every`` core collisions, on Ctrl-C and at the end;
-``spectrum.csv``         one row per exponent (descending): index, exponent, block error,
-                         and the exponent of every block;
-``summary.json``         the summary, written (atomically) last: its presence means the
-                         run is complete.
+``config.toml``
+    the normalised configuration (what ``--resume`` reads back);
+``checkpoint.ckpt.npz``
+    :meth:`LyapunovRun.state_dict
+    <wetgas.tangent.spectrum.LyapunovRun.state_dict>` (engine state,
+    tangent vectors, block accumulators, counters, the Andersen
+    generator) plus the driver's wall time, atomic and checksummed,
+    keyed by the configuration hash; written at the first piece
+    boundary after every ``checkpoint_seconds`` of wall time and/or
+    ``checkpoint_every`` core collisions, on Ctrl-C and at the end;
+``spectrum.csv``
+    one row per exponent (descending): index, exponent, block error,
+    and the exponent of every block;
+``summary.json``
+    the summary, written (atomically) last: its presence means the
+    run is complete.
 
 Restarts are bitwise
 --------------------
@@ -265,7 +269,7 @@ def run_lyapunov(config: LyapunovConfig, *, out=None, progress=None, resume: boo
     ----------
     config : LyapunovConfig
         The validated run (:func:`~wetgas.runs.config.load_config` with
-        ``kind=LyapunovConfig``, or :meth:`LyapunovConfig.from_dict`).
+        ``kind=LyapunovConfig``, or :meth:`~wetgas.runs.config.GasConfig.from_dict`).
     out : path-like, optional
         Output directory for the files listed in the module docstring (none without it).
     progress : callable, optional

@@ -11,19 +11,24 @@ the Python API for a complete run described by a :class:`~wetgas.runs.config.Run
 3. the measured part (``collisions`` or ``time``), run in segments that end exactly at
    the output schedule, writing on the way (when ``output.dir`` is set):
 
-   ``trajectory.h5md``  a frame at the start of the measurement, every
-                        ``output.trajectory_every`` measured collisions and at the end
-                        (observables ``temperature``, ``kinetic_energy``,
-                        ``bridge_energy``, ``dissipated``, ``bound_pairs``);
-   ``checkpoint.ckpt.npz``  every ``output.checkpoint_every`` collisions (absolute count,
-                        warm-up included), on Ctrl-C and at the end; atomic, checksummed,
-                        with the configuration hash;
-   ``config.toml``      the normalised configuration (what ``--resume`` reads back);
-   ``summary.json``     the summary, written (atomically) last: its presence means the
-                        run is complete;
-   ``trajectory.xyz`` / ``trajectory.gsd``  exported from the H5MD file at the end when
-                        ``output.formats`` asks for them (the H5MD file is always kept:
-                        it is the file a resumed run continues).
+   ``trajectory.h5md``
+       a frame at the start of the measurement, every
+       ``output.trajectory_every`` measured collisions and at the end
+       (observables ``temperature``, ``kinetic_energy``,
+       ``bridge_energy``, ``dissipated``, ``bound_pairs``);
+   ``checkpoint.ckpt.npz``
+       every ``output.checkpoint_every`` collisions (absolute count,
+       warm-up included), on Ctrl-C and at the end; atomic, checksummed,
+       with the configuration hash;
+   ``config.toml``
+       the normalised configuration (what ``--resume`` reads back);
+   ``summary.json``
+       the summary, written (atomically) last: its presence means the
+       run is complete;
+   ``trajectory.xyz`` / ``trajectory.gsd``
+       exported from the H5MD file at the end when
+       ``output.formats`` asks for them (the H5MD file is always kept:
+       it is the file a resumed run continues).
 
 Units: sigma = m = k_B = 1; ``eloss`` in the energy units of ``temperature``, ``rcrit``
 in sigma, times in the engine's unit sigma sqrt(m / k_B T_unit).
@@ -60,7 +65,7 @@ Notes
 * Every synchronisation point rounds the lazily streamed positions differently, and the
   gas is chaotic: runs of one configuration with different output schedules agree
   statistically, not bitwise, although :meth:`RunConfig.config_hash
-  <wetgas.runs.config.RunConfig.config_hash>` leaves the ``[output]`` table out.
+  <wetgas.runs.config.GasConfig.config_hash>` leaves the ``[output]`` table out.
 * The measurement origin of :meth:`Simulation.mark <wetgas.sim.engine.Simulation.mark>`
   (:meth:`~wetgas.sim.engine.Simulation.measurement_origin`) is saved in the checkpoint's
   ``params['driver']`` and put back with

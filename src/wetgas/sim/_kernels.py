@@ -65,7 +65,7 @@ N_ACC = 16
 P_LX, P_LY, P_LZ, P_DELTA, P_REST, P_AHEAD, P_VEL0 = 0, 1, 2, 3, 4, 5, 6
 N_FP = 8
 #: Default placement of a new neighbour sphere: its centre lies SPHERE_AHEAD * delta
-#: ahead of the particle along its velocity (see :func:`_centre`).
+#: ahead of the particle along its velocity (see ``_centre``).
 SPHERE_AHEAD = 0.9
 # per-particle observable columns (obs array)
 O_TLAST, O_TVC, O_PATH = 0, 1, 2

@@ -4,11 +4,14 @@ No scheduler of our own: :func:`results` hands the tasks to the executor and yie
 result as it completes (``concurrent.futures.as_completed`` or
 ``distributed.as_completed``).  Executors by name:
 
-``serial``      in this process, one task after the other;
-``processes``   :class:`concurrent.futures.ProcessPoolExecutor` with W spawned workers;
-``dask``        a :class:`distributed.LocalCluster` of W single-threaded worker processes
-                on the loopback interface, or, with ``scheduler``, the running dask
-                cluster at that address (any cluster: dask-jobqueue, dask-ssh, ...).
+``serial``
+    in this process, one task after the other;
+``processes``
+    :class:`concurrent.futures.ProcessPoolExecutor` with W spawned workers;
+``dask``
+    a :class:`distributed.LocalCluster` of W single-threaded worker processes
+    on the loopback interface, or, with ``scheduler``, the running dask
+    cluster at that address (any cluster: dask-jobqueue, dask-ssh, ...).
 
 The Python API also takes a ready :class:`concurrent.futures.Executor` or
 :class:`distributed.Client`, which it uses and leaves running.  Workers the sweep starts

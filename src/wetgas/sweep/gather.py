@@ -62,7 +62,7 @@ def open_store(path):
     Parameters
     ----------
     path : path-like
-        A store written by :func:`~wetgas.sweep.run.run_sweep`.
+        A store written by :func:`~wetgas.sweep.run_sweep`.
 
     Returns
     -------
@@ -170,7 +170,7 @@ def open_store(path):
 
 
 def gather(path, out) -> str:
-    """Write a store's gathered Dataset (:func:`open_store`) to netCDF, atomically.
+    """Write a store's gathered Dataset (:func:`.open_store`) to netCDF, atomically.
 
     Parameters
     ----------
@@ -187,7 +187,7 @@ def gather(path, out) -> str:
     Raises
     ------
     SweepError
-        ``store`` as :func:`open_store`; ``out``: cannot be written (the cause named).
+        ``store`` as :func:`.open_store`; ``out``: cannot be written (the cause named).
     """
     ds = open_store(path)
     target = os.fspath(out)

@@ -1,6 +1,6 @@
 """Run a sweep into its store: skip what is done, run the rest, record every outcome.
 
-:func:`run_sweep` is the function behind ``wetgas sweep run``.  It validates the sweep
+:func:`.run_sweep` is the function behind ``wetgas sweep run``.  It validates the sweep
 (every task configuration) and the executor arguments, checks the store, starts the
 executor, and only then creates the store; tasks whose result file exists are skipped
 (a rerun of a complete sweep runs nothing; an interrupted one continues), failed tasks of
@@ -31,7 +31,7 @@ def run_sweep(sweep, store, *, executor="serial", workers: int | None = None,
     Parameters
     ----------
     sweep : SweepSpec or path-like
-        The sweep (:func:`~wetgas.sweep.spec.load_sweep`) or its TOML file.
+        The sweep (:func:`~wetgas.sweep.load_sweep`) or its TOML file.
     store : path-like
         The store directory (created if absent or empty).
     executor : {'serial', 'processes', 'dask'} or Executor or distributed.Client

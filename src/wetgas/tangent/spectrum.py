@@ -156,7 +156,7 @@ def propagate_tangent(state: SimState, log: dict, vectors, t_end: float,
     state : SimState
         The state the logged run started from (positions, velocities at ``state.time``).
     log : dict
-        :meth:`Simulation.event_log` of that run (all its events up to ``t_end``).
+        :meth:`.Simulation.event_log` of that run (all its events up to ``t_end``).
     vectors : array_like, shape (k, 2 D N) or (2 D N,)
         Tangent vectors (dq, dp) at ``state.time`` (module docstring for the order).
     t_end : float
@@ -487,8 +487,10 @@ class LyapunovRun:
 
     Parameters
     ----------
-    state, model, eloss, rcrit, collisions, k, reortho_every, steps, restitution, blocks,
-    transient, thermostat, seed, andersen_fraction, elastic_speed, chunk, max_spread,
+    state, model, eloss, rcrit, collisions, k, reortho_every, steps, restitution, blocks
+        As for :func:`lyapunov_spectrum`.
+    transient, thermostat, seed, andersen_fraction, elastic_speed, chunk, max_spread
+        As for :func:`lyapunov_spectrum`.
     blas_threads, full_method
         As for :func:`lyapunov_spectrum`.
     on_qr : callable, optional
@@ -515,7 +517,7 @@ class LyapunovRun:
     vectors : ndarray, shape (k, 2 D N)
         Current orthonormal tangent vectors, ``(dq, dp)`` order (a read-only copy).
     last_log : dict or None
-        The engine's event log (:meth:`Simulation.event_log`) since the previous boundary.
+        The engine's event log (:meth:`.Simulation.event_log`) since the previous boundary.
     last_log_r : ndarray, shape (k,), or None
         ln |R_ii| of the last QR decomposition, in the order of :attr:`vectors`.
     every : int
@@ -829,7 +831,7 @@ class LyapunovRun:
 
         Values are numpy arrays and JSON-able scalars or strings only, so the dict can be
         stored with ``np.savez`` (no pickle) and read back with ``np.load``.  Keys:
-        ``state.*`` (the engine state, :meth:`SimState.as_arrays`), ``vectors``, the
+        ``state.*`` (the engine state, :meth:`.SimState.as_arrays`), ``vectors``, the
         block accumulators, counters, the adaptive interval's state, the Andersen
         generator's state, K0, T0, and the run's arguments (``config_json``, checked by
         :meth:`from_state_dict`).

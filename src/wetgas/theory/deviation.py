@@ -9,7 +9,7 @@ At a fixed initial relative position r_i, the collision cycle (free flight, brid
 rupture) maps the initial relative velocity v_i to the final one v_f.  M' = d v_f / d v_i
 is its Jacobian; the centre-of-mass velocity is conserved and the relative motion does not
 depend on it, so the deviation matrix of the pair in (V, v) is block diagonal,
-M = diag(1_D, M'), and det M = det M' (the paper's Eq. (mem_)).
+M = diag(1_D, M'), and det M = det M' (the paper's Eq. (``mem_``)).
 
 The paper's frame: e_x = v_i / w, e_y the unit normal part of r_i, so that
 r_i = -X e_x + b e_y, X = x_i + x_col, x_col = sqrt(1 - b^2); e_3, ..., e_D complete the
@@ -43,7 +43,7 @@ which is the paper's matrix (its eps v_i theta_v is u theta_w), and exactly
     det M' = (1 + X theta_b) [eps (cos theta + (X / b) sin theta)]^(D - 2)
 
 (theta_w drops out: the 2 x 2 block is R (diag(1/eps, eps(1 + X theta_b))) plus a shear).
-The paper's Eq. (DetM_), (-1 + x_i theta_b) (1 - 1/w^2)^(D/2 - 1)
+The paper's Eq. (``DetM_``), (-1 + x_i theta_b) (1 - 1/w^2)^(D/2 - 1)
 (1 + (x_i / b) sin theta)^(D - 2), follows by replacing x_col theta_b -> -2,
 (x_col / b) sin theta -> 2 - 2 b^2 and cos theta -> 2 b^2 - 1, which holds exactly only
 for dry hard spheres (theta = pi - 2 arcsin b); for wet pairs the relative error is
@@ -234,7 +234,7 @@ def det_deviation(theta, theta_b, b, w, x_i, D, *, form: str = "exact"):
         As in :func:`deviation_matrix`.
     form : {'exact', 'paper', 'leading'}
         ``exact``: (1 + X theta_b) [eps (cos theta + (X/b) sin theta)]^(D-2);
-        ``paper``: the paper's Eq. (DetM_), (-1 + x_i theta_b) eps^(D-2)
+        ``paper``: the paper's Eq. (``DetM_``), (-1 + x_i theta_b) eps^(D-2)
         (1 + (x_i/b) sin theta)^(D-2) (exact only for dry spheres);
         ``leading``: Eq. (DetM) with its sign, x_i theta_b eps^(D-2) ((x_i/b) sin theta)^(D-2).
 
@@ -253,7 +253,7 @@ def det_deviation_bound(theta, theta_b, b, x_i, D, *, form: str = "exact"):
     """det M' of a bound pair up to a core contact: eps = 1 (speed unchanged).
 
     ``exact``: (1 + X theta_b) (cos theta + (X/b) sin theta)^(D-2); ``paper``:
-    (-1 + x_i theta_b) (1 + (x_i/b) sin theta)^(D-2) (Eq. (DetM_) with the step function,
+    (-1 + x_i theta_b) (1 + (x_i/b) sin theta)^(D-2) (Eq. (``DetM_``) with the step function,
     whose dry-sphere replacements do not hold for bound orbits at all); ``leading``:
     x_i theta_b ((x_i/b) sin theta)^(D-2).  Arguments as :func:`deviation_matrix_bound`.
     """

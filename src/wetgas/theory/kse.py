@@ -23,7 +23,7 @@ and the integrand has a boundary layer of width ~eps there; the grading resolves
 every scale, giving A_D to ~1e-12 (tested against ``scipy.integrate.quad``).
 
 Constant part (Eq. BCoeffForm, with the lead's c_eps)
-----------------------------------------------------
+-----------------------------------------------------
 B_D = (1/2) [ -C_D + (D-1) <ln x_i/l> - C~_D P_bound + <ln(v_i/V_i)>_bound
               + <ln(sigma |dtheta/db|)>_scatt
               + (D-2) ( c_eps <ln eps_v>_scatt + <ln |sin theta|> ) ],
@@ -43,7 +43,7 @@ E_f/E_i = eps_v^2 (its verbal definition); with the formula of Eq. (ResKoeff) it
 the factor half.  ``c_eps`` is selectable.
 
 The bound time t3 (``bound_time``)
----------------------------------
+----------------------------------
 For a bound pair the paper takes dtheta_bound/db = v t3 / sigma^2 (Eq. ThBoundApprox) with
 t3 exponential, rate k (Eq. t3dist), so <ln sigma|dtheta_bound/db|> = <ln(v t3 / sigma)>.
 
@@ -65,13 +65,13 @@ t3 exponential, rate k (Eq. t3dist), so <ln sigma|dtheta_bound/db|> = <ln(v t3 /
   <ln(v/g(V))>_bound - (ln S' + gamma_E) P_bound.
 
 Conventions (``convention``)
----------------------------
+----------------------------
 Four choices name the theory; ``convention`` sets them all at once, and an explicit
 keyword overrides its one choice (docs/paper-notes.md gives the reasons):
 
-============  =====================================  ====================================
+============  =======================================  ====================================
 choice        ``'best'`` (default: our best estimate)  ``'paper'`` (the published B_D)
-============  =====================================  ====================================
+============  =======================================  ====================================
 measure       ``'flux'``: collisions are flux          ``'paper'``: Maxwell pairs
               weighted (confirmed by the engine)
 bound_time    ``'kinetic'``: exact <ln t3> with the    ``'paper'``: t3 -> l'/V inside the log
@@ -79,7 +79,7 @@ bound_time    ``'kinetic'``: exact <ln t3> with the    ``'paper'``: t3 -> l'/V i
 dimer         ``'exact'``: S'/S_D = 1 + 1/pi (2-D),    ``'paper'``: (5/4)^(D-1)
               1.4838 (3-D)
 c_eps         1 (derived, velocity ratio)              1/2 (the paper's D/2 - 1)
-============  =====================================  ====================================
+============  =======================================  ====================================
 
 ``'best'`` needs D = 2 or 3 for B_D (the dimer cross-section and the kinetic rate are
 computed there); A_D depends on the measure alone.
@@ -856,7 +856,8 @@ def h_per_collision(dim: int, eps, r_crit, density, model="minimal", measure: st
     ----------
     density : array_like
         Reduced number density n sigma^D > 0 (broadcast with eps, r_crit).
-    Other parameters as in :func:`kse_coefficients`.
+    dim, eps, r_crit, model, measure, velocity, c_eps, bound_time, dimer, convention
+        As in :func:`kse_coefficients`.
 
     Returns
     -------
