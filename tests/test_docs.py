@@ -7,6 +7,7 @@ pages fails here, so CI (the README's test command) fails with it.
 
 from __future__ import annotations
 
+import ast
 import html
 import re
 import subprocess
@@ -84,3 +85,41 @@ def test_every_module_has_its_place_in_the_reference():
         ".__init__") for p in PKG.rglob("*.py")}
     wanted = {m for m in modules if not m.startswith("wetgas.cli")}
     assert documented_modules() == wanted
+
+
+def public_definitions():
+    """(module, name) of every public function and class of the package's public modules.
+
+    Public: no leading underscore, in ``__all__`` where the module has one; the cli's
+    functions are its commands (checked above).
+    """
+    for path in sorted(PKG.rglob("*.py")):
+        module = ".".join(path.relative_to(PKG.parent).with_suffix("").parts).removesuffix(
+            ".__init__")
+        if module.startswith("wetgas.cli") or any(p.startswith("_") and p != "__init__"
+                                                  for p in path.with_suffix("").parts[-2:]):
+            continue
+        tree = ast.parse(path.read_text())
+        exported = None
+        for node in tree.body:
+            if isinstance(node, ast.Assign) and any(getattr(t, "id", None) == "__all__"
+                                                    for t in node.targets):
+                exported = {e.value for e in node.value.elts}
+        for node in tree.body:
+            if (isinstance(node, ast.FunctionDef | ast.ClassDef)
+                    and not node.name.startswith("_")
+                    and (exported is None or node.name in exported)):
+                yield module, node.name
+
+
+def test_every_public_function_and_class_is_described(built):
+    """A public function without a docstring would be left out by autodoc: none is."""
+    ids = set()
+    for page in (built / "api").glob("*.html"):
+        ids |= set(re.findall(r'id="(wetgas\.[\w.]+)"', page.read_text()))
+    definitions = list(public_definitions())
+    assert ("wetgas.sim.quick", "run_simulation") in definitions
+    # a name a package re-exports is described there (wetgas.sweep.run_sweep)
+    missing = [f"{m}.{n}" for m, n in definitions
+               if f"{m}.{n}" not in ids and f"{m.rsplit('.', 1)[0]}.{n}" not in ids]
+    assert not missing, missing

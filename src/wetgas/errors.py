@@ -20,6 +20,7 @@ class ParameterError(WetgasError, ValueError):
 
 
 def check_finite(name: str, value) -> None:
+    """Raise :class:`ParameterError` naming ``name`` unless every element is finite."""
     arr = np.asarray(value, dtype=float)
     if not np.all(np.isfinite(arr)):
         raise ParameterError(name, value, "a finite number (no NaN or inf)")
@@ -47,6 +48,7 @@ def check_range(name: str, value, lo=-math.inf, hi=math.inf, *, lo_open=False, h
 
 
 def check_dimension(D) -> int:
+    """The spatial dimension as an int; :class:`ParameterError` unless an integer D >= 2."""
     if isinstance(D, bool) or int(D) != D or D < 2:
         raise ParameterError("dim", D, "an integer dimension D >= 2")
     return int(D)

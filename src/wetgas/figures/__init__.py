@@ -32,6 +32,7 @@ FIGURES: dict[str, tuple[str, str, str]] = {
 
 
 def figure_function(name: str) -> Callable:
+    """The function that draws the figure ``name`` (a key of ``FIGURES``)."""
     if name not in FIGURES:
         raise ParameterError("figure", name, "one of " + ", ".join(FIGURES))
     module, func, _ = FIGURES[name]

@@ -28,6 +28,7 @@ def to_jsonable(obj):
 
 
 def dumps(obj) -> str:
+    """Indented JSON of ``obj`` (through :func:`to_jsonable`; never NaN or inf)."""
     return json.dumps(to_jsonable(obj), indent=2, allow_nan=False)
 
 
@@ -45,6 +46,7 @@ def table(rows: list[dict], columns: list[str] | None = None) -> str:
 
 
 def key_values(d: dict) -> str:
+    """One ``key  value`` line per entry, keys padded to one width, values by :func:`cell`."""
     width = max(len(k) for k in d)
     return "\n".join(f"{k.ljust(width)}  {cell(v)}" for k, v in d.items())
 

@@ -35,6 +35,7 @@ def _paper_discriminant(b, v, gamma):
 
 
 def two_body_rows() -> list[dict]:
+    """Rows of the two-body numbers: critical velocities and b_crit, restitution."""
     from wetgas.models.bridge import extended, minimal
     from wetgas.models.critical import b_crit, b_crit_extended_paper, v_crit
     from wetgas.models.forcelaw import energy_restitution, restitution
@@ -87,6 +88,7 @@ def two_body_rows() -> list[dict]:
 
 
 def pair_rows() -> list[dict]:
+    """Rows of the pair ensemble: mean free paths, free distances, the dimer."""
     from wetgas.theory.pair import (
         dimer_cross_section_ratio,
         dimer_speed_factor,
@@ -136,6 +138,7 @@ def pair_rows() -> list[dict]:
 
 
 def kse_rows() -> list[dict]:
+    """Rows of the KS-entropy coefficients A_D, B_D and their constants."""
     from wetgas.theory.asymptotics import a2_small_eps
     from wetgas.theory.kse import (
         a2_closed_form,
@@ -223,6 +226,7 @@ def kse_rows() -> list[dict]:
 
 
 def orbit_rows() -> list[dict]:
+    """Rows of the orbits: scattering angles and their divergence at the critical b."""
     from wetgas.models.bridge import extended, minimal
     from wetgas.models.orbits import critical_divergence, dtheta_db, scattering_angle
 
@@ -247,6 +251,7 @@ def orbit_rows() -> list[dict]:
 
 
 def misc_rows() -> list[dict]:
+    """Rows of what remains: the volume fraction and the bond-number claim."""
     phi = math.pi / 6 * 0.074
     return [_row("volume fraction of n sigma^3 = 0.074", 0.039, phi, _close(0.039, phi, 5e-4),
                  "phi = pi n sigma^3 / 6"),
