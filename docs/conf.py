@@ -1,4 +1,5 @@
-"""Sphinx configuration of the wetgas reference (``sphinx-build -W docs docs/_build/html``).
+"""Sphinx configuration of the wetgas reference (README: ``sphinx-build -W --keep-going
+-b html docs docs/_build/html``).
 
 The pages are the repository's Markdown (read by myst-parser) and one reST page per layer
 of the API (autodoc, numpy-style docstrings through napoleon); ``wetgas-cli`` below writes
@@ -74,7 +75,7 @@ def _bars(app, what, name, obj, options, lines):
 
 def _text(s: str) -> str:
     """Plain text as reST: every punctuation character escaped."""
-    return re.sub(r"([^\w\s])", r"\\\1", s)
+    return re.sub(r"([^A-Za-z0-9\s])", r"\\\1", s)
 
 
 class WetgasCli(SphinxDirective):
@@ -99,10 +100,9 @@ class WetgasCli(SphinxDirective):
                 lines.extend([f".. option:: {record[0]}", ""])
                 if record[1]:
                     lines.extend(["   " + _text(" ".join(record[1].split())), ""])
-            sub = getattr(cmd, "commands", {})
-            for key in sub:
-                child = sub[key]
-                walk(child, [*path, key], ctx.__class__(child, info_name=key, parent=ctx))
+            for key, child in getattr(cmd, "commands", {}).items():
+                walk(child, [*path, key], child.context_class(child, info_name=key,
+                                                               parent=ctx))
 
         root = get_command(app)
         context = root.context_class(root, info_name="wetgas")
