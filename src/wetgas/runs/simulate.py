@@ -269,7 +269,7 @@ def check_memory(n: int, extra: int = 0, *, per_particle: int = BYTES_PER_PARTIC
         Further bytes the run needs beyond ``per_particle`` each (the tangent vectors of
         a Lyapunov run, the records of an ensemble measurement).
     per_particle : int
-        Bytes per particle (default :data:`BYTES_PER_PARTICLE`, the engine's).
+        Bytes per particle (default ``BYTES_PER_PARTICLE``, the engine's).
     extra_key : (str, value), optional
         The parameter (and its value) to name when the particles alone fit and
         ``extra`` does not (default: ``n`` in every case).
