@@ -12,7 +12,7 @@ from typer.testing import CliRunner
 
 from wetgas.cli import lyapunov as cli_lyapunov
 from wetgas.cli.main import app
-from wetgas.cli.simulate import ProgressLine
+from wetgas.cli.progress import ProgressLine
 from wetgas.runs.config import LyapunovConfig
 from wetgas.runs.lyapunov import SUMMARY_KEYS, WALL_KEYS, LyapunovFiles, run_lyapunov
 from wetgas.runs.simulate import RunInterrupted
@@ -63,7 +63,9 @@ def test_flags_json_is_exactly_the_summary_of_the_same_run():
     out = json.loads(res.stdout)
     assert tuple(out) == SUMMARY_KEYS
     assert physics(out) == physics(reference())
-    assert res.stderr == ""  # not a terminal: no progress bar
+    # not a terminal: at most plain progress lines (a run under a second shows none)
+    assert all(line.startswith("lyapunov: ")
+               for line in res.stderr.splitlines())
     res = run(*FLAGS, "--thermostat", "andersen", "--andersen-fraction", 0.25,
               "--thermostat-every", 8, "--k", 32, "--json")
     assert res.exit_code == 0, res.output
@@ -149,7 +151,7 @@ def test_ctrl_c_exits_130_with_how_to_resume(monkeypatch, tmp_path):
 
 def test_progress_line_renders_the_tangent_phases_with_eta():
     stream = io.StringIO()
-    bar = ProgressLine(stream=stream, enabled=True, min_interval=0.0)
+    bar = ProgressLine(stream=stream, min_interval=0.0, tty=True)
     cfg = LyapunovConfig.from_dict({"dim": 2, "n": 16, "density": 0.05, "model": "dry",
                                     "temperature": 1.0, "seed": 3,
                                     "lyapunov": {"transient": 40, "collisions": 200,

@@ -12,7 +12,7 @@ from typer.testing import CliRunner
 from wetgas.cli import simulate as sim_cli
 from wetgas.cli.errors import EXIT_INTERRUPTED
 from wetgas.cli.main import app
-from wetgas.cli.simulate import ProgressLine
+from wetgas.cli.progress import EVERY_S, ProgressLine
 from wetgas.io.h5md import read_h5md
 from wetgas.runs.config import RunConfig
 from wetgas.runs.simulate import RunFiles, run_config
@@ -59,7 +59,9 @@ def test_flags_json_is_exactly_the_summary_of_the_same_run():
     assert tuple(out) == SUMMARY_KEYS
     assert physics(out) == physics(reference())
     assert out["collisions"] == 800 and isinstance(out["bond_histogram"], list)
-    assert res.stderr == ""  # not a terminal: no progress bar
+    # not a terminal: at most plain progress lines (a run under a second shows none)
+    assert all(line.startswith("simulate: ")
+               for line in res.stderr.splitlines())
 
 
 def test_toml_file_flags_on_top_and_readable_table(tmp_path):
@@ -198,8 +200,9 @@ def test_overlapping_initial_state_file(tmp_path):
 
 def test_progress_line():
     buf = io.StringIO()
-    assert not ProgressLine(buf).enabled  # not a terminal: silent by default
-    bar = ProgressLine(buf, enabled=True, width=10, min_interval=0.0)
+    plain = ProgressLine(buf)  # not a terminal: lines, not redrawn, every EVERY_S
+    assert plain.enabled and not plain.tty and plain.min_interval == EVERY_S
+    bar = ProgressLine(buf, width=10, min_interval=0.0, tty=True)
     bar({"phase": "measure", "collisions": 5000, "fraction": 0.5, "temperature": 0.75,
          "wall_s": 10.0, "eta_s": 10.0})
     line = buf.getvalue()

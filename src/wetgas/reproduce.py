@@ -154,8 +154,23 @@ def sweep_file(name: str) -> Path:
         "install with pip install -e from a clone)")
 
 
+#: Seconds between two lines on the running tasks of a KSE map.
+RUNNING_EVERY_S = 30.0
+
+
 def _sweep_progress(name: str, say):
+    last_line = [time.monotonic()]
+
     def report(info):
+        if info.get("last") is None and info.get("running"):
+            if time.monotonic() - last_line[0] >= RUNNING_EVERY_S:
+                last_line[0] = time.monotonic()
+                k = info["done"] + info["failed"]
+                runs = ", ".join(f"{100 * (m['fraction'] or 0):.0f}%"
+                                 for m in info["running"].values())
+                say(f"KSE map {name}: {k}/{info['to_run']} tasks, running {runs}")
+            return
+        last_line[0] = time.monotonic()
         if info.get("last") is None:
             say(f"KSE map {name}: {info['tasks']} tasks, {info['skipped']} done before, "
                 f"{info['to_run']} to run")

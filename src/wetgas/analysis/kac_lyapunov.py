@@ -171,6 +171,18 @@ def _log_arrays(t, ij, nrm, vb, va):
             np.ascontiguousarray(va[:, 0]), np.ascontiguousarray(va[:, 1]), np.ones(c))
 
 
+def progress_info(done: int, transient: int, total: int, end: bool = False) -> dict:
+    """A progress update of a Kac run after ``done`` of ``total`` collisions (the first
+    ``transient`` of them not measured): ``phase`` ('transient', 'measure' or 'done'),
+    ``done`` and ``total`` of the phase (measured collisions against the ``collisions``
+    the result reports), ``fraction`` of the whole run."""
+    meas = end or done > transient
+    return {"phase": "done" if end else ("measure" if meas else "transient"),
+            "done": done - transient if meas else done,
+            "total": total - transient if meas else transient,
+            "fraction": done / total}
+
+
 def run_parameters(D, N, *, k, transient, collisions, blocks, qr_every, max_spread, seed):
     """Validate the run parameters a Kac tangent run shares; returns (k, transient) with
     their defaults: the D N - D - 1 positive exponents, 20 N collisions of transient."""
@@ -224,7 +236,9 @@ def kac_lyapunov(dim: int, n: int, density: float, *, collisions: int,
         about 0.7 / N (2-D).  False: such a pair waits until one of its grains has met
         another (docs/assumptions.md §3); the two agree as N -> infinity.
     progress : callable, optional
-        Called as ``progress(done, total)`` after every generated stretch.
+        Called as ``progress(info)`` after every re-orthonormalisation segment, ``info``
+        as :func:`progress_info` makes it (the measured count's total is
+        ``collisions``), and once more at the end (phase 'done').
 
     Returns
     -------
@@ -276,14 +290,16 @@ def kac_lyapunov(dim: int, n: int, density: float, *, collisions: int,
                     blog[b] += np.sum(logrs, axis=0)
                     bcoll[b] += e1 - e0
                 e0 = e1
+                if progress is not None:
+                    progress(progress_info(done + e1, transient, total))
             if meas:
                 btime[b] += t[-1] - now
             now = float(t[-1])
             done += c
             if done == transient and qr_every is None and worst_rate > 0.0:
                 every = max(1, int(TARGET_FRACTION * max_spread / worst_rate))
-            if progress is not None:
-                progress(done, total)
+    if progress is not None:
+        progress(progress_info(total, transient, total, end=True))
     rates = blog / btime[:, None]
     lam_mean = blog.sum(axis=0) / btime.sum()
     lam_err = rates.std(axis=0, ddof=1) / math.sqrt(blocks)

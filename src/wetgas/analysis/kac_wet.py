@@ -61,6 +61,7 @@ from wetgas.analysis.kac_lyapunov import (
     TARGET_FRACTION,
     _Replay,
     _spread,
+    progress_info,
     run_parameters,
 )
 from wetgas.errors import ParameterError, check_range
@@ -634,7 +635,9 @@ def kac_wet_lyapunov(dim: int, n: int, density: float, eloss: float, rcrit: floa
         just ruptured, say) gets no random contact until one of them has met another
         grain, as in a real gas (:func:`wetgas.analysis.kac_lyapunov.kac_lyapunov`).
     progress : callable, optional
-        ``progress(done, total)`` after every generated stretch.
+        ``progress(info)`` after every re-orthonormalisation segment and once at the end,
+        ``info`` as :func:`wetgas.analysis.kac_lyapunov.progress_info` makes it
+        (collisions: contacts + cores; the measured count's total is ``collisions``).
 
     Returns
     -------
@@ -673,6 +676,8 @@ def kac_wet_lyapunov(dim: int, n: int, density: float, eloss: float, rcrit: floa
                                             bool(repeat_pairs))
             m = len(arrs[1])
             rep.kicks = (ke, kf, kvm)
+            if progress is not None:  # collisions (contacts + cores) up to each event
+                ncum = np.cumsum((arrs[0] == TK.T_CORE) | (arrs[0] == TK.T_CAPTURE))
             e0 = 0
             while e0 < m:
                 e1 = min(m, e0 + every)
@@ -685,6 +690,8 @@ def kac_wet_lyapunov(dim: int, n: int, density: float, eloss: float, rcrit: floa
                 else:
                     blog[b] += np.sum(logrs, axis=0)
                 e0 = e1
+                if progress is not None:
+                    progress(progress_info(done + int(ncum[e1 - 1]), transient, total))
             dcnt = st.count - cnt0
             made = int(dcnt[C_CAPTURE] + dcnt[C_CONTACT_DRY] + dcnt[C_CORE])
             if meas:
@@ -697,8 +704,8 @@ def kac_wet_lyapunov(dim: int, n: int, density: float, eloss: float, rcrit: floa
                                      "a process that keeps colliding")
             if done >= transient and not meas and qr_every is None and worst_rate > 0.0:
                 every = max(1, int(TARGET_FRACTION * max_spread / worst_rate))
-            if progress is not None:
-                progress(done, total)
+    if progress is not None:
+        progress(progress_info(total, transient, total, end=True))
     lam_mean = blog.sum(axis=0) / btime.sum()
     lam_err = (blog / btime[:, None]).std(axis=0, ddof=1) / math.sqrt(blocks)
     pos = blog[:, lam_mean > 0].sum(axis=1)

@@ -48,7 +48,8 @@ def measure_ensemble(dim: int, n: int, *, phi: float | None = None,
                      density: float | None = None, model: str = "dry", eloss: float = 0.0,
                      rcrit: float = 1.0, steps: int = 8, thermostat: str = "none",
                      temperature: float = 1.0, warmup_collisions: int | None = None,
-                     collisions: int = 100_000, seed: int = 0, blocks: int = 20):
+                     collisions: int = 100_000, seed: int = 0, blocks: int = 20,
+                     progress=None):
     """Run the gas and measure its collision ensemble.
 
     Parameters
@@ -73,6 +74,12 @@ def measure_ensemble(dim: int, n: int, *, phi: float | None = None,
     seed : int
     blocks : int
         Blocks of the error analysis (>= 2).
+    progress : callable, optional
+        ``progress(info)`` at the engine's synchronisation points (every
+        ``max(10 N, 10000)`` collisions), after every block and once at the end:
+        ``phase`` ('warm-up', 'measure', 'done'), ``done`` and ``total`` (core collisions
+        of the phase; measured: the ``collisions`` of the result), ``fraction`` of the
+        whole run.
 
     Returns
     -------
@@ -113,29 +120,44 @@ def measure_ensemble(dim: int, n: int, *, phi: float | None = None,
         kw.update(eloss=eloss, rcrit=rcrit, steps=steps if model == "extended" else 1)
     sim = Simulation(state, model=model, **kw)
     scanner = EncounterScanner(n, dim, wet)
-    if warm:
-        sim.run(collisions=warm)
-        scanner.add(sim.event_log())
     per = max(1, int(collisions) // int(blocks))
+    total = per * int(blocks)
+
+    def report(phase, c):
+        meas = phase != "warm-up"
+        progress({"phase": phase, "done": c - warm if meas else c,
+                  "total": total if meas else warm, "fraction": c / (warm + total)})
+
+    def at_sync(phase):  # the engine's callback (it never stops the run)
+        return None if progress is None else (
+            lambda info: report(phase, info["collisions"]))
+
+    if warm:
+        sim.run(collisions=warm, progress=at_sync("warm-up"))
+        scanner.add(sim.event_log())
     edges, speeds = [sim.time], []
     for _ in range(int(blocks)):
         v0, t0 = sim.state().vel, sim.time
-        sim.run(collisions=per)
+        sim.run(collisions=per, progress=at_sync("measure"))
         log = sim.event_log()
         scanner.add(log)
         speeds.append(time_mean_speed(log, v0, t0, sim.time))
         edges.append(sim.time)
+        if progress is not None:
+            report("measure", warm + len(speeds) * per)
     edges = np.array(edges)
     dt = np.diff(edges)
     mean_speed = float(np.sum(np.array(speeds) * dt) / dt.sum())
     stats = ensemble_statistics(scanner, mean_speed, float(edges[-1] - edges[0]), edges,
                                 block_speeds=speeds)
+    if progress is not None:
+        report("done", warm + total)
     stats.update(predictions(dim))
     stats.update({"dim": dim, "n": int(n), "phi": float(phi),
                   "density": float(n / state.volume), "model": model,
                   "eloss": float(eloss), "rcrit": float(rcrit), "thermostat": thermostat,
                   "temperature": float(temperature), "temperature_final": sim.temperature(),
-                  "warmup_collisions": warm, "collisions": per * int(blocks), "seed": seed,
+                  "warmup_collisions": warm, "collisions": total, "seed": seed,
                   "blocks": int(blocks), "mean_speed": mean_speed,
                   "measurement_start": float(edges[0]),
                   "measurement_time": float(edges[-1] - edges[0])})

@@ -5,7 +5,9 @@ and prints <x_i/l>, <ln x_i/l> with block errors, the mean free path, consecutiv
 correlations and the recollision fraction, against the paper's Eq. (average) and the
 molecular-chaos ensemble of real collisions (docs/assumptions.md).  ``--out DIR``
 writes ``summary.json`` (every statistic, the wet-gas cycle classes included) and
-``histograms.nc`` (netCDF4 through xarray/h5netcdf), both atomically.
+``histograms.nc`` (netCDF4 through xarray/h5netcdf), both atomically.  Progress (warm-up,
+then the measured collisions of ``--collisions``) goes to stderr
+(:mod:`wetgas.cli.progress`).
 """
 
 from __future__ import annotations
@@ -16,6 +18,7 @@ from pathlib import Path
 import typer
 
 from wetgas.cli.errors import flags_named, handle_errors
+from wetgas.cli.progress import ProgressLine
 from wetgas.io.text import dumps, key_values, to_jsonable
 
 __all__ = ["ensemble", "FLAGS"]
@@ -62,12 +65,16 @@ def ensemble(
 
     if out is not None and out.exists() and not out.is_dir():
         raise ParameterError("--out", str(out), "a directory (or a path to create one)")
+    bar = ProgressLine(label="ensemble")
     with flags_named(FLAGS):
-        stats, scanner = measure_ensemble(
-            dim, n, phi=phi, density=density, model=model, eloss=eloss, rcrit=rcrit,
-            steps=steps, thermostat=thermostat, temperature=temperature,
-            warmup_collisions=warmup_collisions, collisions=collisions, seed=seed,
-            blocks=blocks)
+        try:
+            stats, scanner = measure_ensemble(
+                dim, n, phi=phi, density=density, model=model, eloss=eloss, rcrit=rcrit,
+                steps=steps, thermostat=thermostat, temperature=temperature,
+                warmup_collisions=warmup_collisions, collisions=collisions, seed=seed,
+                blocks=blocks, progress=bar)
+        finally:
+            bar.close()
     doc = {k: stats[k] for k in JSON_KEYS}
     if out is not None:
         out.mkdir(parents=True, exist_ok=True)  # only once the run has succeeded

@@ -4,9 +4,10 @@ The flags build (or override the keys of) a :class:`~wetgas.runs.config.Lyapunov
 so a run from flags is validated exactly like one from a file, and both go through
 :func:`wetgas.runs.lyapunov.run_lyapunov`.  ``--json`` prints the summary and nothing
 else on stdout; otherwise a readable table.  A progress line with ETA goes to stderr
-when stderr is a terminal.  Bad input exits with status 2 and a message naming the
-parameter, before anything is written; Ctrl-C writes a checkpoint, says how to resume
-and exits with status 130.
+(:mod:`wetgas.cli.progress`: redrawn on a terminal, a line every few seconds in a log;
+updated within the engine's pieces, after re-orthonormalisations).  Bad input exits with
+status 2 and a message naming the parameter, before anything is written; Ctrl-C writes
+a checkpoint, says how to resume and exits with status 130.
 """
 
 from __future__ import annotations
@@ -17,8 +18,9 @@ from pathlib import Path
 import typer
 
 from wetgas.cli.errors import handle_errors, rename_parameters
+from wetgas.cli.progress import ProgressLine
 from wetgas.cli.simulate import FLAGS as SIMULATE_FLAGS
-from wetgas.cli.simulate import ProgressLine, layer_flags
+from wetgas.cli.simulate import layer_flags
 from wetgas.io.text import dumps, key_values
 
 __all__ = ["lyapunov", "build_config", "render"]
@@ -227,10 +229,10 @@ def _configure_and_run(config_file, overrides, out, resume, checkpoint_seconds,
     if resume and not LyapunovFiles(out).checkpoint.exists():
         typer.echo(f"wetgas: no checkpoint in {out}: starting the run from the beginning",
                    err=True)
-    bar = ProgressLine()
+    bar = ProgressLine(label="lyapunov")
     try:
-        summary = _run(config, out=out, progress=bar if bar.enabled else None,
-                       resume=resume, checkpoint_seconds=checkpoint_seconds,
+        summary = _run(config, out=out, progress=bar, resume=resume,
+                       checkpoint_seconds=checkpoint_seconds,
                        checkpoint_every=checkpoint_every)
     finally:
         bar.close()

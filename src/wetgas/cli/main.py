@@ -16,6 +16,7 @@ import typer
 from wetgas.cli.ensemble import ensemble
 from wetgas.cli.errors import flags_named, handle_errors, set_debug
 from wetgas.cli.lyapunov import lyapunov
+from wetgas.cli.progress import ProgressLine
 from wetgas.cli.simulate import simulate
 from wetgas.cli.sweep import sweep_app
 from wetgas.cli.tables import fitted_table
@@ -158,15 +159,14 @@ def _kac_stretching(dim, rcrit, q, kw, b, b_err, n, collisions, seed):
 
     dry = float(kse.kse_coefficients(dim, 0.0, rcrit, quadrature=q, **kw).B)
     C = 1500 * n if collisions is None else int(collisions)
-    step = [0]
-
-    def progress(done, total):
-        if 10 * done // total > step[0]:
-            step[0] = 10 * done // total
-            typer.echo(f"kac: {done} of {total} collisions", err=True)
-
-    r = kac_lyapunov(dim, n, KAC_DENSITY, collisions=C, seed=seed, repeat_pairs=False,
-                     progress=progress)
+    bar = ProgressLine(label="kac")
+    bar.say(f"kac: N = {n}, n sigma^{dim} = {KAC_DENSITY:g}, {C} collisions measured "
+            "after a transient")
+    try:
+        r = kac_lyapunov(dim, n, KAC_DENSITY, collisions=C, seed=seed, repeat_pairs=False,
+                         progress=bar)
+    finally:
+        bar.close()
     details = {"kac_n": n, "kac_density": KAC_DENSITY, "kac_collisions": C, "kac_seed": seed,
                "B_dry_kac": r.b_estimate, "B_dry_kac_error": r.h_per_collision_error,
                "B_dry_analytic": dry, "wet_increment_analytic": b - dry,
@@ -180,8 +180,14 @@ def _kac_wet(dim, eps, rcrit, density, n, collisions, seed) -> dict:
     from wetgas.analysis.kac_wet import kac_wet_lyapunov
 
     C = 1500 * n if collisions is None else int(collisions)
-    typer.echo(f"kac (wet): N = {n}, n sigma^{dim} = {density:g}, {C} collisions", err=True)
-    r = kac_wet_lyapunov(dim, n, density, eps, rcrit, collisions=C, seed=seed)
+    bar = ProgressLine(label="kac (wet)")
+    bar.say(f"kac (wet): N = {n}, n sigma^{dim} = {density:g}, {C} collisions measured "
+            "after a transient")
+    try:
+        r = kac_wet_lyapunov(dim, n, density, eps, rcrit, collisions=C, seed=seed,
+                             progress=bar)
+    finally:
+        bar.close()
     return {"h_per_collision_kac_wet": r.h_enc - r.kick_term,
             "h_per_collision_kac_wet_error": r.h_enc_error,
             "kac_wet_bound_fraction": r.bound_fraction}

@@ -4,24 +4,23 @@ The flags build (or override the keys of) a :class:`~wetgas.runs.config.RunConfi
 run from flags is validated exactly like one from a file, and both go through
 :func:`wetgas.runs.simulate.run_config`.  ``--json`` prints the summary dict and nothing
 else on stdout; otherwise a readable table.  A progress line with ETA goes to stderr
-when stderr is a terminal.  Bad input exits with status 2 and a message naming the
+(:mod:`wetgas.cli.progress`: redrawn on a terminal, a line every few seconds in a log).
+Bad input exits with status 2 and a message naming the
 parameter; Ctrl-C writes a checkpoint, says how to resume and exits with status 130.
 """
 
 from __future__ import annotations
 
-import math
 import os
-import sys
-import time
 from pathlib import Path
 
 import typer
 
 from wetgas.cli.errors import handle_errors, rename_parameters
+from wetgas.cli.progress import ProgressLine
 from wetgas.io.text import dumps, key_values
 
-__all__ = ["simulate", "ProgressLine", "build_config", "FLAGS"]
+__all__ = ["simulate", "build_config", "FLAGS"]
 
 #: The flag of each configuration key (what a message names when the user typed it).
 FLAGS = {"dim": "--dim", "n": "--n", "phi": "--phi", "density": "--density",
@@ -35,83 +34,6 @@ FLAGS = {"dim": "--dim", "n": "--n", "phi": "--phi", "density": "--density",
          "output.checkpoint_every": "--checkpoint-every", "output.formats": "--formats",
          "phi/density": "--phi/--density", "collisions/time": "--collisions/--time",
          "initial": "--initial"}
-
-class ProgressLine:
-    """A one-line progress bar with ETA, redrawn in place with carriage returns.
-
-    Parameters
-    ----------
-    stream : file object
-        Where to draw (default ``sys.stderr``).
-    enabled : bool, optional
-        Draw at all; default: only if ``stream`` is a terminal.
-    width : int
-        Characters of the bar.
-    min_interval : float
-        Seconds between redraws (the last update of a phase is always drawn).
-    """
-
-    def __init__(self, stream=None, enabled: bool | None = None, width: int = 30,
-                 min_interval: float = 0.2):
-        self.stream = sys.stderr if stream is None else stream
-        if enabled is None:
-            isatty = getattr(self.stream, "isatty", None)
-            enabled = bool(isatty and isatty())
-        self.enabled = enabled
-        self.width = int(width)
-        self.min_interval = float(min_interval)
-        self._last = -math.inf
-        self._drawn = False
-
-    @staticmethod
-    def _clock(seconds) -> str:
-        if seconds is None or not math.isfinite(seconds):
-            return "--:--"
-        s = int(round(seconds))
-        h, rem = divmod(s, 3600)
-        m, s = divmod(rem, 60)
-        return f"{h}:{m:02d}:{s:02d}" if h else f"{m:02d}:{s:02d}"
-
-    def render(self, info: dict) -> str:
-        """The text of one progress line for a driver ``progress`` info dict."""
-        phase = {"warmup": "warm-up", "measure": "measure", "done": "done"}.get(
-            info.get("phase"), str(info.get("phase")))
-        f = info.get("fraction")
-        if f is None:
-            bar = " " * self.width
-            pct = "   ?  "
-        else:
-            fill = int(round(f * self.width))
-            bar = "#" * fill + "." * (self.width - fill)
-            pct = f"{100 * f:5.1f}%"
-        T = info.get("temperature")
-        temp = f"T={T:.4g}" if T is not None else ""
-        return (f"{phase:<8} [{bar}] {pct}  {info.get('collisions', 0):,} coll  {temp}  "
-                f"elapsed {self._clock(info.get('wall_s'))}  "
-                f"ETA {self._clock(info.get('eta_s'))}")
-
-    def __call__(self, info: dict) -> bool:
-        if not self.enabled:
-            return False
-        now = time.monotonic()
-        final = info.get("phase") == "done"
-        if not final and now - self._last < self.min_interval:
-            return False
-        self._last = now
-        self.stream.write("\r" + self.render(info) + "\x1b[K")
-        self._drawn = True
-        if final:
-            self.close()
-        self.stream.flush()
-        return False
-
-    def close(self) -> None:
-        """End the line (once something was drawn)."""
-        if self._drawn:
-            self.stream.write("\n")
-            self.stream.flush()
-            self._drawn = False
-
 
 def _run(config, **kwargs):
     """The driver call (a seam for tests)."""
@@ -264,7 +186,7 @@ def simulate(
         config = _configure(config_file, overrides, output, resume, typed)
         if resume:
             _say_where_it_continues(config, RunFiles(config.output.dir))
-        bar = ProgressLine()
+        bar = ProgressLine(label="simulate")
         try:
             summary = _run(config, progress=bar if bar.enabled else None, resume=resume,
                            initial=initial)

@@ -1,7 +1,9 @@
 """``wetgas sweep``: run a parameter sweep into a store, show its status, gather it.
 
-``run`` prints one progress line per finished task on stderr (tasks done of total, with
-the elapsed time and an ETA), ``--json`` the counts on stdout.  Bad input (sweep file,
+``run`` says on stderr what will run where before the executor starts (a dask cluster
+takes seconds), then a progress line per finished task (tasks done of total, with the
+elapsed time and an ETA) and, serial or on dask, the progress of the running tasks every
+few seconds; ``--json`` prints the counts on stdout.  Bad input (sweep file,
 executor flags, store, a scheduler that does not answer) exits with status 2 before
 anything is written; failed tasks exit with status 1 after the others finished (their
 errors are in the store: ``wetgas sweep status DIR``); Ctrl-C stops with status 130 and a
@@ -10,13 +12,16 @@ rerun of the same command continues.
 
 from __future__ import annotations
 
+import math
 import os
 import sys
 from pathlib import Path
 
 import typer
 
+from wetgas.cli import progress
 from wetgas.cli.errors import EXIT_INTERRUPTED, handle_errors
+from wetgas.cli.progress import EVERY_S, clock_text
 from wetgas.io.text import dumps, key_values
 
 __all__ = ["sweep_app", "ProgressReport"]
@@ -29,18 +34,11 @@ sweep_app = typer.Typer(no_args_is_help=True,
 EXIT_TASKS_FAILED = 1
 
 
-def _clock(seconds) -> str:
-    if seconds is None:
-        return "--:--"
-    s = int(round(seconds))
-    h, rem = divmod(s, 3600)
-    m, s = divmod(rem, 60)
-    return f"{h}:{m:02d}:{s:02d}" if h else f"{m:02d}:{s:02d}"
-
-
 class ProgressReport:
-    """Progress of a sweep on a stream: a line per finished task (or redrawn in place on a
-    terminal), and a first line saying what will run.
+    """Progress of a sweep on a stream: a first line saying what will run and where
+    (before the executor starts), a line per finished task, and the running tasks'
+    progress (serial, dask), throttled by wall time as :class:`ProgressLine`; on a
+    terminal the task lines are redrawn in place.
 
     Parameters
     ----------
@@ -48,30 +46,66 @@ class ProgressReport:
         Default ``sys.stderr``.
     prefix : str
         Start of every line.
+    tty : bool, optional
+        Redraw in place; default: whether ``stream`` is a terminal.
+    clock : callable, optional
+        Monotonic seconds (default :data:`wetgas.cli.progress.now`).
     """
 
-    def __init__(self, stream=None, prefix: str = "sweep"):
+    def __init__(self, stream=None, prefix: str = "sweep", tty: bool | None = None,
+                 clock=None):
         self.stream = sys.stderr if stream is None else stream
-        isatty = getattr(self.stream, "isatty", None)
-        self.tty = bool(isatty and isatty())
+        if tty is None:
+            isatty = getattr(self.stream, "isatty", None)
+            tty = bool(isatty and isatty())
+        self.tty = tty
         self.prefix = prefix
+        self.clock = progress.now if clock is None else clock
+        self.min_interval = 0.2 if tty else EVERY_S
+        self._last = -math.inf
+
+    def _tasks(self, info) -> str:
+        k = info["done"] + info["failed"]
+        fail = f", {info['failed']} failed" if info["failed"] else ""
+        return (f"{self.prefix}: {k}/{info['to_run']} tasks{fail}  elapsed "
+                f"{clock_text(info['elapsed_s'])}  ETA {clock_text(info['eta_s'])}")
+
+    @staticmethod
+    def _running(running: dict) -> str:
+        parts = []
+        for h, m in running.items():
+            count = "" if m.get("done") is None else (
+                f" {m['done']:,}" + ("" if m.get("total") is None else f"/{m['total']:,}"))
+            pct = "" if m.get("fraction") is None else f" ({100 * m['fraction']:.0f}%)"
+            parts.append(f"{h[:12]} {m['phase']}{count}{pct}")
+        return "  running: " + ", ".join(parts)
+
+    def _write(self, line: str, end: bool) -> None:
+        self.stream.write(("\r" + line + "\x1b[K" if self.tty else line)
+                          + ("\n" if end or not self.tty else ""))
+        self.stream.flush()
 
     def __call__(self, info: dict) -> None:
         last = info.get("last")
-        k = info["done"] + info["failed"]
+        now = self.clock()
+        if last is None and info.get("running"):
+            if now - self._last < self.min_interval:
+                return
+            self._last = now
+            self._write(self._tasks(info) + self._running(info["running"]), end=False)
+            return
         if last is None:
+            where = f" ({info['executor']})" if info.get("executor") else ""
             self.stream.write(f"{self.prefix}: {info['tasks']} tasks, {info['skipped']} done "
-                              f"before, {info['to_run']} to run\n")
-        else:
-            fail = f", {info['failed']} failed" if info["failed"] else ""
-            line = (f"{self.prefix}: {k}/{info['to_run']} tasks{fail}  elapsed "
-                    f"{_clock(info['elapsed_s'])}  ETA {_clock(info['eta_s'])}")
-            if last["status"] == "failed":
-                line += f"  (failed {last['hash'][:12]}: {last.get('error', '')[:120]})"
-            end = "\n" if not self.tty or k == info["to_run"] or last["status"] == "failed" \
-                else ""
-            self.stream.write(("\r" + line + "\x1b[K" if self.tty else line) + end)
-        self.stream.flush()
+                              f"before, {info['to_run']} to run{where}\n")
+            self.stream.flush()
+            return
+        self._last = now
+        k = info["done"] + info["failed"]
+        line = self._tasks(info)
+        if last["status"] == "failed":
+            line += f"  (failed {last['hash'][:12]}: {last.get('error', '')[:120]})"
+        self._write(line, end=k == info["to_run"] or last["status"] == "failed")
 
 
 @sweep_app.command("run")

@@ -269,12 +269,16 @@ def run_lyapunov(config: LyapunovConfig, *, out=None, progress=None, resume: boo
     out : path-like, optional
         Output directory for the files listed in the module docstring (none without it).
     progress : callable, optional
-        Called as ``progress(info)`` after every piece, ``info`` a dict: ``phase``
-        ('transient', 'measure', 'done'), ``collisions`` (core collisions so far,
-        transient included), ``target_collisions``, ``fraction`` (in [0, 1]),
-        ``wall_s`` (seconds since this call began), ``eta_s`` (estimated seconds left,
-        or None), ``temperature``.  Returning True or raising KeyboardInterrupt stops
-        the run cleanly as Ctrl-C does.
+        Called as ``progress(info)`` after every piece and, within a piece, after every
+        re-orthonormalisation (a piece of a large spectrum takes many seconds), ``info``
+        a dict: ``phase`` ('transient', 'measure', 'done'), ``collisions`` (core
+        collisions so far, transient included), ``target_collisions``, ``done`` and
+        ``total`` (core collisions of the phase: of the transient, or measured of the
+        summary's ``collisions``), ``fraction`` (in [0, 1]), ``wall_s`` (seconds since
+        this call began), ``eta_s`` (estimated seconds left, or None), ``boundary``
+        (False within a piece), ``temperature`` (at the last piece boundary).
+        Returning True or raising KeyboardInterrupt stops the run cleanly as Ctrl-C
+        does, at the next piece boundary.
     resume : bool
         Continue the run in ``out`` from its checkpoint (its configuration hash must be
         ``config.config_hash()``; otherwise a ParameterError names the keys that
@@ -379,15 +383,21 @@ def run_lyapunov(config: LyapunovConfig, *, out=None, progress=None, resume: boo
     start_done = run.collisions_done
     stop = []
 
-    def report():
+    def report(done=None):
         if progress is None:
             return
-        done = run.collisions_done
+        boundary = done is None
+        done = run.collisions_done if boundary else done
         f = done / total
         w = _time.perf_counter() - w0
         eta = w * (1.0 - f) / (f - start_done / total) if done > start_done else None
-        info = {"phase": run.phase, "collisions": done,
-                "target_collisions": total, "fraction": f, "wall_s": w, "eta_s": eta,
+        phase = run.phase if boundary else (
+            "transient" if done < run.transient else "measure")
+        meas = phase != "transient"
+        info = {"phase": phase, "collisions": done, "target_collisions": total,
+                "done": done - run.transient if meas else done,
+                "total": run.collisions if meas else run.transient,
+                "fraction": f, "wall_s": w, "eta_s": eta, "boundary": boundary,
                 "temperature": run.state.temperature()}
         try:
             if progress(info):
@@ -416,7 +426,7 @@ def run_lyapunov(config: LyapunovConfig, *, out=None, progress=None, resume: boo
             if sigint is not None:
                 sigint.in_run = True
             try:
-                run.advance(1)  # exactly one piece
+                run.advance(1, progress=report)  # exactly one piece
             except KeyboardInterrupt:
                 # within a piece (a second Ctrl-C, or SIGINT not ours): the run's state
                 # is half-updated, so no checkpoint; the last one stays valid

@@ -2,7 +2,10 @@
 
 No scheduler of our own: :func:`results` hands the tasks to the executor and yields each
 result as it completes (``concurrent.futures.as_completed`` or
-``distributed.as_completed``).  Executors by name:
+``distributed.as_completed``).  Running tasks report their progress where the executor
+carries it: in this process directly, from dask workers through dask's own event channel
+(``Worker.log_event`` to ``Client.subscribe_topic``); a process pool has none, its tasks
+report when they finish.  Executors by name:
 
 ``serial``      in this process, one task after the other;
 ``processes``   :class:`concurrent.futures.ProcessPoolExecutor` with W spawned workers;
@@ -21,15 +24,35 @@ import concurrent.futures as cf
 import contextlib
 import logging
 import os
+import threading
+import time
 
 from wetgas.sweep.spec import SweepError
-from wetgas.sweep.tasks import WORKER_ENV, run_task
+from wetgas.sweep.tasks import PROGRESS_TOPIC, WORKER_ENV, dask_report, run_task
 
-__all__ = ["EXECUTORS", "CONNECT_TIMEOUT_S", "check_executor", "open_executor", "results"]
+__all__ = ["EXECUTORS", "CONNECT_TIMEOUT_S", "check_executor", "open_executor", "results",
+           "describe"]
 
 EXECUTORS = ("serial", "processes", "dask")
 #: Seconds to wait for a dask scheduler given by address.
 CONNECT_TIMEOUT_S = 5
+#: Seconds between two looks for finished dask tasks and progress messages.
+POLL_S = 0.1
+
+
+def describe(executor, workers, scheduler) -> str:
+    """What :func:`open_executor` will start or use, in words (said before it starts:
+    a dask cluster takes seconds)."""
+    if not isinstance(executor, str):
+        return f"the given {type(executor).__name__}"
+    w = workers or os.cpu_count() or 1
+    if executor == "serial":
+        return "in this process"
+    if executor == "processes":
+        return f"a pool of {w} processes"
+    if scheduler is not None:
+        return f"the dask scheduler at {scheduler}"
+    return f"a dask LocalCluster of {w} workers (starting it takes seconds)"
 
 
 def _is_client(obj) -> bool:
@@ -156,7 +179,40 @@ def _failed(task, exc: BaseException) -> dict:
                      "executor failed)", "traceback": ""}
 
 
-def results(pool, command: str, tasks):
+def _dask_completed(client, futures, on_progress):
+    """``distributed.as_completed`` over ``futures``; between results, in this thread,
+    ``on_progress(msg)`` with the newest progress message of every running task (dask
+    delivers them to a handler on its event-loop thread, which only keeps them)."""
+    from distributed import as_completed
+
+    ac = as_completed(list(futures))
+    if on_progress is None:
+        yield from ac
+        return
+    newest, lock = {}, threading.Lock()
+
+    def keep(event):
+        _, msg = event
+        with lock:
+            newest[msg["hash"]] = msg
+
+    client.subscribe_topic(PROGRESS_TOPIC, keep)
+    try:
+        while not ac.is_empty():
+            while ac.has_ready():
+                yield next(ac)
+            with lock:
+                msgs = list(newest.values())
+                newest.clear()
+            for msg in msgs:
+                on_progress(msg)
+            if not ac.has_ready():
+                time.sleep(POLL_S)
+    finally:
+        client.unsubscribe_topic(PROGRESS_TOPIC)
+
+
+def results(pool, command: str, tasks, on_progress=None, report_every: float | None = None):
     """Run ``tasks`` on ``pool`` and yield ``(task, result)`` as each completes.
 
     Parameters
@@ -165,6 +221,13 @@ def results(pool, command: str, tasks):
         From :func:`open_executor`.
     command : str
     tasks : list of Task
+    on_progress : callable, optional
+        ``on_progress(msg)`` in this thread while tasks run (the messages of
+        :func:`~wetgas.sweep.tasks.run_task`'s ``report``: serial and dask; a process
+        pool's tasks send none).
+    report_every : float, optional
+        Seconds between two messages of a running task (default
+        :data:`~wetgas.sweep.tasks.PROGRESS_EVERY_S`).
 
     Yields
     ------
@@ -174,17 +237,16 @@ def results(pool, command: str, tasks):
     """
     if pool is None:
         for t in tasks:
-            yield t, run_task(command, t.config, t.hash)
+            yield t, run_task(command, t.config, t.hash, on_progress, report_every)
         return
     if isinstance(pool, cf.Executor):
         futures = {pool.submit(run_task, command, t.config, t.hash): t for t in tasks}
         done = cf.as_completed(futures)
     else:
-        from distributed import as_completed
-
-        futures = {pool.submit(run_task, command, t.config, t.hash, key=f"wetgas-{t.hash}"): t
-                   for t in tasks}
-        done = as_completed(list(futures))
+        report = None if on_progress is None else dask_report
+        futures = {pool.submit(run_task, command, t.config, t.hash, report, report_every,
+                               key=f"wetgas-{t.hash}"): t for t in tasks}
+        done = _dask_completed(pool, futures, on_progress)
     try:
         for f in done:
             task = futures[f]

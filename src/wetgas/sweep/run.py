@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import time
 
-from wetgas.sweep.executors import check_executor, open_executor, results
+from wetgas.sweep.executors import check_executor, describe, open_executor, results
 from wetgas.sweep.spec import SweepSpec, config_class, load_sweep
 from wetgas.sweep.store import Store
 
@@ -41,10 +41,15 @@ def run_sweep(sweep, store, *, executor="serial", workers: int | None = None,
     scheduler : str, optional
         Address of a running dask scheduler (``executor='dask'``).
     progress : callable, optional
-        ``progress(info)`` before the first task and after each: ``info`` has ``tasks``
+        ``progress(info)`` before the executor starts, after each task and, where the
+        executor carries them (serial, dask), while tasks run: ``info`` has ``tasks``
         (distinct tasks of the sweep), ``skipped``, ``to_run``, ``done``, ``failed`` (of
-        this run), ``elapsed_s``, ``eta_s`` (None until a task finished), and ``last``
-        (the result dict of the task just finished, absent at the start).
+        this run), ``elapsed_s``, ``eta_s`` (None until a task finished or reported;
+        running tasks count with their fraction), ``executor`` (what runs the tasks, in
+        words), ``running`` ({hash: the newest message of each running task that
+        reported one: ``phase``, ``done``, ``total``, ``fraction``}), and ``last`` (the
+        result dict of the task just finished, absent at the start and in the updates
+        of running tasks; those have ``running`` non-empty).
 
     Returns
     -------
@@ -68,26 +73,39 @@ def run_sweep(sweep, store, *, executor="serial", workers: int | None = None,
     counts = {"tasks": len(spec.tasks), "done": 0,
               "skipped": len(spec.tasks) - len(todo), "failed": 0}
     t0 = time.perf_counter()
+    running = {}
+    where = describe(executor, workers, scheduler)
 
     def report(last=None):
         if progress is None:
             return
         k = counts["done"] + counts["failed"]
+        part = k + sum(m["fraction"] or 0.0 for m in running.values())
         elapsed = time.perf_counter() - t0
-        eta = elapsed / k * (len(todo) - k) if k else None
-        info = {**counts, "to_run": len(todo), "elapsed_s": elapsed, "eta_s": eta}
+        eta = elapsed / part * (len(todo) - part) if part > 0 else None
+        info = {**counts, "to_run": len(todo), "elapsed_s": elapsed, "eta_s": eta,
+                "executor": where, "running": dict(running)}
         if last is not None:
             info["last"] = last
         progress(info)
+
+    def on_progress(msg):
+        if msg["hash"] in pending:  # not a late message of a finished task
+            running[msg["hash"]] = msg
+            report()
 
     if not todo:
         Store.create_or_open(store, spec)
         report()
         return counts
+    pending = {t.hash for t in todo}
+    report()  # before the executor starts: a dask cluster takes seconds
     with open_executor(executor, workers, scheduler) as pool:
         st = Store.create_or_open(store, spec)
-        report()
-        for task, res in results(pool, spec.command, todo):
+        for task, res in results(pool, spec.command, todo,
+                                 None if progress is None else on_progress):
+            pending.discard(task.hash)
+            running.pop(task.hash, None)
             if res["status"] == "done":
                 st.write_result(res, spec.command, cls.from_dict(task.config).to_toml())
                 counts["done"] += 1

@@ -19,12 +19,46 @@ import traceback
 from datetime import UTC, datetime
 from pathlib import Path
 
-__all__ = ["run_task", "provenance", "WORKER_ENV"]
+__all__ = ["run_task", "provenance", "WORKER_ENV", "PROGRESS_EVERY_S", "PROGRESS_TOPIC",
+           "dask_report"]
 
 #: Environment of worker processes: one thread per worker (the workers are the
 #: parallelism), for numba and the BLAS behind numpy's QR.
 WORKER_ENV = {"NUMBA_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1",
               "OPENBLAS_NUM_THREADS": "1"}
+
+
+#: Wall seconds between two progress messages of a running task.
+PROGRESS_EVERY_S = 2.0
+#: The dask event topic of those messages (``Worker.log_event``/``Client.subscribe_topic``).
+PROGRESS_TOPIC = "wetgas-task-progress"
+
+
+def dask_report(msg: dict) -> None:
+    """Send a running task's progress message to the dask clients that subscribed to
+    :data:`PROGRESS_TOPIC` (dask's own event channel; call it in a dask worker)."""
+    from distributed import get_worker
+
+    get_worker().log_event(PROGRESS_TOPIC, msg)
+
+
+def _throttled(report, expect_hash: str, every: float):
+    """The run's progress callback: a message ``{hash, phase, done, total, fraction}``
+    (the counts of the run's own progress line) to ``report`` at most every ``every``
+    seconds; it never stops the run."""
+    last = [time.monotonic()]
+
+    def progress(info):
+        now = time.monotonic()
+        if now - last[0] >= every:
+            last[0] = now
+            report({"hash": expect_hash, "phase": info["phase"],
+                    "done": info.get("done", info.get("collisions")),
+                    "total": info.get("total", info.get("target_collisions")),
+                    "fraction": info.get("fraction")})
+        return False
+
+    return progress
 
 
 @functools.cache
@@ -61,7 +95,7 @@ def provenance() -> dict:
     return {**_static(), "pid": os.getpid()}
 
 
-def _run(command: str, config: dict, expect_hash: str) -> dict:
+def _run(command: str, config: dict, expect_hash: str, report, every) -> dict:
     from wetgas.sweep.spec import config_class
 
     cls = config_class(command)
@@ -70,16 +104,19 @@ def _run(command: str, config: dict, expect_hash: str) -> dict:
         raise RuntimeError(f"the worker's wetgas reads this configuration with hash "
                            f"{cfg.config_hash()}, the sweep's with {expect_hash}: driver "
                            "and workers run different wetgas versions")
+    every = PROGRESS_EVERY_S if every is None else every
+    progress = None if report is None else _throttled(report, expect_hash, every)
     if command == "simulate":
         from wetgas.runs.simulate import run_config
 
-        return run_config(cfg, catch_sigint=False)
+        return run_config(cfg, catch_sigint=False, progress=progress)
     from wetgas.runs.lyapunov import run_lyapunov
 
-    return run_lyapunov(cfg, catch_sigint=False)
+    return run_lyapunov(cfg, catch_sigint=False, progress=progress)
 
 
-def run_task(command: str, config: dict, expect_hash: str) -> dict:
+def run_task(command: str, config: dict, expect_hash: str, report=None,
+             report_every: float | None = None) -> dict:
     """Run one task; never raises for a failing run.
 
     Parameters
@@ -91,6 +128,12 @@ def run_task(command: str, config: dict, expect_hash: str) -> dict:
     expect_hash : str
         Its configuration hash, checked in the worker (a worker running another wetgas
         version would otherwise store a different run under this name).
+    report : callable, optional
+        ``report(msg)`` while the task runs, at most every ``report_every`` seconds
+        (default :data:`PROGRESS_EVERY_S`): ``msg`` has ``hash``, ``phase``, ``done``,
+        ``total`` (the run's own counts: collisions of the phase, or so far with
+        ``total`` the target) and ``fraction`` (of the task).  :func:`dask_report` in a
+        dask worker.
 
     Returns
     -------
@@ -103,7 +146,7 @@ def run_task(command: str, config: dict, expect_hash: str) -> dict:
     started = datetime.now(UTC).isoformat(timespec="seconds")
     t0 = time.perf_counter()
     try:
-        summary = _run(command, config, expect_hash)
+        summary = _run(command, config, expect_hash, report, report_every)
         out = {"status": "done", "summary": summary}
     except Exception as exc:  # a failing task is a result: recorded, the others go on
         out = {"status": "failed", "error": f"{type(exc).__name__}: {exc}",

@@ -660,7 +660,7 @@ class LyapunovRun:
         self.advance()
         return self
 
-    def advance(self, collisions: int | None = None) -> bool:
+    def advance(self, collisions: int | None = None, progress=None) -> bool:
         """Run whole pieces until at least ``collisions`` more core collisions are done.
 
         Parameters
@@ -668,6 +668,11 @@ class LyapunovRun:
         collisions : int, optional
             Core collisions to run at least (the last piece is completed, so that the
             run stops at a boundary a checkpoint resumes from bitwise); None: to the end.
+        progress : callable, optional
+            ``progress(collisions)`` within a piece, after every re-orthonormalisation but
+            the piece's last, with the core collisions replayed so far (the run's own
+            count; a piece of a large spectrum takes many seconds).  It changes nothing
+            in the run.
 
         Returns
         -------
@@ -679,10 +684,10 @@ class LyapunovRun:
         target = math.inf if collisions is None else self._done + collisions
         with _blas.limit(self.blas_threads):
             while not self.finished and self._done < target:
-                self._piece()
+                self._piece(progress)
         return self.finished
 
-    def _piece(self):
+    def _piece(self, progress=None):
         """One engine piece and the re-orthonormalisation segments inside it."""
         N, D = self.n, self.dim
         sim, cur = self._sim, self._cur
@@ -812,6 +817,8 @@ class LyapunovRun:
                     self._counts[name] += int(nk[code])
             self.last_log_r = logr
             e0, t_prev, c0 = e1, t_q, c0 + c
+            if progress is not None and c0 < end:
+                progress(c0)
         if kick:
             new = _with_velocities(new, vel)
             sim = Simulation(new, **self._kw)
