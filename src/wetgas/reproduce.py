@@ -294,8 +294,10 @@ def reproduce(out, *, quick: bool = True, executor="serial", workers: int | None
     executor, workers, scheduler
         Where the KSE map's tasks run (:func:`wetgas.sweep.run_sweep`).
     progress : callable, optional
-        ``progress(line)`` at the start of every phase; each line begins with the seconds
-        since the job began.
+        ``progress(line)`` at the start of every phase; each line begins with the wall
+        and the CPU seconds (of this process) since the job began, which
+        ``OUT/manifest.json`` keeps under ``phases`` (on a loaded machine the CPU
+        seconds say what the job costs).
 
     Returns
     -------
@@ -313,11 +315,15 @@ def reproduce(out, *, quick: bool = True, executor="serial", workers: int | None
     from wetgas.theory.paper_check import paper_check
 
     out = Path(out)
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
+    phases = []
 
     def say(msg: str) -> None:
+        wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+        phases.append({"phase": msg, "start_wall_s": round(wall, 2),
+                       "start_cpu_s": round(cpu, 2)})
         if progress is not None:
-            progress(f"[{time.perf_counter() - t0:7.1f} s] {msg}")
+            progress(f"[{wall:7.1f} s, cpu {cpu:6.1f} s] {msg}")
 
     _check_start(out, quick, executor, workers, scheduler)
     say(f"reproduce ({'quick' if quick else 'full'}) into {out}")
@@ -365,6 +371,7 @@ def reproduce(out, *, quick: bool = True, executor="serial", workers: int | None
     wall = round(time.perf_counter() - t0, 2)
     written.append(write_text(out / "summary.txt", "\n".join(summary) + "\n"))
     manifest = {"wetgas": wetgas.__version__, "quick": quick, "wall_s": wall,
+                "cpu_s": round(time.process_time() - c0, 2), "phases": phases,
                 "summary": summary, "files": [str(p.relative_to(out)) for p in written]}
     written.append(write_text(out / "manifest.json", json.dumps(manifest, indent=2) + "\n"))
     say(f"done: {len(written)} files (manifest.json lists them)")

@@ -112,3 +112,25 @@ def test_a_worker_killed_mid_sweep_loses_nothing_and_duplicates_nothing(client, 
     # the nanny restarts it; a fresh worker imports numpy, numba and wetgas, which on the
     # loaded 2-core machine can take well over 30 s (a suspected cause of a rare failure)
     client.wait_for_workers(2, timeout=180)
+
+
+def test_running_tasks_report_through_dask_s_event_channel(client):
+    """A task's progress messages (Worker.log_event) reach this process, in its thread,
+    each with the task's own counts; a process pool carries none."""
+    from wetgas.sweep.executors import results
+
+    spec = parse_sweep(TEXT)
+    tasks = list(spec.tasks.values())[:2]
+    seen = []
+    got = list(results(client, spec.command, tasks, on_progress=seen.append,
+                       report_every=0.0))  # a message at every engine boundary
+    assert {t.hash for t, _ in got} == {t.hash for t in tasks}
+    assert all(r["status"] == "done" for _, r in got)
+    # the newest message of each task at every look: at least the last, fraction 1
+    assert {m["hash"] for m in seen} == {t.hash for t in tasks}
+    assert {m["total"] for m in seen} == {30000} and max(m["fraction"] for m in seen) == 1.0
+    with open_executor("processes", workers=1) as pool:
+        seen.clear()
+        assert len(list(results(pool, spec.command, tasks[:1], on_progress=seen.append,
+                                report_every=0.0))) == 1
+    assert seen == []

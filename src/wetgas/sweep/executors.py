@@ -196,18 +196,22 @@ def _dask_completed(client, futures, on_progress):
         with lock:
             newest[msg["hash"]] = msg
 
+    def hand_on():
+        with lock:
+            msgs = list(newest.values())
+            newest.clear()
+        for msg in msgs:
+            on_progress(msg)
+
     client.subscribe_topic(PROGRESS_TOPIC, keep)
     try:
         while not ac.is_empty():
             while ac.has_ready():
                 yield next(ac)
-            with lock:
-                msgs = list(newest.values())
-                newest.clear()
-            for msg in msgs:
-                on_progress(msg)
+            hand_on()
             if not ac.has_ready():
                 time.sleep(POLL_S)
+        hand_on()  # a worker sends a task's messages before its result: none is lost
     finally:
         client.unsubscribe_topic(PROGRESS_TOPIC)
 

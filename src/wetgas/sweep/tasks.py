@@ -52,10 +52,13 @@ def _throttled(report, expect_hash: str, every: float):
         now = time.monotonic()
         if now - last[0] >= every:
             last[0] = now
-            report({"hash": expect_hash, "phase": info["phase"],
-                    "done": info.get("done", info.get("collisions")),
-                    "total": info.get("total", info.get("target_collisions")),
-                    "fraction": info.get("fraction")})
+            done = info.get("done", info.get("collisions"))
+            total = info.get("total", info.get("target_collisions"))
+            f = info.get("fraction")
+            report({"hash": expect_hash, "phase": str(info["phase"]),  # msgpack-able
+                    "done": None if done is None else int(done),
+                    "total": None if total is None else int(total),
+                    "fraction": None if f is None else float(f)})
         return False
 
     return progress
