@@ -103,8 +103,8 @@ def test_measure_ensemble_reports_at_the_engine_boundaries_with_its_totals():
     seen = []
     stats, _ = measure_ensemble(2, 40, density=0.02, collisions=50_000, blocks=2, seed=3,
                                 warmup_collisions=0, progress=seen.append)
-    # blocks of 25 000 collisions; the engine synchronises every 10 000
-    assert [i["done"] for i in seen if i["phase"] == "measure"][:3] == [10_000, 20_000,
+    # at once, then: blocks of 25 000 collisions; the engine synchronises every 10 000
+    assert [i["done"] for i in seen if i["phase"] == "measure"][:4] == [0, 10_000, 20_000,
                                                                       25_000]
     assert {i["total"] for i in seen} == {stats["collisions"]} == {50_000}
     assert seen[-1]["phase"] == "done" and seen[-1]["fraction"] == 1.0

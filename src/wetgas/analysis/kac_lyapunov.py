@@ -176,7 +176,7 @@ def progress_info(done: int, transient: int, total: int, end: bool = False) -> d
     ``transient`` of them not measured): ``phase`` ('transient', 'measure' or 'done'),
     ``done`` and ``total`` of the phase (measured collisions against the ``collisions``
     the result reports), ``fraction`` of the whole run."""
-    meas = end or done > transient
+    meas = end or done > transient or transient == 0
     return {"phase": "done" if end else ("measure" if meas else "transient"),
             "done": done - transient if meas else done,
             "total": total - transient if meas else transient,
@@ -236,9 +236,9 @@ def kac_lyapunov(dim: int, n: int, density: float, *, collisions: int,
         about 0.7 / N (2-D).  False: such a pair waits until one of its grains has met
         another (docs/assumptions.md §3); the two agree as N -> infinity.
     progress : callable, optional
-        Called as ``progress(info)`` after every re-orthonormalisation segment, ``info``
-        as :func:`progress_info` makes it (the measured count's total is
-        ``collisions``), and once more at the end (phase 'done').
+        Called as ``progress(info)`` at the start, after every re-orthonormalisation
+        segment and at the end (phase 'done'), ``info`` as :func:`progress_info` makes it
+        (the measured count's total is ``collisions``).
 
     Returns
     -------
@@ -267,6 +267,8 @@ def kac_lyapunov(dim: int, n: int, density: float, *, collisions: int,
     bcoll = np.zeros(blocks, dtype=np.int64)
     worst, redone, done, now = 0.0, 0, 0, 0.0
     total = transient + int(collisions)
+    if progress is not None:
+        progress(progress_info(0, transient, total))
     with _blas.limit(1):  # small QRs: OpenBLAS' busy-waiting threads only cost (_blas)
         while done < total:
             # one stretch of the log: it never crosses the end of the transient or a block edge

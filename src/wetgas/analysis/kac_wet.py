@@ -635,7 +635,8 @@ def kac_wet_lyapunov(dim: int, n: int, density: float, eloss: float, rcrit: floa
         just ruptured, say) gets no random contact until one of them has met another
         grain, as in a real gas (:func:`wetgas.analysis.kac_lyapunov.kac_lyapunov`).
     progress : callable, optional
-        ``progress(info)`` after every re-orthonormalisation segment and once at the end,
+        ``progress(info)`` at the start, after every re-orthonormalisation segment and at
+        the end,
         ``info`` as :func:`wetgas.analysis.kac_lyapunov.progress_info` makes it
         (collisions: contacts + cores; the measured count's total is ``collisions``).
 
@@ -662,6 +663,8 @@ def kac_wet_lyapunov(dim: int, n: int, density: float, eloss: float, rcrit: floa
     bkick = np.zeros(blocks)
     worst, redone, done = 0.0, 0, 0
     total = transient + int(collisions)
+    if progress is not None:
+        progress(progress_info(0, transient, total))
     with _blas.limit(1):
         while done < total:
             meas = done >= transient

@@ -75,8 +75,8 @@ def measure_ensemble(dim: int, n: int, *, phi: float | None = None,
     blocks : int
         Blocks of the error analysis (>= 2).
     progress : callable, optional
-        ``progress(info)`` at the engine's synchronisation points (every
-        ``max(10 N, 10000)`` collisions), after every block and once at the end:
+        ``progress(info)`` at the start, at the engine's synchronisation points (every
+        ``max(10 N, 10000)`` collisions), after every block and at the end:
         ``phase`` ('warm-up', 'measure', 'done'), ``done`` and ``total`` (core collisions
         of the phase; measured: the ``collisions`` of the result), ``fraction`` of the
         whole run.
@@ -132,6 +132,8 @@ def measure_ensemble(dim: int, n: int, *, phi: float | None = None,
         return None if progress is None else (
             lambda info: report(phase, info["collisions"]))
 
+    if progress is not None:
+        report("warm-up" if warm else "measure", 0)
     if warm:
         sim.run(collisions=warm, progress=at_sync("warm-up"))
         scanner.add(sim.event_log())

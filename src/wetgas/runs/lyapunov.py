@@ -269,14 +269,15 @@ def run_lyapunov(config: LyapunovConfig, *, out=None, progress=None, resume: boo
     out : path-like, optional
         Output directory for the files listed in the module docstring (none without it).
     progress : callable, optional
-        Called as ``progress(info)`` after every piece and, within a piece, after every
-        re-orthonormalisation (a piece of a large spectrum takes many seconds), ``info``
-        a dict: ``phase`` ('transient', 'measure', 'done'), ``collisions`` (core
-        collisions so far, transient included), ``target_collisions``, ``done`` and
-        ``total`` (core collisions of the phase: of the transient, or measured of the
-        summary's ``collisions``), ``fraction`` (in [0, 1]), ``wall_s`` (seconds since
-        this call began), ``eta_s`` (estimated seconds left, or None), ``boundary``
-        (False within a piece), ``temperature`` (at the last piece boundary).
+        Called as ``progress(info)`` at the start, after every piece and, within a
+        piece, after every re-orthonormalisation (a piece of a large spectrum takes
+        many seconds), ``info`` a dict: ``phase`` ('transient', 'measure', 'done'),
+        ``collisions`` (core collisions so far, transient included),
+        ``target_collisions``, ``done`` and ``total`` (core collisions of the phase: of
+        the transient, or measured of the summary's ``collisions``), ``fraction`` (in
+        [0, 1]), ``wall_s`` (seconds since this call began), ``eta_s`` (estimated
+        seconds left, or None), ``boundary`` (False within a piece), ``temperature``
+        (at the last piece boundary).
         Returning True or raising KeyboardInterrupt stops the run cleanly as Ctrl-C
         does, at the next piece boundary.
     resume : bool
@@ -419,6 +420,7 @@ def run_lyapunov(config: LyapunovConfig, *, out=None, progress=None, resume: boo
         return RunInterrupted(msg, files.checkpoint, done, run.phase, True)
 
     last_t, last_c = _time.perf_counter(), run.collisions_done
+    report()  # at once: the first piece of a large spectrum takes many seconds
     with _catch_sigint(catch_sigint) as sigint:
         while not run.finished:
             if stop or (sigint is not None and sigint.presses):
