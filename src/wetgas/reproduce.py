@@ -2,12 +2,14 @@
 simulation experiments and the measured KSE map.
 
 Two sizes.  ``quick``: coarse tables, small simulations and the quick KSE map
-(``sweeps/kse_map_quick.toml``); about a minute on a quiet 2-core machine.  ``full``:
-fine tables, longer simulations and the full maps (``sweeps/kse_map_2d.toml``,
-``sweeps/kse_map_3d.toml``): hours on one machine, minutes on a cluster
-(docs/sweeps.md).  The maps run through the sweep machinery (:func:`wetgas.sweep.run_sweep`:
-any executor, a dask scheduler, a store under ``OUT/sweeps/NAME``), so an interrupted
-reproduce, run again, continues them where it stopped.
+(``sweeps/kse_map_quick.toml``); on a quiet 2-core machine 90-96 s the first time after
+the install (numba compiles the kernels, about 40 s, into its on-disk cache), about 50 s
+afterwards (README, Quick start).  ``full``: fine tables, longer simulations and the full
+maps (``sweeps/kse_map_2d.toml``, ``sweeps/kse_map_3d.toml``): hours on one machine,
+minutes on a cluster (docs/sweeps.md).  The maps run through the sweep machinery
+(:func:`wetgas.sweep.run_sweep`: any executor, a dask scheduler, a store under
+``OUT/sweeps/NAME``), so an interrupted reproduce, run again, continues them where it
+stopped.
 
 Every phase is reported as it starts, with the seconds since the job began, so a busy
 machine does not look hung.  Everything is written atomically into one output directory

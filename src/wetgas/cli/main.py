@@ -336,7 +336,8 @@ def figures(
 def reproduce(
     quick: bool = typer.Option(False, "--quick", help="every figure, the paper check, the "
                                "theory tables, three small simulations and the quick KSE "
-                               "map: about a minute on a quiet 2-core machine"),
+                               "map: 1.5 min the first time on a quiet 2-core machine "
+                               "(numba compiles its kernels), under a minute afterwards"),
     full: bool = typer.Option(False, "--full", help="finer tables, longer simulations and "
                               "the full KSE maps (hours here: use --executor / --scheduler; "
                               "run again to continue an interrupted one)"),
@@ -357,7 +358,7 @@ def reproduce(
 
     if quick == full:
         raise ParameterError("--quick/--full", "both" if quick else "neither",
-                             "exactly one: --quick (about a minute) or --full (hours)")
+                             "exactly one: --quick (a minute or two) or --full (hours)")
     if scheduler is not None and executor == "serial":
         executor = "dask"
     try:
