@@ -89,6 +89,7 @@ def test_ensemble_progress_is_early_on_stderr_with_the_measured_total(tmp_path, 
     assert res.exit_code == 0, res.output
     json.loads(res.stdout)  # stdout is the JSON document alone
     summary = json.loads((tmp_path / "summary.json").read_text())
+    assert res.stderr.startswith("ensemble: N = 64, 3000 core collisions measured")
     seen = counts(res.stderr, "ensemble")
     assert seen[0] == ("warm-up", seen[0][1], summary["warmup_collisions"])
     measured = [c for c in seen if c[0] == "measure"]
@@ -141,6 +142,8 @@ def test_lyapunov_cli_progress_has_the_summary_s_totals(slow_clock):
                               "--transient", "40", "--collisions", "400", "--json"])
     assert res.exit_code == 0, res.output
     out = json.loads(res.stdout)
+    assert res.stderr.startswith("lyapunov: N = 16, 64 tangent vectors, 40 transient + "
+                                 "400 measured core collisions\n")  # before the build
     seen = counts(res.stderr, "lyapunov")
     assert seen and seen[0][0] == "transient" and seen[0][2] == 40
     assert {c[2] for c in seen if c[0] != "transient"} == {out["collisions"]}

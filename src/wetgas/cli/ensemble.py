@@ -66,6 +66,7 @@ def ensemble(
     if out is not None and out.exists() and not out.is_dir():
         raise ParameterError("--out", str(out), "a directory (or a path to create one)")
     bar = ProgressLine(label="ensemble")
+    bar.say(f"ensemble: N = {n}, {collisions} core collisions measured after a warm-up")
     with flags_named(FLAGS):
         try:
             stats, scanner = measure_ensemble(

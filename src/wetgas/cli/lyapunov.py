@@ -230,6 +230,9 @@ def _configure_and_run(config_file, overrides, out, resume, checkpoint_seconds,
         typer.echo(f"wetgas: no checkpoint in {out}: starting the run from the beginning",
                    err=True)
     bar = ProgressLine(label="lyapunov")
+    lyap = config.lyapunov  # at once: building a large run takes seconds
+    bar.say(f"lyapunov: N = {config.n}, {lyap.k or 'all'} tangent vectors, "
+            f"{lyap.transient} transient + {lyap.collisions} measured core collisions")
     try:
         summary = _run(config, out=out, progress=bar, resume=resume,
                        checkpoint_seconds=checkpoint_seconds,
