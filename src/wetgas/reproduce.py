@@ -2,12 +2,14 @@
 simulation experiments and the measured KSE map.
 
 Two sizes.  ``quick``: coarse tables, small simulations and the quick KSE map
-(``sweeps/kse_map_quick.toml``); about a minute on a quiet 2-core machine.  ``full``:
-fine tables, longer simulations and the full maps (``sweeps/kse_map_2d.toml``,
-``sweeps/kse_map_3d.toml``): hours on one machine, minutes on a cluster
-(docs/sweeps.md).  The maps run through the sweep machinery (:func:`wetgas.sweep.run_sweep`:
-any executor, a dask scheduler, a store under ``OUT/sweeps/NAME``), so an interrupted
-reproduce, run again, continues them where it stopped.
+(``sweeps/kse_map_quick.toml``); on a quiet 2-core machine 90-96 s the first time after
+the install (numba compiles the kernels, about 40 s, into its on-disk cache), about 50 s
+afterwards (README, Quick start).  ``full``: fine tables, longer simulations and the full
+maps (``sweeps/kse_map_2d.toml``, ``sweeps/kse_map_3d.toml``): hours on one machine,
+minutes on a cluster (docs/sweeps.md).  The maps run through the sweep machinery
+(:func:`wetgas.sweep.run_sweep`: any executor, a dask scheduler, a store under
+``OUT/sweeps/NAME``), so an interrupted reproduce, run again, continues them where it
+stopped.
 
 Every phase is reported as it starts, with the seconds since the job began, so a busy
 machine does not look hung.  Everything is written atomically into one output directory
@@ -154,8 +156,23 @@ def sweep_file(name: str) -> Path:
         "install with pip install -e from a clone)")
 
 
+#: Seconds between two lines on the running tasks of a KSE map.
+RUNNING_EVERY_S = 30.0
+
+
 def _sweep_progress(name: str, say):
+    last_line = [time.monotonic()]
+
     def report(info):
+        if info.get("last") is None and info.get("running"):
+            if time.monotonic() - last_line[0] >= RUNNING_EVERY_S:
+                last_line[0] = time.monotonic()
+                k = info["done"] + info["failed"]
+                runs = ", ".join(f"{100 * (m['fraction'] or 0):.0f}%"
+                                 for m in info["running"].values())
+                say(f"KSE map {name}: {k}/{info['to_run']} tasks, running {runs}")
+            return
+        last_line[0] = time.monotonic()
         if info.get("last") is None:
             say(f"KSE map {name}: {info['tasks']} tasks, {info['skipped']} done before, "
                 f"{info['to_run']} to run")
@@ -279,8 +296,10 @@ def reproduce(out, *, quick: bool = True, executor="serial", workers: int | None
     executor, workers, scheduler
         Where the KSE map's tasks run (:func:`wetgas.sweep.run_sweep`).
     progress : callable, optional
-        ``progress(line)`` at the start of every phase; each line begins with the seconds
-        since the job began.
+        ``progress(line)`` at the start of every phase; each line begins with the wall
+        and the CPU seconds (of this process) since the job began, which
+        ``OUT/manifest.json`` keeps under ``phases`` (on a loaded machine the CPU
+        seconds say what the job costs).
 
     Returns
     -------
@@ -298,11 +317,15 @@ def reproduce(out, *, quick: bool = True, executor="serial", workers: int | None
     from wetgas.theory.paper_check import paper_check
 
     out = Path(out)
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
+    phases = []
 
     def say(msg: str) -> None:
+        wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+        phases.append({"phase": msg, "start_wall_s": round(wall, 2),
+                       "start_cpu_s": round(cpu, 2)})
         if progress is not None:
-            progress(f"[{time.perf_counter() - t0:7.1f} s] {msg}")
+            progress(f"[{wall:7.1f} s, cpu {cpu:6.1f} s] {msg}")
 
     _check_start(out, quick, executor, workers, scheduler)
     say(f"reproduce ({'quick' if quick else 'full'}) into {out}")
@@ -350,6 +373,7 @@ def reproduce(out, *, quick: bool = True, executor="serial", workers: int | None
     wall = round(time.perf_counter() - t0, 2)
     written.append(write_text(out / "summary.txt", "\n".join(summary) + "\n"))
     manifest = {"wetgas": wetgas.__version__, "quick": quick, "wall_s": wall,
+                "cpu_s": round(time.process_time() - c0, 2), "phases": phases,
                 "summary": summary, "files": [str(p.relative_to(out)) for p in written]}
     written.append(write_text(out / "manifest.json", json.dumps(manifest, indent=2) + "\n"))
     say(f"done: {len(written)} files (manifest.json lists them)")

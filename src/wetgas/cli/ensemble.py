@@ -6,7 +6,9 @@ correlations and the recollision fraction, against the paper's Eq. (average) and
 molecular-chaos ensemble of real collisions (docs/assumptions.md), and for a wet gas its
 bound and binding statistics (``wet``).  ``--out DIR``
 writes ``summary.json`` (every statistic, the wet-gas cycle classes included) and
-``histograms.nc`` (netCDF4 through xarray/h5netcdf), both atomically.
+``histograms.nc`` (netCDF4 through xarray/h5netcdf), both atomically.  Progress (warm-up,
+then the measured collisions of ``--collisions``) goes to stderr
+(:mod:`wetgas.cli.progress`).
 """
 
 from __future__ import annotations
@@ -17,6 +19,7 @@ from pathlib import Path
 import typer
 
 from wetgas.cli.errors import flags_named, handle_errors
+from wetgas.cli.progress import ProgressLine
 from wetgas.io.text import dumps, key_values, to_jsonable
 
 __all__ = ["ensemble", "FLAGS"]
@@ -75,13 +78,19 @@ def ensemble(
     with flags_named(FLAGS):
         _check_bounds(n, model, eloss, rcrit, steps, warmup_collisions, collisions, seed,
                       blocks)
-        wet = model != "dry"
-        stats, scanner = measure_ensemble(
-            dim, n, phi=phi, density=density, model=model,
-            eloss=0.0 if eloss is None else eloss, rcrit=1.0 if rcrit is None else rcrit,
-            steps=8 if steps is None else steps, thermostat=thermostat,
-            temperature=temperature, warmup_collisions=warmup_collisions,
-            collisions=collisions, seed=seed, blocks=blocks)
+    bar = ProgressLine(label="ensemble")
+    bar.say(f"ensemble: N = {n}, {collisions} core collisions measured after a warm-up")
+    wet = model != "dry"
+    with flags_named(FLAGS):
+        try:
+            stats, scanner = measure_ensemble(
+                dim, n, phi=phi, density=density, model=model,
+                eloss=0.0 if eloss is None else eloss, rcrit=1.0 if rcrit is None else rcrit,
+                steps=8 if steps is None else steps, thermostat=thermostat,
+                temperature=temperature, warmup_collisions=warmup_collisions,
+                collisions=collisions, seed=seed, blocks=blocks, progress=bar)
+        finally:
+            bar.close()
     doc = {k: stats[k] for k in JSON_KEYS + (("wet",) if wet else ())}
     if out is not None:
         out.mkdir(parents=True, exist_ok=True)  # only once the run has succeeded
