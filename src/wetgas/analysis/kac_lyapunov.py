@@ -329,5 +329,6 @@ def b_chain_data(measured: dict | None = None, *, quick: bool = True, seed: int 
               for c in ("paper", "best")}
     return {"kac": kac, "edmd": edmd, "theory": theory,
             "edmd_n": measured["params"]["n"] if edmd else None,
+            "edmd_params": measured["params"] if edmd else None,
             "literature": {"B": 0.679, "source": "van Beijeren et al., PRE 56, 5272 (1997)"},
             "params": {"n": n, "collisions": C, "seed": seed, "quick": quick}}

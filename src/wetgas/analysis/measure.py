@@ -208,10 +208,10 @@ def assumptions_figure_data(quick: bool = True, seed: int = 1) -> dict:
         pred = predictions(dim)
         for x in dens:
             s, _ = measure_ensemble(dim, n, density=x, collisions=C, seed=seed)
-            scan.append({"dim": dim, "density": x,
+            scan.append({"dim": dim, "density": x, "n": n,
                          "mean_ln_xi_over_l": s["mean_ln_xi_over_l"],
                          "mean_ln_xi_over_l_error": s["mean_ln_xi_over_l_error"],
                          "chaos": pred["collision_ensemble_prediction"]["mean_ln_xi_over_l"],
                          "paper": pred["paper_prediction"]["mean_ln_xi_over_l"]})
     return {"histogram": hist, "density_scan": scan,
-            "params": {"quick": quick, "collisions": C, "seed": seed}}
+            "params": {"quick": quick, "collisions": C, "seed": seed, "thermostat": "none"}}

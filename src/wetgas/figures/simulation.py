@@ -6,7 +6,19 @@ import math
 
 import numpy as np
 
-from wetgas.figures.base import plt, style
+from wetgas.figures.base import (
+    ERROR_BARS,
+    bottom_legend,
+    key,
+    line,
+    note,
+    plt,
+    points,
+    provenance,
+    style,
+    theory_choices,
+    thermostat_text,
+)
 
 
 def _pm(x: float, err: float) -> str:
@@ -21,34 +33,49 @@ def bond_numbers(result: dict):
     "suppressed by three orders of magnitude" does not say against which)."""
     k = np.array(result["k"])
     seen = np.flatnonzero(np.max(result["p"], axis=0) > 0)
-    kshow = k[: seen[-1] + 2]
-    nt = len(result["t_over_e"])
-    r20 = result.get("ratio_20", [None] * nt)  # older data files have P(2)/P(1) only
-    r20_err = result.get("ratio_20_err", [None] * nt)
+    kmax = int(k[seen[-1]])
+    par = result["params"]
     with style():
         fig, ax = plt.subplots(figsize=(3.6, 3.6))
-        lowest = 1.0
-        for t_e, p, err, r, r_err, q, q_err in zip(
+        lows, cut = [], False
+        for c, (t_e, p, err, r, r_err, q, q_err) in enumerate(zip(
                 result["t_over_e"], result["p"], result["p_err"], result["ratio_21"],
-                result["ratio_21_err"], r20, r20_err, strict=True):
+                result["ratio_21_err"], result["ratio_20"], result["ratio_20_err"],
+                strict=True)):
             p, err = np.array(p), np.array(err)
             ok = p > 0
-            lowest = min(lowest, p[ok].min())
-            label = rf"$T/E_{{\rm loss}}={t_e:g}$: $P_2/P_1={_pm(r, r_err)}$"
-            if q is not None:
-                label += rf", $P_2/P_0={_pm(q, q_err)}$"
-            # a lower error bar past zero has no place on a log axis: clip it
-            yerr = np.vstack([np.minimum(err[ok], 0.9 * p[ok]), err[ok]])
-            ax.errorbar(k[ok], p[ok], yerr=yerr, marker="o", ms=3, capsize=2, label=label)
+            # a lower error bar past zero has no place on a log axis: cut it at P/10
+            lower = np.minimum(err[ok], 0.9 * p[ok])
+            cut = cut or bool(np.any(err[ok] >= 0.9 * p[ok]))
+            lows.append(np.min(p[ok] - lower))
+            label = (rf"$T/E_{{\rm loss}}={t_e:g}$: $P_2/P_1={_pm(r, r_err)}$, "
+                     rf"$P_2/P_0={_pm(q, q_err)}$")
+            points(ax, k[ok], p[ok], yerr=np.vstack([lower, err[ok]]), color=f"C{c}",
+                   label=label)
         ax.set_yscale("log")
-        ax.set_ylim(lowest / 5, 2.0)
+        ax.set_ylim(min(lows) / 3, 3.0)
+        ax.set_xlim(-0.5, kmax + 0.5)
+        ax.set_xticks(k[: kmax + 1])
         ax.set_xlabel("liquid bonds per particle $k$")
         ax.set_ylabel("$P(k)$")
-        ax.set_xticks(kshow)
-        fig.legend(loc="outside lower center", fontsize=6.5, ncol=1)
-        par = result["params"]
+        hot = int(np.argmax(result["t_over_e"]))
+        q = result["ratio_20"][hot]
+        note(ax, rf"$P_2/P_0=10^{{{math.log10(q):.1f}}}$ at "
+             rf"$T/E_{{\rm loss}}={result['t_over_e'][hot]:g}$" "\n"
+             "(the paper: 'three orders of magnitude')", 0.97, 0.97, ha="right")
+        handles, labels = ax.get_legend_handles_labels()
+        bottom_legend(fig, handles, labels, fontsize=6.5)
         ax.set_title(rf"3-D, $n\sigma^3={par['n_sigma3']:g}$, $N={par['n']}$, "
                      rf"$r_{{\rm crit}}={par['rcrit']:g}\sigma$")
+        length = par["warmup"] + par["samples"] * par["every"]
+        provenance(fig, f"EDMD, {par['model']} model, D = {par['dim']}, N = {par['n']}, "
+                   f"n sigma^3 = {par['n_sigma3']:g} (phi = {par['phi']:.3f}), "
+                   f"r_crit = {par['rcrit']:g} sigma",
+                   thermostat_text(par["thermostat"], every="every N collisions"),
+                   f"per temperature {length:,} collisions: {par['warmup']:,} warm-up, then "
+                   f"{par['samples']} samples every {par['every']:,}, errors from "
+                   f"{par['blocks']} blocks",
+                   ERROR_BARS + ("; a lower bar reaching P = 0 is cut at P/10" if cut else ""))
     return fig
 
 
@@ -57,20 +84,30 @@ def free_cooling(result: dict):
     t = np.array(result["t"])
     T, err, mf = (np.array(result[k]) for k in ("T", "T_err", "T_mean_field"))
     par = result["params"]
+    law = (r"mean-field law $\sqrt{T}=\sqrt{T_0}-N\nu_1E_{\rm loss}\,t/[2D(N-1)]$")
     with style():
-        fig, (ax, res) = plt.subplots(2, 1, sharex=True, figsize=(3.4, 3.4),
-                                      height_ratios=(3, 1.3))
-        ax.plot(t, mf, "-", label="mean-field law")
-        ax.errorbar(t, T, yerr=err, fmt="o", ms=3, capsize=2,
-                    label=f"EDMD, {len(par['seeds'])} seeds")
+        fig, (ax, res) = plt.subplots(2, 1, sharex=True, figsize=(3.4, 3.7),
+                                      height_ratios=(3, 1.4))
+        ax.plot(t, mf, **line("theory", color="C1", label=law))
+        points(ax, t, T, yerr=err, color="C0", label=f"EDMD, mean of {len(par['seeds'])} seeds")
         ax.set_ylabel(r"$T/T_0$")
-        ax.legend(loc="upper right")
+        ax.legend(loc="upper right", fontsize=6.3)
         ax.set_title(rf"free cooling, $D={par['dim']}$, $N={par['n']}$, "
                      rf"$E_{{\rm loss}}/T_0={par['eps0']:g}$")
-        res.axhline(0.0, color="0.4", lw=0.8)
-        res.errorbar(t, (T - mf) * 1e3, yerr=err * 1e3, fmt="o", ms=3, capsize=2, color="C1")
-        res.set_ylabel(r"$10^3\,\Delta T/T_0$")
+        dev = (T - mf) * 1e3
+        res.axhline(0.0, **line("guide"))
+        points(res, t, dev, yerr=err * 1e3, color="C0")
+        res.set_ylabel(r"$10^3(T-T_{\rm law})/T_0$", fontsize=7.5)
         res.set_xlabel(r"$t\ [\sigma\sqrt{m/T_0}]$")
+        note(ax, f"EDMD within {np.max(np.abs(dev)):.1f}e-3 T0 of the law\n"
+             f"while T falls by {1 - T[-1]:.0%}", 0.04, 0.08, va="bottom")
+        nu = f"nu_1 = {result['nu1']:.4f} (Enskog, T = T0, finite N)"
+        provenance(fig, f"EDMD, {par['model']} model, D = {par['dim']}, N = {par['n']}, "
+                   f"phi = {par['phi']:g}, r_crit = {par['rcrit']:g} sigma",
+                   thermostat_text(par.get("thermostat")) + " (free cooling)",
+                   f"run to t = {t[-1]:.0f}: {int(np.mean(par['collisions'])):,} collisions "
+                   f"per seed, seeds {', '.join(map(str, par['seeds']))}",
+                   f"law: {nu}; lower panel: EDMD minus the law", ERROR_BARS + " (over seeds)")
     return fig
 
 
@@ -88,59 +125,73 @@ def kse_measured(result: dict):
     xs = np.linspace(x.min() - 0.2, x.max() + 0.2, 50)
     par = result["params"]
     dry = int(np.flatnonzero(eps == 0)[0]) if np.any(eps == 0) else None
-    styles = (("paper", "--"), ("flux", ":"))
+    measures = (("paper", "theory_paper"), ("flux", "theory_flux"))
     with style():
-        fig, (ax, inc) = plt.subplots(1, 2, figsize=(7.0, 3.9))
+        fig, (ax, inc) = plt.subplots(1, 2, figsize=(7.0, 3.6))
         for k, e in enumerate(eps):
             c = f"C{k}"
             lab = "dry" if e == 0 else rf"$E_{{\rm loss}}/T={e:g}$"
-            ax.errorbar(x, h[k], yerr=err[k], fmt="o", ms=3, capsize=2, color=c, label=lab)
-            for measure, ls in styles:
+            points(ax, x, h[k], yerr=err[k], color=c, label=lab)
+            for measure, kind in measures:
                 A, B = (result["theory"][measure][q][k] for q in ("A", "B"))
-                ax.plot(xs, A * xs + B, ls, color=c, lw=0.9)
+                ax.plot(xs, A * xs + B, **line(kind, color=c, lw=1.0))
         lit = result.get("dry_literature")
         if lit:
-            ax.plot(xs, lit["A"] * xs + lit["B"], "-", color="0.6", lw=0.9, zorder=0)
+            ax.plot(xs, lit["A"] * xs + lit["B"], **line("literature", zorder=0))
         ax.set_xlabel(rf"$\ln\,(1/n\sigma^{par['dim']})$")
         ax.set_ylabel(r"$h_{\rm KS}/(N\nu_{\rm enc})$")
         ax.set_title(rf"$D={par['dim']}$, $N={par['n']}$, square well "
                      rf"$r_{{\rm crit}}={par['rcrit']:g}\sigma$")
-        first = ax.legend(fontsize=7, loc="upper left", title="points: this EDMD",
-                          title_fontsize=7)
-        ax.add_artist(first)
-        keys = [plt.Line2D([], [], ls=ls, color="0.2", lw=0.9) for _, ls in styles]
-        names = [f"theory, {m} measure" for m, _ in styles]
+        ax.legend(fontsize=6.8, loc="upper left", title="colour", title_fontsize=6.5)
+        keys = [key("data")] + [key(kind) for _, kind in measures]
+        names = ["EDMD, this run"] + [f"theory, {m} measure" for m, _ in measures]
         if lit:
-            keys.append(plt.Line2D([], [], color="0.6", lw=0.9))
+            keys.append(key("literature"))
             names.append(f"dry hard disks, literature simulations (B = {lit['B']:g}), "
                          "not these data")
+        bottom_legend(fig, keys, names, ncol=2, handlelength=2.2)
         if dry is not None:
             th = result["theory"]["paper"]
             offset = h[dry] - (th["A"][dry] * x + th["B"][dry])
-            keys.append(plt.Line2D([], [], ls="none"))
-            names.append(f"note: the dry points lie {offset.mean():+.2f} above the theory "
-                         "(paper measure) at every\ndensity, the theory's velocity-space "
-                         "assumption (docs/paper-notes.md, 22)")
-        fig.legend(keys, names, fontsize=7, loc="outside lower center", ncol=2,
-                   handlelength=1.6)
-        if dry is not None:
-            inc.axhline(0.0, color="0.4", lw=0.8)
-            for k, e in enumerate(eps):
-                if e == 0:
-                    continue
+            lo, hi = ax.get_ylim()
+            ax.set_ylim(lo - 0.3 * (hi - lo), hi)  # room for the note under the lines
+            note(ax, f"dry points {offset.mean():+.2f} above the theory (paper\nmeasure) at "
+                 "every density: the theory's velocity-\nspace assumption "
+                 "(docs/paper-notes.md, 22)", 0.97, 0.03, ha="right", va="bottom")
+            inc.axhline(0.0, **line("guide"))
+            wet = [k for k, e in enumerate(eps) if e != 0]
+            for k in wet:
                 c = f"C{k}"
                 d = h[k] - h[dry]
                 de = np.hypot(err[k], err[dry])
-                inc.errorbar(x, d, yerr=de, fmt="o", ms=3, capsize=2, color=c,
-                             label=rf"$E_{{\rm loss}}/T={e:g}$, EDMD")
-                for measure, ls in styles:
+                points(inc, x, d, yerr=de, color=c)
+                for measure, kind in measures:
                     t = result["theory"][measure]
                     dA = t["A"][k] - t["A"][dry]
                     dB = t["B"][k] - t["B"][dry]
-                    inc.plot(xs, dA * xs + dB, ls, color=c, lw=0.9,
-                             label=rf"$E_{{\rm loss}}/T={e:g}$, theory ({measure})")
+                    inc.plot(xs, dA * xs + dB, **line(kind, color=c, lw=1.0))
+            k = wet[-1]
+            d = h[k] - h[dry]
+            th_inc = {m: [(result["theory"][m]["A"][k] - result["theory"][m]["A"][dry]) * xi
+                          + result["theory"][m]["B"][k] - result["theory"][m]["B"][dry]
+                          for xi in x] for m, _ in measures}
+            note(inc, rf"$E_{{\rm loss}}/T={eps[k]:g}$: measured {d.min():+.2f} to "
+                 f"{d.max():+.2f}, theory\n"
+                 + ", ".join(f"({m}) {min(v):+.2f} to {max(v):+.2f}"
+                             for m, v in th_inc.items())
+                 + f";\nthe rescaling thermostat adds E_loss/2T = {eps[k] / 2:.2f}\n"
+                 "(docs/assumptions.md, section 3)", 0.03, 0.97)
             inc.set_xlabel(rf"$\ln\,(1/n\sigma^{par['dim']})$")
             inc.set_ylabel(r"$h_{\rm KS}/(N\nu_{\rm enc})$: wet $-$ dry")
             inc.set_title("wet $-$ dry, same density and seed")
-            inc.legend(fontsize=7, loc="best")
+        choices = "; ".join(f"{m} measure line: {theory_choices(result['theory'][m]['choices'])}"
+                            for m, _ in measures if "choices" in result["theory"][m])
+        provenance(fig, f"EDMD tangent space, {par['model']} (dry: hard disks), "
+                   f"D = {par['dim']}, N = {par['n']}, r_crit = {par['rcrit']:g} sigma",
+                   thermostat_text(par["thermostat"], every="at every re-orthonormalisation",
+                                   dry=bool(np.any(eps == 0))),
+                   f"{par['collisions']:,} collisions per point after {par['transient']:,} "
+                   f"transient, {par['blocks']} blocks, seed {par['seed']} (the same at every "
+                   "point)", "nu_enc: new binary encounters (captures; dry: collisions)",
+                   "theory: kse_coefficients, " + choices, ERROR_BARS)
     return fig

@@ -85,6 +85,7 @@ def free_cooling(*, dim: int = 3, n: int = 1000, phi: float = 0.01, eps0: float 
     """
     runs = []
     owed = []
+    collisions = []
     ts = None
     for seed in seeds:
         if progress:
@@ -102,6 +103,7 @@ def free_cooling(*, dim: int = 3, n: int = 1000, phi: float = 0.01, eps0: float 
             temps.append(sim.temperature())
             held.append(float(sim.nb.sum() // 2) * eps0 * 2.0 / (dim * (n - 1)))
         ts = np.array(times)
+        collisions.append(sim.summary()["collisions"])
         runs.append(temps)
         owed.append(held)
     runs = np.array(runs)
@@ -111,7 +113,8 @@ def free_cooling(*, dim: int = 3, n: int = 1000, phi: float = 0.01, eps0: float 
             "T_mean_field": pred.tolist(), "T_bridged": np.mean(owed, axis=0).tolist(),
             "nu1": nu1,
             "params": {"dim": dim, "n": n, "phi": phi, "eps0": eps0, "rcrit": rcrit,
-                       "model": "minimal (square well)", "seeds": list(seeds)}}
+                       "model": "minimal (square well)", "thermostat": "none",
+                       "seeds": list(seeds), "collisions": collisions}}
 
 
 def kse_density(eps=(0.0, 0.1), densities=(0.0255, 0.0637, 0.127), *, dim: int = 2,
@@ -165,7 +168,8 @@ def kse_density(eps=(0.0, 0.1), densities=(0.0255, 0.0637, 0.127), *, dim: int =
         # figure compares the measurement with the paper's theory in both measures
         co = kse_coefficients(dim, np.asarray(eps, float), rcrit, model="squarewell",
                               measure=measure, bound_time="paper", dimer="paper")
-        theory[measure] = {"A": np.ravel(co.A).tolist(), "B": np.ravel(co.B).tolist()}
+        theory[measure] = {"A": np.ravel(co.A).tolist(), "B": np.ravel(co.B).tolist(),
+                           "choices": co.choices}
     # dry hard disks, simulations: A = 1/2 exactly, B = 0.679 (van Beijeren, Dorfman,
     # Posch, Dellago, PRE 56, 5272 (1997), as the paper quotes it); none known for D = 3
     literature = {"A": 0.5, "B": 0.679, "source": "van Beijeren et al., PRE 56, 5272 "
