@@ -10,6 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 from wetgas.figures.base import (
+    ERROR_BARS,
     bottom_legend,
     key,
     line,
@@ -145,7 +146,7 @@ def b_chain(result: dict):
                      f"{ep['transient']:,} transient, seed {ep['seed']}" if result["edmd"] and ep
                      else "")
         provenance(fig, kac_part, edmd_part,
-                   "error bars one standard error (block means)",
+                   ERROR_BARS + " (block means)",
                    "theory: kse_coefficients(D = 2, E_loss/T = 0), convention 'paper' and "
                    "'best'")
     return fig

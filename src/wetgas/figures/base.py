@@ -34,21 +34,25 @@ KINDS: dict[str, tuple[str, dict]] = {
              {"ls": "none", "marker": "o"}),
     "kac": ("Kac process (Monte Carlo with molecular chaos), error bars one standard error",
             {"ls": "none", "marker": "s"}),
-    "fit": ("fit to the measurement", {"ls": (0, (5, 1.5, 1, 1.5, 1, 1.5)), "lw": 1.0}),
+    "fit": ("fit to the measurement", {"ls": ":", "lw": 1.3}),
     "theory": ("closed form without an ensemble choice (two-body, mean-field law)",
                {"ls": "-", "lw": 1.3}),
     "theory_paper": ("theory in the paper's measure (Maxwell-distributed pairs)",
                      {"ls": "--", "lw": 1.3}),
     "theory_flux": ("theory in the flux measure (pairs weighted by |g|, as collisions are)",
                     {"ls": "-.", "lw": 1.3}),
-    "literature": ("published simulation, not these data", {"ls": ":", "lw": 1.4}),
+    "literature": ("published simulation, not these data: a broad light-grey band",
+                   {"ls": "-", "lw": 4.0, "alpha": 0.5, "zorder": 0.5}),
     "guide": ("reference line: zero, contact, an energy level", {"ls": "-", "lw": 0.6,
                                                                   "color": "0.6"}),
 }
 POINT_KINDS = ("data", "kac")
+#: The theory's normalisation, h_KS / (N nu_enc), in words (the paper's nu).
+NU_ENC = ("nu_enc = 2 (binary encounters) / (N t): every collision of a dry gas, the captures "
+          "of a wet one (the repeated core collisions of a bound pair count once)")
 #: The provenance phrase on every figure with error bars.
 ERROR_BARS = "error bars one standard error; a bar not seen is shorter than its marker"
-LITERATURE_COLOR = "0.35"
+LITERATURE_COLOR = "0.6"
 
 
 def _kind(kind: str) -> dict:
@@ -148,7 +152,7 @@ def theory_choices(choices: dict) -> str:
     order = ("measure", "bound_time", "dimer", "t3", "c_eps")
     items = [(k, choices[k]) for k in order if k in choices]
     items += [(k, v) for k, v in choices.items() if k not in order and k != "convention"]
-    words = [f"{v} measure" if k == "measure" else f"{k.replace('_', ' ')} {v}"
+    words = [f"{v} measure" if k == "measure" else f"{k.replace('bound_time', 'bound time')} {v}"
              for k, v in items]
     return ", ".join(words)
 

@@ -8,6 +8,7 @@ import numpy as np
 
 from wetgas.figures.base import (
     ERROR_BARS,
+    NU_ENC,
     bottom_legend,
     key,
     line,
@@ -192,6 +193,6 @@ def kse_measured(result: dict):
                                    dry=bool(np.any(eps == 0))),
                    f"{par['collisions']:,} collisions per point after {par['transient']:,} "
                    f"transient, {par['blocks']} blocks, seed {par['seed']} (the same at every "
-                   "point)", "nu_enc: new binary encounters (captures; dry: collisions)",
+                   "point)", NU_ENC,
                    "theory: kse_coefficients, " + choices, ERROR_BARS)
     return fig
