@@ -6,6 +6,7 @@ import json
 import numpy as np
 import pytest
 import xarray as xr
+from PIL import Image
 from typer.testing import CliRunner
 
 from wetgas.cli.main import app
@@ -13,8 +14,15 @@ from wetgas.figures import FIGURES
 from wetgas.reproduce import kse_maps
 
 
-def test_reproduce_quick_writes_everything(tmp_path):
-    res = CliRunner().invoke(app, ["reproduce", "--quick", "--out", str(tmp_path)])
+@pytest.fixture(scope="module")
+def quick(tmp_path_factory):
+    """One ``wetgas reproduce --quick`` for every test of this module: (result, OUT)."""
+    out = tmp_path_factory.mktemp("quick")
+    return CliRunner().invoke(app, ["reproduce", "--quick", "--out", str(out)]), out
+
+
+def test_reproduce_quick_writes_everything(quick):
+    res, tmp_path = quick
     assert res.exit_code == 0, res.output
     manifest = json.loads((tmp_path / "manifest.json").read_text())
     for name in FIGURES:
@@ -85,6 +93,62 @@ def test_reproduce_quick_writes_everything(tmp_path):
     files, lines = kse_maps(tmp_path, quick=True, progress=said.append)
     assert any("12 tasks, 12 done before, 0 to run" in s for s in said)
     assert lines and (tmp_path / "data" / "kse_map_quick.nc") in files
+
+
+def test_every_png_is_readable(quick):
+    """At least 150 dpi and 900 px wide (a 3.4-inch column figure at 150 dpi was 510 px)."""
+    _, out = quick
+    pngs = sorted((out / "figures").glob("*.png"))
+    assert len(pngs) >= len(FIGURES) + 6
+    for png in pngs:
+        with Image.open(png) as im:
+            assert min(im.info["dpi"]) >= 150 and im.size[0] >= 900, (png.name, im.size)
+
+
+def _simulation_figures(out):
+    """Each simulation figure drawn again from the data reproduce stored, with the words
+    its provenance footer must hold (taken from that data, not from the figure code)."""
+    from wetgas.figures import assumptions as fa
+    from wetgas.figures import simulation as fs
+    from wetgas.figures.kse_map import kse_map
+
+    data = {n: json.loads((out / "data" / f"{n}.json").read_text())
+            for n in ("bond_numbers", "free_cooling", "kse_measured", "assumptions", "b_chain")}
+    bond, cool, kse = data["bond_numbers"], data["free_cooling"], data["kse_measured"]
+    chain = data["b_chain"]
+    yield fs.bond_numbers(bond), [f"N = {bond['params']['n']}", "D = 3", "rescaling thermostat",
+                                  f"{bond['params']['warmup']:,} warm-up"]
+    yield fs.free_cooling(cool), [f"N = {cool['params']['n']}", "no thermostat",
+                                  f"{int(np.mean(cool['params']['collisions'])):,} collisions"]
+    yield fs.kse_measured(kse), [f"N = {kse['params']['n']}", "rescaling thermostat",
+                                 f"{kse['params']['collisions']:,} collisions", "bound time paper",
+                                 "nu_enc"]
+    yield fa.collision_ensemble(data["assumptions"]), [
+        "no thermostat", f"{data['assumptions']['params']['collisions']:,} collisions"]
+    yield fa.b_chain(chain), [f"{chain['params']['collisions']:,} collisions",
+                              "identity (energy is conserved)", "convention 'paper'"]
+    with xr.open_dataset(out / "data" / "kse_map_quick.nc", engine="h5netcdf") as ds:
+        ds = ds.load()
+    yield kse_map(ds), [f"N = {int(ds['n'].max())}", "rescaling thermostat",
+                        f"{int(ds['lyapunov_collisions'].max())} collisions", "bound time kinetic",
+                        f"{ds.sizes['seed']} seeds"]
+
+
+def test_simulation_figures_state_their_run_and_keep_the_key(quick, figure_problems):
+    """Model, D, N, thermostat, run length and theory convention on every figure of a
+    run; the line-style key as in docs/figures.md; no error bar off the axis."""
+    import matplotlib.pyplot as plt
+
+    _, out = quick
+    for fig, words in _simulation_figures(out):
+        try:
+            assert figure_problems(fig) == []
+            text = " ".join(t.get_text() for t in fig.texts if t.get_gid() == "provenance")
+            text = text.replace("\n", " ")
+            for w in words:
+                assert w in text, (w, text)
+        finally:
+            plt.close(fig)
 
 
 @pytest.mark.parametrize("args, words", [

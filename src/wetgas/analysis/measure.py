@@ -208,7 +208,7 @@ def assumptions_figure_data(quick: bool = True, seed: int = 1) -> dict:
         pred = predictions(dim)
         for x in dens:
             s, _ = measure_ensemble(dim, n, density=x, collisions=C, seed=seed)
-            scan.append({"dim": dim, "density": x, "n": n,
+            scan.append({"dim": dim, "density": x, "n": n, "warmup": s["warmup_collisions"],
                          "mean_ln_xi_over_l": s["mean_ln_xi_over_l"],
                          "mean_ln_xi_over_l_error": s["mean_ln_xi_over_l_error"],
                          "chaos": pred["collision_ensemble_prediction"]["mean_ln_xi_over_l"],

@@ -56,7 +56,9 @@ def collision_ensemble(result: dict):
         bx.set_xscale("log")
         bx.set_xlabel(r"$n\sigma^D$")
         bx.set_ylabel(r"$\langle \ln x_{\rm i}/l \rangle$")
-        bx.legend(loc="upper left", title="colour", title_fontsize=6.5, fontsize=6.5)
+        lo, hi = bx.get_ylim()
+        bx.set_ylim(lo, hi + 0.12 * (hi - lo))  # a row for the colour legend
+        bx.legend(loc="upper left", ncol=len(dims), fontsize=6.5)
         bx.set_title(r"(b) $\langle \ln x_{\rm i}/l\rangle$ over density, dry gas", fontsize=8)
         chaos = np.concatenate([s[0] for s in spread.values()])
         paper = np.concatenate([s[1] for s in spread.values()])
@@ -68,12 +70,12 @@ def collision_ensemble(result: dict):
         bottom_legend(fig, [key("data"), key("theory_flux"), key("theory_paper")],
                       ["EDMD, this run", "molecular chaos over real collisions (flux measure)",
                        "the paper's Eq. (average) (paper measure)"], ncol=3)
-        ns = ", ".join(f"D = {dim}: N = {[p for p in scan if p['dim'] == dim][0]['n']}"
-                       for dim in dims)
+        first = {dim: next(p for p in scan if p["dim"] == dim) for dim in dims}
+        ns = ", ".join(f"D = {dim}: N = {first[dim]['n']} (warm-up {first[dim]['warmup']:,} "
+                       "collisions)" for dim in dims)
         provenance(fig, "EDMD of dry elastic hard disks (D = 2) and spheres (D = 3)", ns,
                    thermostat_text(par.get("thermostat", "none")),
-                   f"{par['collisions']:,} collisions per density after the start, "
-                   f"seed {par['seed']}",
+                   f"{par['collisions']:,} collisions per density, seed {par['seed']}",
                    "theory: the pair ensemble's two measures (paper and flux)")
     return fig
 
@@ -120,10 +122,10 @@ def b_chain(result: dict):
         dn.spines.top.set_visible(False)
         up.tick_params(bottom=False, labelbottom=False, which="both")
         dn.tick_params(top=False, which="both")
-        marks = {"marker": [(-1, -0.5), (1, 0.5)], "markersize": 8, "linestyle": "none",
-                 "color": "k", "mec": "k", "mew": 0.8, "clip_on": False}
-        up.plot([0, 1], [0, 0], transform=up.transAxes, **marks)
-        dn.plot([0, 1], [1, 1], transform=dn.transAxes, **marks)
+        for ax, y, dy in ((up, 0.0, 0.04), (dn, 1.0, 0.04 * 2 / 1.2)):  # same slant
+            for x in (0.0, 1.0):
+                ax.plot([x - 0.015, x + 0.015], [y - dy, y + dy], transform=ax.transAxes,
+                        clip_on=False, **line("guide", color="k", lw=0.8))
         dn.set_xscale("log")
         dn.set_xlabel(r"$n\sigma^2$")
         up.set_ylabel(r"$B_2 = h_{\rm KS}/(N\nu) - \ln(1/n\sigma^2)/2$")
