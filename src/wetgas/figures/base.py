@@ -42,7 +42,7 @@ KINDS: dict[str, tuple[str, dict]] = {
     "theory_flux": ("theory in the flux measure (pairs weighted by |g|, as collisions are)",
                     {"ls": "-.", "lw": 1.3}),
     "literature": ("published simulation, not these data: a broad light-grey band",
-                   {"ls": "-", "lw": 4.0, "alpha": 0.5, "zorder": 0.5}),
+                   {"ls": "-", "lw": 4.0, "alpha": 0.5, "zorder": 0.5, "color": "0.6"}),
     "guide": ("reference line: zero, contact, an energy level", {"ls": "-", "lw": 0.6,
                                                                   "color": "0.6"}),
 }
@@ -52,7 +52,6 @@ NU_ENC = ("nu_enc = 2 (binary encounters) / (N t): every collision of a dry gas,
           "of a wet one (the repeated core collisions of a bound pair count once)")
 #: The provenance phrase on every figure with error bars.
 ERROR_BARS = "error bars one standard error; a bar not seen is shorter than its marker"
-LITERATURE_COLOR = "0.6"
 
 
 def _kind(kind: str) -> dict:
@@ -68,10 +67,7 @@ def line(kind: str, **kw) -> dict:
         raise KeyError(f"{kind!r} is drawn as points: use points()")
     if "ls" in kw or "linestyle" in kw:
         raise KeyError("the line style belongs to the kind; choose another kind")
-    base = dict(_kind(kind))
-    if kind == "literature":
-        base["color"] = LITERATURE_COLOR
-    return {**base, **kw, "gid": kind}
+    return {**_kind(kind), **kw, "gid": kind}
 
 
 def points(ax, x, y, yerr=None, kind: str = "data", **kw):
@@ -90,8 +86,8 @@ def points(ax, x, y, yerr=None, kind: str = "data", **kw):
 
 
 def key(kind: str, **kw) -> Line2D:
-    """A legend handle for ``kind`` (grey unless a colour is given)."""
-    kw.setdefault("color", "0.25")
+    """A legend handle for ``kind`` (its own colour, else grey unless one is given)."""
+    kw.setdefault("color", _kind(kind).get("color", "0.25"))
     if kind in POINT_KINDS:
         return Line2D([], [], ms=4.0, **_kind(kind), **kw)
     return Line2D([], [], **line(kind, **kw))
