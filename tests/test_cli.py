@@ -206,7 +206,7 @@ def test_paper_check_fits_the_terminal():
             assert set(row["note"].split()) <= words
 
 
-def test_figures_render_and_the_kse_figure_names_its_offset(tmp_path):
+def test_figures_render_and_the_kse_figure_names_its_offset(tmp_path, figure_problems):
     res = run("figures", "--out", tmp_path, "--only", "fig2_effective_potential",
               "--only", "fig_relative_motion", "--only", "fig_delta_A")
     assert res.exit_code == 0, res.output
@@ -221,8 +221,12 @@ def test_figures_render_and_the_kse_figure_names_its_offset(tmp_path):
     fig = kse_measured({"eps": [0.0, 0.1], "density": [0.03, 0.1], "h": h,
                         "h_err": [[0.01, 0.01]] * 2, "theory": theory,
                         "dry_literature": {"A": 0.5, "B": 0.679},
-                        "params": {"dim": 2, "n": 36, "rcrit": 1.1}})
+                        "params": {"dim": 2, "n": 36, "rcrit": 1.1, "model": "square well",
+                                   "thermostat": "rescale", "collisions": 800,
+                                   "transient": 80, "blocks": 4, "seed": 3}})
+    notes = [t.get_text() for t in fig.axes[0].texts if t.get_gid() == "conclusion"]
+    assert any("+1.20 above the theory" in t for t in notes)
     texts = [t.get_text() for leg in fig.legends for t in leg.get_texts()]
-    assert any("+1.20 above the theory" in t for t in texts)
     assert any("literature" in t and "not these data" in t for t in texts)
+    assert figure_problems(fig) == []
     assert "wet" in fig.axes[1].get_ylabel() and "h_" in fig.axes[1].get_ylabel()

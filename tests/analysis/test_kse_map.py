@@ -123,15 +123,21 @@ def test_seed_means_error_is_at_least_the_scatter():
     assert mean.dims == ("eloss_over_t", "rcrit", "density")
 
 
-def test_kse_map_figure_draws_a_synthetic_sweep(tmp_path):
+def test_kse_map_figure_draws_a_synthetic_sweep(tmp_path, figure_problems):
     from wetgas.figures.base import save
     from wetgas.figures.kse_map import kse_map
 
     ds = synthetic(np.random.default_rng(6))
     ds["dim"] = xr.full_like(ds["h_per_encounter"], 2)
+    ds["n"] = xr.full_like(ds["h_per_encounter"], 36)
     fig = kse_map(ds)
     labels = [t.get_text() for t in fig.legends[0].get_texts()]
-    assert "theory, flux measure" in labels and "theory, paper measure" in labels
+    assert "theory, flux measure (best estimate)" in labels
+    assert "theory, the paper's convention" in labels
+    assert figure_problems(fig) == []
+    footer = next(t.get_text() for t in fig.texts if t.get_gid() == "provenance")
+    assert "D = 2, N = 36" in footer  # from the data; what the data lacks shows as '?'
+    assert "? collisions per task" in footer.replace("\n", " ")
     assert all(a.get_xlabel() for a in fig.axes) and all(a.get_ylabel() for a in fig.axes)
     (png,) = save(fig, tmp_path, "fig_kse_map", formats=("png",))
     assert png.stat().st_size > 10_000

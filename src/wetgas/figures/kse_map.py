@@ -39,13 +39,13 @@ def _line_legend(fig):
         fontsize=6.5, handlelength=2.2)
 
 
-def _one(ds, name):
+def _one(ds, name, missing="?"):
     """The single value of ``name`` over the finished tasks (an attribute or a variable),
-    or the sorted distinct values joined with '/'."""
+    the sorted distinct values joined with '/', or ``missing`` ('?': not in the data)."""
     if name in ds.attrs:
         return str(ds.attrs[name])
     if name not in ds:
-        return None
+        return missing
     v = np.unique(ds[name].values[np.isfinite(ds[name].values)]
                   if ds[name].dtype.kind == "f" else ds[name].values)
     return "/".join(f"{x:g}" if isinstance(x, float) else str(x) for x in v)
@@ -70,7 +70,8 @@ def _provenance(fig, ds):
     provenance(fig, f"EDMD tangent space (wetgas lyapunov sweep), {model}",
                f"D = {_one(ds, 'dim')}, N = {_one(ds, 'n')}, "
                f"{_one(ds, 'lyapunov_k')} tangent vectors",
-               thermostat_text(_one(ds, "thermostat") or _one(ds, "config_thermostat"),
+               thermostat_text(_one(ds, "thermostat", None)
+                               or _one(ds, "config_thermostat"),
                                every="at every re-orthonormalisation", dry=dry),
                f"{_one(ds, 'lyapunov_collisions')} collisions per task after "
                f"{_one(ds, 'lyapunov_transient')} transient, {_one(ds, 'lyapunov_blocks')} "
