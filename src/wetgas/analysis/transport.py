@@ -57,10 +57,10 @@ from wetgas._jit import jit
 from wetgas.errors import ParameterError, check_range
 from wetgas.sim.engine import Simulation
 from wetgas.sim.state import SimState
-from wetgas.tangent.spectrum import KIND_CODES, _log_arrays
+from wetgas.tangent.spectrum import _log_arrays
 
-__all__ = ["TransportMeter", "TransportResult", "shear_components", "STATE_VERSION",
-           "YEH_HUMMER_XI"]
+__all__ = ["TransportMeter", "TransportResult", "shear_components", "piece_end",
+           "STATE_VERSION", "YEH_HUMMER_XI"]
 
 #: Version of :meth:`TransportMeter.state_dict`.
 STATE_VERSION = 1
@@ -240,6 +240,17 @@ def _pair_potentials(state: SimState, ucum: np.ndarray) -> np.ndarray:
     return u
 
 
+def piece_end(sim: Simulation, target: int) -> int:
+    """Collision count where the piece of ``sim`` that starts now ends: the next of its
+    synchronisation points (every ``sim.chunk`` core collisions), its next rescaling kick
+    (every ``sim.thermostat_every``, thermostat ``'rescale'`` only) and ``target``."""
+    c = sim.counters()["collisions"]
+    end = min(target, (c // sim.chunk + 1) * sim.chunk)
+    if sim.thermostat == "rescale":
+        end = min(end, (c // sim.thermostat_every + 1) * sim.thermostat_every)
+    return end
+
+
 @dataclass
 class TransportResult:
     """Transport coefficients of one measurement (:meth:`TransportMeter.result`).
@@ -397,14 +408,6 @@ class TransportMeter:
         self._comp = np.zeros(self.nshear + 1 + D)
 
     # -- running ------------------------------------------------------------------------
-    def _piece_end(self, target: int) -> int:
-        sim = self.sim
-        c = sim.counters()["collisions"]
-        end = min(target, (c // sim.chunk + 1) * sim.chunk)
-        if sim.thermostat == "rescale":
-            end = min(end, (c // sim.thermostat_every + 1) * sim.thermostat_every)
-        return end
-
     def advance(self, collisions: int, progress=None) -> None:
         """Run ``collisions`` more core collisions, measuring.
 
@@ -420,12 +423,15 @@ class TransportMeter:
         sim = self.sim
         target = sim.counters()["collisions"] + int(collisions)
         while sim.counters()["collisions"] < target:
-            self._piece(self._piece_end(target))
+            self.advance_piece(target)
             if progress is not None:
                 progress(self)
 
-    def _piece(self, end: int):
+    def advance_piece(self, target: int) -> None:
+        """Run and replay one piece, towards the absolute core-collision count ``target``
+        (it ends at :func:`piece_end`)."""
         sim = self.sim
+        end = piece_end(sim, int(target))
         c0 = sim.counters()["collisions"]
         reason = sim.run(collisions=end - c0)
         if reason != "collisions":

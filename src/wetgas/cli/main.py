@@ -19,6 +19,7 @@ from wetgas.cli.lyapunov import lyapunov
 from wetgas.cli.simulate import simulate
 from wetgas.cli.sweep import sweep_app
 from wetgas.cli.tables import fitted_table
+from wetgas.cli.transport import theory_transport, transport
 from wetgas.errors import ParameterError, check_dimension, check_range
 from wetgas.io.text import dumps, key_values
 from wetgas.runs.config import MAX_COLLISIONS, MAX_SEED
@@ -32,6 +33,9 @@ app.command("simulate")(simulate)
 app.command("lyapunov")(lyapunov)
 app.add_typer(sweep_app, name="sweep")
 app.command("ensemble")(ensemble)
+# transport of the wet gas (issue 17): the measurement and its dilute theory
+app.command("transport")(transport)
+theory_app.command("transport")(theory_transport)
 
 
 def _version(value: bool):

@@ -48,6 +48,8 @@ __all__ = [
     "RunConfig",
     "LyapunovConfig",
     "LyapunovTable",
+    "TransportConfig",
+    "TransportTable",
     "THERMOSTATS",
     "DEFAULT_ANDERSEN_FRACTION",
     "MODELS",
@@ -818,6 +820,109 @@ elastic_speed, thermostat, andersen_fraction, seed
             return None
         every = self.lyapunov.reortho_every
         return max(1, self.n // 4) if every is None else every
+
+
+class TransportTable(_Model):
+    """The ``[transport]`` table of a :class:`TransportConfig` (``wetgas transport``).
+
+    Parameters
+    ----------
+    warmup : int
+        Core collisions run before measuring, ``>= 0`` (default 0).
+    collisions : int
+        Core collisions measured, ``> 0``.
+    sample_interval : float, optional
+        Time between samples of the moments and positions, ``> 0`` (default: half the
+        Enskog mean free time at T0 and the density).
+    lags : int
+        Lags per correlation curve, ``4 <= lags <= 10^4`` (default 100): the curves reach
+        ``lags * sample_interval``.
+    block_samples : int, optional
+        Samples per error block, ``>= lags`` (default ``10 * lags``).
+    fit_from : float
+        Fit window ``[fit_from, 1] * t_max``, ``0 < fit_from < 1`` (default 0.5).
+    chunk : int, optional
+        Core collisions between the engine's synchronisation points (default
+        ``min(max(10 N, 10000), 200000)``: one piece's event log stays ~30 MB).
+    """
+
+    warmup: int = 0
+    collisions: int
+    sample_interval: float | None = None
+    lags: int = 100
+    block_samples: int | None = None
+    fit_from: float = 0.5
+    chunk: int | None = None
+
+    @field_validator("warmup", "collisions", "chunk", "lags", "block_samples")
+    @classmethod
+    def _ints(cls, v, info):
+        lo = {"warmup": 0, "lags": 4}.get(info.field_name, 1)
+        hi = 10**4 if info.field_name == "lags" else MAX_COLLISIONS
+        if v is not None and not lo <= v <= hi:
+            raise ParameterError(f"transport.{info.field_name}", v,
+                                 f"an integer >= {lo} and <= {hi:.0e}")
+        return v
+
+    @field_validator("sample_interval")
+    @classmethod
+    def _interval(cls, v):
+        if v is not None and not (math.isfinite(v) and v > 0):
+            raise ParameterError("transport.sample_interval", v, "a finite time > 0")
+        return v
+
+    @field_validator("fit_from")
+    @classmethod
+    def _fit_from(cls, v):
+        if not 0.0 < v < 1.0:
+            raise ParameterError("transport.fit_from", v, "a fraction in (0, 1)")
+        return v
+
+
+class TransportConfig(GasConfig):
+    """A validated transport measurement (``wetgas transport``): the gas and ``[transport]``.
+
+    On disk::
+
+        dim = 3
+        n = 500
+        density = 0.5
+        model = "dry"
+        temperature = 1.0
+        seed = 1
+
+        [transport]
+        warmup = 50000
+        collisions = 4000000
+        # sample_interval, lags = 100, block_samples = 1000, fit_from = 0.5, chunk
+
+    Parameters
+    ----------
+    dim, n, phi, density, model, steps, eloss, rcrit, temperature, restitution, \
+elastic_speed, thermostat, thermostat_every, andersen_fraction, seed
+        The gas and its thermostat: :class:`GasConfig` (``thermostat_every`` defaults to
+        N as in ``simulate``; a value equal to N is stored as ``None``).
+    transport : TransportTable
+        The ``[transport]`` table; ``block_samples`` and ``chunk`` are stored with their
+        defaults filled in.
+    """
+
+    transport: TransportTable
+
+    @model_validator(mode="after")
+    def _table(self):
+        tr = self.transport
+        if tr.block_samples is not None and tr.block_samples < tr.lags:
+            raise ParameterError("transport.block_samples", tr.block_samples,
+                                 f">= transport.lags = {tr.lags}")
+        if self.thermostat_every == self.n:
+            object.__setattr__(self, "thermostat_every", None)
+        fill = {"block_samples": 10 * tr.lags if tr.block_samples is None
+                else tr.block_samples,
+                "chunk": min(max(10 * self.n, 10000), 200000) if tr.chunk is None
+                else tr.chunk}
+        object.__setattr__(self, "transport", tr.model_copy(update=fill))
+        return self
 
 
 def _toml_value(v) -> str:
