@@ -26,6 +26,8 @@ KAC = KSE + ["--stretching", "kac", "--kac-n", 4, "--kac-collisions", 1000]
 VCRIT = ["theory", "vcrit", "--model", "minimal", "--rcrit", 1.5, "--b", 0.5]
 LYAP = ["lyapunov", "--dim", 2, "--n", 16, "--phi", 0.05, "--model", "dry",
         "--temperature", 1, "--transient", 50, "--collisions", 200, "--seed", 1]
+TRANS = ["transport", "--dim", 2, "--n", 32, "--density", 0.05, "--model", "dry",
+         "--temperature", 1, "--collisions", 500, "--lags", 5, "--seed", 1]
 ENSEMBLE = ["ensemble", "--dim", 2, "--n", 64, "--phi", 0.05, "--model", "dry",
             "--temperature", 1, "--collisions", 500, "--seed", 1]
 
@@ -219,6 +221,10 @@ OTHERS = [
     (LYAP, "--full-method", "mirror", "full_method"),
     (ENSEMBLE, "--phi", "inf", "phi"), (ENSEMBLE, "--n", -3, "n"),
     (ENSEMBLE, "--blocks", -1, "blocks"),
+    (TRANS, "--lags", 2, "lags"), (TRANS, "--collisions", -5, "collisions"),
+    (TRANS, "--density", "nan", "density"), (TRANS, "--fit-from", 1.5, "fit_from"),
+    (TRANS, "--sample-interval", "inf", "sample_interval"), (TRANS, "--n", HUGE, "n"),
+    (TRANS, "--block-samples", 2, "block_samples"),
 ]
 IDS = [f"{b[0]}{f}={v}" for b, f, v, _ in OTHERS]
 

@@ -267,6 +267,21 @@ def test_cli_transport_json(tmp_path):
         dilute_first_sonine(2)["shear_viscosity"])
 
 
+@pytest.mark.parametrize("flag, value", [("--order", "9"), ("--eps", "-1"), ("--eps", "nan"),
+                                         ("--dim", "4"), ("--rcrit", "1")])
+def test_cli_theory_transport_refuses_bad_input(flag, value):
+    from typer.testing import CliRunner
+
+    from wetgas.cli.main import app
+
+    args = ["theory", "transport", "--dim", "2", "--eps", "0.1", "--order", "1"]
+    args[args.index(flag) + 1 if flag in args else len(args):] = (
+        [value] + args[args.index(flag) + 2:] if flag in args else [flag, value])
+    res = CliRunner().invoke(app, args)
+    assert res.exit_code == 2 and "Traceback" not in res.output, res.output
+    assert res.stdout == ""
+
+
 # -- validation (long) -----------------------------------------------------------------
 @pytest.mark.slow
 @pytest.mark.parametrize("dim", [2, 3])
