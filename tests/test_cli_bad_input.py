@@ -224,7 +224,7 @@ OTHERS = [
     (TRANS, "--lags", 2, "lags"), (TRANS, "--collisions", -5, "collisions"),
     (TRANS, "--density", "nan", "density"), (TRANS, "--fit-from", 1.5, "fit_from"),
     (TRANS, "--sample-interval", "inf", "sample_interval"), (TRANS, "--n", HUGE, "n"),
-    (TRANS, "--block-samples", 2, "block_samples"),
+    (TRANS, "--blocks", 1, "blocks"),
 ]
 IDS = [f"{b[0]}{f}={v}" for b, f, v, _ in OTHERS]
 

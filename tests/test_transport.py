@@ -192,7 +192,7 @@ def test_msd_and_green_kubo_agree_on_one_run():
     st = random_state(2, 200, 0.2, temperature=1.0, seed=7)
     sim = Simulation(st, log_events=True, seed=7)
     sim.run(collisions=10000)
-    meter = TransportMeter(sim, lags=20)
+    meter = TransportMeter(sim, lags=20, block_collisions=15000)
     meter.advance(150000)
     r = meter.result()
     assert r.blocks >= 5
@@ -205,7 +205,7 @@ def test_meter_resumes_bitwise_with_a_thermostat():
     st = random_state(3, 32, 0.08, temperature=1.0, seed=9, rcrit=1.2)
     kw = {"model": "minimal", "eloss": 0.3, "rcrit": 1.2, "thermostat": "rescale",
           "thermostat_every": 50, "chunk": 300, "log_events": True, "seed": 9}
-    a = TransportMeter(Simulation(st, **kw), lags=5, block_samples=10)
+    a = TransportMeter(Simulation(st, **kw), lags=5, block_collisions=700)
     a.advance(1000)
     d = {k: np.array(v) if not isinstance(v, str) else v for k, v in a.state_dict().items()}
     b = TransportMeter.from_state_dict(d)

@@ -115,10 +115,10 @@ def _flight(k, t, pos, vel, tl, upot, G, Ge, D):
 
 
 @jit
-def _sample(m, t, pos, vel, tl, upot, G, Ge, D, rpos, rvel, rq, comp, acc, cnt, bsamp,
+def _sample(m, t, pos, vel, tl, upot, G, Ge, D, rpos, rvel, rq, comp, acc, cnt, b,
             nshear, misc):
     """Sample m at time t: bring every particle to t, store the ring entries and add
-    every lag's increments to the block of sample m."""
+    every lag's increments to block b."""
     N = pos.shape[0]
     for k in range(N):
         _flight(k, t, pos, vel, tl, upot, G, Ge, D)
@@ -136,7 +136,6 @@ def _sample(m, t, pos, vel, tl, upot, G, Ge, D, rpos, rvel, rq, comp, acc, cnt, 
     nq = comp.shape[0]
     for c in range(nq):
         rq[s, c] = comp[c]
-    b = m // bsamp
     top = min(L1 - 1, m)
     for lag in range(1, top + 1):
         o = (m - lag) % L1
@@ -167,7 +166,7 @@ def _sample(m, t, pos, vel, tl, upot, G, Ge, D, rpos, rvel, rq, comp, acc, cnt, 
 
 @jit
 def _replay(times, ii, jj, nrm, vib, vjb, via, vja, rad, du, t_end, pos, vel, tl, upot,
-            G, Ge, gcoll, D, m, t0, dts, rpos, rvel, rq, comp, acc, cnt, bsamp, nshear,
+            G, Ge, gcoll, D, m, t0, dts, rpos, rvel, rq, comp, acc, cnt, block, nshear,
             misc):
     """Replay one piece of the event log; returns the next sample index.
 
@@ -179,7 +178,7 @@ def _replay(times, ii, jj, nrm, vib, vjb, via, vja, rad, du, t_end, pos, vel, tl
         t = times[e]
         while t0 + m * dts <= t:
             _sample(m, t0 + m * dts, pos, vel, tl, upot, G, Ge, D, rpos, rvel, rq, comp,
-                    acc, cnt, bsamp, nshear, misc)
+                    acc, cnt, block, nshear, misc)
             m += 1
         i = ii[e]
         j = jj[e]
@@ -207,7 +206,7 @@ def _replay(times, ii, jj, nrm, vib, vjb, via, vja, rad, du, t_end, pos, vel, tl
         upot[j] += 0.5 * du[e]
     while t0 + m * dts <= t_end:
         _sample(m, t0 + m * dts, pos, vel, tl, upot, G, Ge, D, rpos, rvel, rq, comp, acc,
-                cnt, bsamp, nshear, misc)
+                cnt, block, nshear, misc)
         m += 1
     for k in range(pos.shape[0]):
         _flight(k, t_end, pos, vel, tl, upot, G, Ge, D)
@@ -343,14 +342,17 @@ class TransportMeter:
         current T and density).
     lags : int
         Lags per curve, ``>= 4``: the curves reach t_max = lags * sample_interval.
-    block_samples : int, optional
-        Samples per error block (default ``10 * lags``), ``>= lags``.
+    block_collisions : int, optional
+        Core collisions per error block (default 250 N, about 500 mean free times); the
+        lag pairs that end in a block are its sample.  Blocks should be several t_max
+        long, so that they are nearly independent.
     fit_from : float
         The fits use lags in ``[fit_from t_max, t_max]``, ``0 < fit_from < 1``.
     """
 
     def __init__(self, sim: Simulation, sample_interval: float | None = None,
-                 lags: int = 100, block_samples: int | None = None, fit_from: float = 0.5):
+                 lags: int = 100, block_collisions: int | None = None,
+                 fit_from: float = 0.5):
         if not isinstance(sim, Simulation):
             raise ParameterError("sim", type(sim).__name__, "a wetgas Simulation")
         if not sim.log_events:
@@ -359,11 +361,11 @@ class TransportMeter:
         if isinstance(lags, bool) or int(lags) != lags or lags < 4:
             raise ParameterError("lags", lags, "an integer >= 4")
         lags = int(lags)
-        if block_samples is None:
-            block_samples = 10 * lags
-        if (isinstance(block_samples, bool) or int(block_samples) != block_samples
-                or block_samples < lags):
-            raise ParameterError("block_samples", block_samples, f"an integer >= lags = {lags}")
+        if block_collisions is None:
+            block_collisions = 250 * sim.n
+        if (isinstance(block_collisions, bool) or int(block_collisions) != block_collisions
+                or block_collisions < 1):
+            raise ParameterError("block_collisions", block_collisions, "an integer >= 1")
         check_range("fit_from", fit_from, 0.0, 1.0, lo_open=True, hi_open=True)
         self.sim = sim
         st = sim.state()
@@ -377,7 +379,7 @@ class TransportMeter:
         if not math.isfinite(sample_interval):
             raise ParameterError("sample_interval", sample_interval, "a finite time > 0")
         self.dim, self.n, self.volume = D, N, st.volume
-        self.lags, self.block_samples = lags, int(block_samples)
+        self.lags, self.block_collisions = lags, int(block_collisions)
         self.fit_from, self.dt = float(fit_from), float(sample_interval)
         self.nshear = shear_components(D)
         R = sim.R if sim.wet else np.array([1.0, 1.0])
@@ -431,7 +433,10 @@ class TransportMeter:
         """Run and replay one piece, towards the absolute core-collision count ``target``
         (it ends at :func:`piece_end`)."""
         sim = self.sim
-        end = piece_end(sim, int(target))
+        done = sim.counters()["collisions"] - self.c_start
+        block = done // self.block_collisions
+        end = min(piece_end(sim, int(target)),
+                  self.c_start + (block + 1) * self.block_collisions)
         c0 = sim.counters()["collisions"]
         reason = sim.run(collisions=end - c0)
         if reason != "collisions":
@@ -441,8 +446,7 @@ class TransportMeter:
         arrs = _log_arrays(log, self._R, 0.0)
         du = _potential_changes(log, self._ucum)
         t_end = sim.time
-        last = int(math.floor((t_end - self.t0) / self.dt)) if t_end >= self.t0 else -1
-        need = last // self.block_samples + 1
+        need = block + 1
         if need > self.acc.shape[0]:
             grow = need - self.acc.shape[0]
             self.acc = np.concatenate([self.acc, np.zeros((grow,) + self.acc.shape[1:])])
@@ -453,7 +457,7 @@ class TransportMeter:
                          arrs[6][:, :D], arrs[7][:, :D], arrs[8][:, :D], arrs[9], du,
                          t_end, self.pos, self.vel, self.tl, self.upot, self.G, self.Ge,
                          self.gcoll, D, self.m, self.t0, self.dt, self.rpos, self.rvel,
-                         self.rq, self._comp, self.acc, self.cnt, self.block_samples,
+                         self.rq, self._comp, self.acc, self.cnt, block,
                          self.nshear, self.misc)
         st = sim.state()
         box = st.box
@@ -474,7 +478,7 @@ class TransportMeter:
         d.update({"meter." + k: np.array(getattr(self, k)) for k in self._ARRAYS})
         d["meter.json"] = json.dumps({
             "version": STATE_VERSION, "m": self.m, "t0": self.t0, "dt": self.dt,
-            "lags": self.lags, "block_samples": self.block_samples,
+            "lags": self.lags, "block_collisions": self.block_collisions,
             "fit_from": self.fit_from, "pos_mismatch": self.pos_mismatch,
             "collisions": self.collisions, "events": self.events,
             "c_start": self.c_start}, sort_keys=True)
@@ -499,7 +503,7 @@ class TransportMeter:
         state = SimState.from_arrays({k[6:]: d[k] for k in d if k.startswith("state.")})
         sim = Simulation.from_state(state, log_events=True, **sim_kwargs)
         meter = cls(sim, sample_interval=info["dt"], lags=info["lags"],
-                    block_samples=info["block_samples"], fit_from=info["fit_from"])
+                    block_collisions=info["block_collisions"], fit_from=info["fit_from"])
         for k in cls._ARRAYS:
             setattr(meter, k, np.array(d["meter." + k]))
         meter.m, meter.t0 = int(info["m"]), float(info["t0"])
@@ -512,7 +516,7 @@ class TransportMeter:
     def result(self) -> TransportResult:
         """The coefficients from the complete blocks so far (see :class:`TransportResult`)."""
         D, N, V, L = self.dim, self.n, self.volume, self.lags
-        nb = self.m // self.block_samples  # complete blocks
+        nb = min(self.collisions // self.block_collisions, self.acc.shape[0])  # complete
         kin = self.misc[0] / max(self.misc[1], 1.0)
         T = 2.0 * kin / (D * (N - 1))
         t_meas = self.tl[0] - self.t0

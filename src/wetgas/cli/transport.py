@@ -23,8 +23,8 @@ from wetgas.io.text import dumps, key_values
 __all__ = ["transport", "theory_transport", "build_config"]
 
 #: Flags that set keys of the ``[transport]`` table.
-TABLE_KEYS = ("warmup", "collisions", "sample_interval", "lags", "block_samples",
-              "fit_from", "chunk")
+TABLE_KEYS = ("warmup", "collisions", "sample_interval", "lags", "blocks", "fit_from",
+              "chunk")
 
 FLAGS = {**{k: f for k, f in SIMULATE_FLAGS.items()
             if k not in ("warmup_collisions", "collisions", "time", "collisions/time")
@@ -88,8 +88,7 @@ def transport(
         None, "--sample-interval", help="time between samples (default: half the Enskog "
         "mean free time)"),
     lags: int | None = typer.Option(None, "--lags", help="lags per curve (default 100)"),
-    block_samples: int | None = typer.Option(None, "--block-samples",
-                                             help="samples per error block (10 lags)"),
+    blocks: int | None = typer.Option(None, "--blocks", help="error blocks (default 10)"),
     fit_from: float | None = typer.Option(None, "--fit-from", help="fit window starts "
                                           "at this fraction of t_max (default 0.5)"),
     chunk: int | None = typer.Option(None, "--chunk", help="collisions between the "
@@ -117,7 +116,7 @@ def transport(
                  "thermostat": thermostat, "thermostat_every": thermostat_every,
                  "andersen_fraction": andersen_fraction, "warmup": warmup,
                  "collisions": collisions, "sample_interval": sample_interval,
-                 "lags": lags, "block_samples": block_samples, "fit_from": fit_from,
+                 "lags": lags, "blocks": blocks, "fit_from": fit_from,
                  "chunk": chunk, "seed": seed}
     typed = {("transport." + k if k in TABLE_KEYS else k) for k, v in overrides.items()
              if v is not None} | {"checkpoint_seconds", "checkpoint_every", "out"}

@@ -837,8 +837,9 @@ class TransportTable(_Model):
     lags : int
         Lags per correlation curve, ``4 <= lags <= 10^4`` (default 100): the curves reach
         ``lags * sample_interval``.
-    block_samples : int, optional
-        Samples per error block, ``>= lags`` (default ``10 * lags``).
+    blocks : int
+        Error blocks, ``2 <= blocks <= 10^5`` (default 10): the measurement is cut into
+        ``blocks`` equal runs of ``collisions // blocks`` core collisions.
     fit_from : float
         Fit window ``[fit_from, 1] * t_max``, ``0 < fit_from < 1`` (default 0.5).
     chunk : int, optional
@@ -850,15 +851,15 @@ class TransportTable(_Model):
     collisions: int
     sample_interval: float | None = None
     lags: int = 100
-    block_samples: int | None = None
+    blocks: int = 10
     fit_from: float = 0.5
     chunk: int | None = None
 
-    @field_validator("warmup", "collisions", "chunk", "lags", "block_samples")
+    @field_validator("warmup", "collisions", "chunk", "lags", "blocks")
     @classmethod
     def _ints(cls, v, info):
-        lo = {"warmup": 0, "lags": 4}.get(info.field_name, 1)
-        hi = 10**4 if info.field_name == "lags" else MAX_COLLISIONS
+        lo = {"warmup": 0, "lags": 4, "blocks": 2}.get(info.field_name, 1)
+        hi = {"lags": 10**4, "blocks": MAX_BLOCKS}.get(info.field_name, MAX_COLLISIONS)
         if v is not None and not lo <= v <= hi:
             raise ParameterError(f"transport.{info.field_name}", v,
                                  f"an integer >= {lo} and <= {hi:.0e}")
@@ -894,7 +895,7 @@ class TransportConfig(GasConfig):
         [transport]
         warmup = 50000
         collisions = 4000000
-        # sample_interval, lags = 100, block_samples = 1000, fit_from = 0.5, chunk
+        # sample_interval, lags = 100, blocks = 10, fit_from = 0.5, chunk
 
     Parameters
     ----------
@@ -903,8 +904,7 @@ elastic_speed, thermostat, thermostat_every, andersen_fraction, seed
         The gas and its thermostat: :class:`GasConfig` (``thermostat_every`` defaults to
         N as in ``simulate``; a value equal to N is stored as ``None``).
     transport : TransportTable
-        The ``[transport]`` table; ``block_samples`` and ``chunk`` are stored with their
-        defaults filled in.
+        The ``[transport]`` table; ``chunk`` is stored with its default filled in.
     """
 
     transport: TransportTable
@@ -912,14 +912,12 @@ elastic_speed, thermostat, thermostat_every, andersen_fraction, seed
     @model_validator(mode="after")
     def _table(self):
         tr = self.transport
-        if tr.block_samples is not None and tr.block_samples < tr.lags:
-            raise ParameterError("transport.block_samples", tr.block_samples,
-                                 f">= transport.lags = {tr.lags}")
+        if tr.collisions < tr.blocks:
+            raise ParameterError("transport.collisions", tr.collisions,
+                                 f">= transport.blocks = {tr.blocks}")
         if self.thermostat_every == self.n:
             object.__setattr__(self, "thermostat_every", None)
-        fill = {"block_samples": 10 * tr.lags if tr.block_samples is None
-                else tr.block_samples,
-                "chunk": min(max(10 * self.n, 10000), 200000) if tr.chunk is None
+        fill = {"chunk": min(max(10 * self.n, 10000), 200000) if tr.chunk is None
                 else tr.chunk}
         object.__setattr__(self, "transport", tr.model_copy(update=fill))
         return self

@@ -99,7 +99,7 @@ def _sim_kwargs(config: TransportConfig) -> dict:
 def _meter_kwargs(config: TransportConfig) -> dict:
     tr = config.transport
     return {"sample_interval": tr.sample_interval, "lags": tr.lags,
-            "block_samples": tr.block_samples, "fit_from": tr.fit_from}
+            "block_collisions": tr.collisions // tr.blocks, "fit_from": tr.fit_from}
 
 
 def _ratio(a, b):
