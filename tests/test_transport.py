@@ -302,3 +302,18 @@ def test_dilute_gas_approaches_chapman_enskog(dim):
                            r.thermal_conductivity_error)):
         factor = th[key] / th["first_sonine"][key]
         assert abs(val / ens[key] - factor) < 3 * err / ens[key] + 0.02, key
+
+
+def test_an_aggregating_gas_is_flagged():
+    """A strongly binding thermostatted gas clusters: the summary says its coefficients
+    are not those of a homogeneous state."""
+    from wetgas.runs.config import TransportConfig
+    from wetgas.runs.transport import run_transport
+
+    cfg = TransportConfig.from_dict({
+        "dim": 2, "n": 40, "density": 0.2, "model": "minimal", "eloss": 3.0, "rcrit": 1.5,
+        "temperature": 1.0, "thermostat": "rescale", "seed": 2,
+        "transport": {"warmup": 2000, "collisions": 2000, "lags": 5}})
+    s = run_transport(cfg)
+    assert s["largest_cluster_fraction"] > 0.1
+    assert any("aggregates" in note for note in s["notes"])

@@ -48,7 +48,7 @@ from wetgas.runs.lyapunov import _provenance
 from wetgas.runs.simulate import RunInterrupted, _catch_sigint, _engine_kwargs, check_memory
 from wetgas.sim.engine import Simulation
 from wetgas.sim.initial import random_state
-from wetgas.sim.observables import contact_value, packing_fraction
+from wetgas.sim.observables import cluster_sizes, contact_value, packing_fraction
 from wetgas.sim.state import SimState
 from wetgas.theory.transport import enskog
 
@@ -68,10 +68,14 @@ SUMMARY_KEYS = (
     "bulk_viscosity_enskog_ratio", "thermal_conductivity_enskog_ratio",
     "temperature", "density", "box_length", "fit_window", "blocks", "time",
     "collisions", "events", "wall_s", "collisions_per_s", "replay_mismatch",
+    "bound_pairs", "largest_cluster_fraction",
     "thermostat", "thermostat_every", "andersen_fraction", "notes",
     "config", "config_hash", "provenance")
 #: Keys that depend on the wall clock.
 WALL_KEYS = ("wall_s", "collisions_per_s")
+#: A largest bridge cluster above this fraction of N makes the summary warn: the gas is
+#: aggregating, not a homogeneous state whose transport coefficients exist.
+CLUSTER_WARNING = 0.1
 #: Version of the driver entries in a checkpoint.
 DRIVER_FORMAT = 1
 
@@ -157,9 +161,18 @@ def summary_from_result(result, dim: int, n: int, volume: float) -> dict:
     }
 
 
-def _summary(result, config: TransportConfig, wall_s: float, run_collisions: int) -> dict:
+def _summary(result, config: TransportConfig, wall_s: float, run_collisions: int,
+             state: SimState) -> dict:
     phys = summary_from_result(result, config.dim, config.n,
                                config.box_length ** config.dim)
+    big = int(cluster_sizes(state.bonds, state.n)[0]) / state.n
+    phys["bound_pairs"] = int(len(state.bonds))
+    phys["largest_cluster_fraction"] = big
+    if big > CLUSTER_WARNING:
+        phys["notes"].append(f"the largest bridge cluster holds {big:.0%} of the "
+                             "particles at the end: the gas aggregates, and the "
+                             "coefficients of an inhomogeneous, clustering state mean "
+                             "nothing (lower E_loss/T or the density)")
     if config.model != "dry":
         phys["notes"].append("wet gas: the enskog_* values are those of dry hard spheres "
                              "at the same density and T (a reference, not a theory of "
@@ -224,6 +237,8 @@ def run_transport(config: TransportConfig, *, out=None, progress=None, resume: b
         the collisional virial; with T = 2K/(D(N-1)) it would read 1 - 1/N + ...),
         the first-Sonine Enskog values and the measured / Enskog ratios, the
         run's T, density, box length, fit window, blocks, time, counts, replay residuals,
+        ``bound_pairs`` and ``largest_cluster_fraction`` at the end (a note warns above
+        :data:`CLUSTER_WARNING`: an aggregating gas has no transport coefficients),
         thermostat, configuration and provenance.
 
     Raises
@@ -369,7 +384,7 @@ def run_transport(config: TransportConfig, *, out=None, progress=None, resume: b
                 checkpoint()
                 last_t, last_c = _time.perf_counter(), done()
     result = meter.result()
-    summary = _summary(result, config, wall(), done())
+    summary = _summary(result, config, wall(), done(), sim.state())
     if files is not None:
         checkpoint()
         with atomic_write(files.curves) as fh:
