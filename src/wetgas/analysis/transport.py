@@ -277,7 +277,7 @@ class TransportResult:
         ``shear``, ``bulk`` and ``heat`` (the normalised moments: ``eta(t) t`` etc., i.e.
         <Delta G^2>/(2 V T) ...), each the mean over blocks.
     blocks : int
-        Complete blocks used.
+        Complete blocks used (those long enough to hold a pair at the longest lag).
     fit_window : tuple of float
         (t_lo, t_hi) of the fits.
     time : float
@@ -523,8 +523,11 @@ class TransportMeter:
         lag_t = np.arange(1, L + 1) * self.dt
         lo = max(1, int(math.ceil(self.fit_from * L)))
         window = slice(lo - 1, L)
-        acc = self.acc[:nb, 1:, :]
-        cnt = np.maximum(self.cnt[:nb, 1:], 1)[:, :, None]
+        # a block shorter than t_max has no pair at the longest lags: it cannot be fitted
+        full = np.flatnonzero(self.cnt[:nb, L] > 0)
+        nb = len(full)
+        acc = self.acc[full, 1:, :]
+        cnt = np.maximum(self.cnt[full, 1:], 1)[:, :, None]
         mean = acc / cnt
         # the pressure from the whole measurement: p V t = G_p(t) - G_p(0)
         g_p = np.trace(self.G) / D
