@@ -184,8 +184,12 @@ def dilute(dim: int, eps: float = 0.0, rcrit: float = 1.1, model: str = "squarew
         (cooling rate over the Boltzmann collision frequency, eps / D: every capture ends
         in a rupture that loses E_loss); ``free_cooling`` (first Sonine D, eta with the
         cooling correction nT/(nu - zeta/2) of the homogeneous cooling state, Brey,
-        Dufty, Kim & Santos, Phys. Rev. E 58, 4638 (1998)); ``dim``, ``eps``, ``rcrit``,
-        ``model``, ``order``.
+        Dufty, Kim & Santos, Phys. Rev. E 58, 4638 (1998)); ``rescale_thermostat`` (the
+        same for a gas held at T by a velocity-proportional (Gaussian) heating, which
+        the engine's rescaling kicks approximate: the kick multiplies a moment of degree
+        k in v by f^k, so d P_xy/dt gains +zeta P_xy and the velocity +zeta/2 v, giving
+        D = T / (nu_D - zeta/2) as in the HCS but eta = n T / (nu_eta - zeta)); ``dim``,
+        ``eps``, ``rcrit``, ``model``, ``order``.
     """
     from wetgas.models.bridge import model_from_name
     from wetgas.models.critical import b_crit
@@ -289,13 +293,14 @@ def dilute(dim: int, eps: float = 0.0, rcrit: float = 1.1, model: str = "squarew
     nu_b = flux_all * density  # Boltzmann collision frequency n S_D <g>
     zeta_over_nu = eps / D
     zeta = zeta_over_nu * nu_b
-    fc = {"self_diffusion": first["self_diffusion"]
-          / (1.0 - zeta * first["self_diffusion"] / 2.0),
-          "shear_viscosity": first["shear_viscosity"]
+    d_cool = first["self_diffusion"] / (1.0 - zeta * first["self_diffusion"] / 2.0)
+    fc = {"self_diffusion": d_cool, "shear_viscosity": first["shear_viscosity"]
           / (1.0 - zeta * first["shear_viscosity"] / (2.0 * density))}
+    gauss = {"self_diffusion": d_cool, "shear_viscosity": first["shear_viscosity"]
+             / (1.0 - zeta * first["shear_viscosity"] / density)}
     return {"dim": D, "eps": eps, "rcrit": float(rcrit) if eps > 0 else None,
             "model": model if eps > 0 else "dry", "order": order, "density": density,
             **full, "first_sonine": first,
             "dry_first_sonine": dilute_first_sonine(D, density),
             "p_bound": 1.0 - flux_sc / flux_all, "zeta_over_nu": zeta_over_nu,
-            "collision_frequency": nu_b, "free_cooling": fc}
+            "collision_frequency": nu_b, "free_cooling": fc, "rescale_thermostat": gauss}
