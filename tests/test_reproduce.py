@@ -23,13 +23,15 @@ def test_reproduce_quick_writes_everything(tmp_path):
             assert path.stat().st_size > 5000, path
             assert f"figures/{name}.{ext}" in manifest["files"]
     for name in ("fig_bond_numbers", "fig_free_cooling", "fig_kse_measured",
-                 "fig_kse_map_quick"):
+                 "fig_kse_map_quick", "fig_transport_dilute"):
         assert (tmp_path / "figures" / f"{name}.png").stat().st_size > 5000
     bond = json.loads((tmp_path / "data" / "bond_numbers.json").read_text())
     assert np.allclose(np.sum(bond["p"], axis=1), 1.0)
     assert all(e > 0 for e in bond["ratio_21_err"])  # block errors, not single numbers
     cool = json.loads((tmp_path / "data" / "free_cooling.json").read_text())
     assert cool["T"][0] == pytest.approx(1.0) and cool["T"][-1] < 0.6
+    trans = json.loads((tmp_path / "data" / "transport_dilute.json").read_text())
+    assert abs(trans["ratio"][0] - trans["dilute_factor"][0]) < 4 * trans["ratio_err"][0]
     kse = json.loads((tmp_path / "data" / "kse_measured.json").read_text())
     h, err = np.array(kse["h"]), np.array(kse["h_err"])
     assert h.shape == (len(kse["eps"]), len(kse["density"])) and np.all(err > 0)

@@ -72,6 +72,7 @@ def simulation_figures(out: Path, *, quick: bool, progress=None) -> list[Path]:
         bond = experiments.bond_numbers(progress=progress)
         cool = experiments.free_cooling(progress=progress)
         kse = experiments.kse_density(progress=progress)
+        trans = experiments.transport_dilute(progress=progress)
     else:
         bond = experiments.bond_numbers(t_over_e=(20.0, 10.0, 5.0, 2.0), n=8000,
                                         warmup=400_000, samples=80, every=20_000,
@@ -81,14 +82,18 @@ def simulation_figures(out: Path, *, quick: bool, progress=None) -> list[Path]:
         kse = experiments.kse_density(eps=(0.0, 0.05, 0.1),
                                       densities=(0.0255, 0.0403, 0.0637, 0.101, 0.127),
                                       collisions=40_000, transient=4_000, progress=progress)
+        trans = experiments.transport_dilute(n=1000, collisions=4_000_000,
+                                             progress=progress)
     if progress:
         progress("figures of the simulation experiments")
     written = [write_text(out / "data" / "bond_numbers.json", dumps(bond) + "\n"),
                write_text(out / "data" / "free_cooling.json", dumps(cool) + "\n"),
-               write_text(out / "data" / "kse_measured.json", dumps(kse) + "\n")]
+               write_text(out / "data" / "kse_measured.json", dumps(kse) + "\n"),
+               write_text(out / "data" / "transport_dilute.json", dumps(trans) + "\n")]
     written += save(fsim.bond_numbers(bond), out / "figures", "fig_bond_numbers")
     written += save(fsim.free_cooling(cool), out / "figures", "fig_free_cooling")
     written += save(fsim.kse_measured(kse), out / "figures", "fig_kse_measured")
+    written += save(fsim.transport_dilute(trans), out / "figures", "fig_transport_dilute")
     return written
 
 

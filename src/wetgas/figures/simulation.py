@@ -144,3 +144,33 @@ def kse_measured(result: dict):
             inc.set_title("wet $-$ dry, same density and seed")
             inc.legend(fontsize=7, loc="best")
     return fig
+
+
+def transport_dilute(result: dict):
+    """Measured transport of the dilute dry gas over Enskog: running D(t), eta(t),
+    kappa(t) (left) and the fitted ratios against the exact dilute factors (right)."""
+    t = np.array(result["t"])
+    par = result["params"]
+    names = (r"$D$", r"$\eta$", r"$\kappa$")
+    with style():
+        fig, (ax, bx) = plt.subplots(1, 2, figsize=(6.4, 3.0), width_ratios=(2, 1))
+        for key, label in zip(("gk", "shear", "heat"), names, strict=True):
+            ax.plot(t, result[key], label=label + r"$(t)/$Enskog")
+        ax.axvspan(*result["fit_window"], color="0.9", zorder=0, label="fit window")
+        ax.axhline(1.0, color="0.4", lw=0.8)
+        ax.set_ylim(0.5, 1.5)
+        ax.set_xlabel(r"$t\ [\sigma\sqrt{m/T}]$")
+        ax.set_ylabel("running coefficient / Enskog (1st Sonine)")
+        ax.legend(fontsize=7)
+        x = np.arange(3)
+        bx.errorbar(x, result["ratio"], yerr=result["ratio_err"], fmt="o", capsize=3,
+                    label=f"EDMD, {result['blocks']} blocks")
+        bx.plot(x, result["dilute_factor"], "_", ms=18, mew=2, label="exact dilute")
+        bx.set_xticks(x, names)
+        bx.axhline(1.0, color="0.4", lw=0.8)
+        bx.set_ylabel("measured / Enskog")
+        bx.legend(fontsize=7)
+        fig.suptitle(rf"dry, $D={par['dim']}$, $N={par['n']}$, "
+                     rf"$n\sigma^D={par['density']:g}$, {par['collisions']:.0e} collisions",
+                     fontsize=8)
+    return fig

@@ -176,3 +176,40 @@ def kse_density(eps=(0.0, 0.1), densities=(0.0255, 0.0637, 0.127), *, dim: int =
                        "thermostat": "rescale", "collisions": collisions,
                        "transient": transient, "blocks": blocks, "seed": seed,
                        "normalisation": "h_KS / (N nu_enc)"}}
+
+
+def transport_dilute(*, dim: int = 3, n: int = 256, density: float = 0.05,
+                     collisions: int = 300_000, seed: int = 3, progress=None) -> dict:
+    """Dry transport at low density against Chapman–Enskog: the running Green–Kubo D(t)
+    and the Einstein–Helfand eta(t), kappa(t) (slopes of the moments) over Enskog's
+    first-Sonine values, with the measured ratios (block errors) and the exact dilute
+    factors from the collision integrals (:func:`wetgas.theory.transport.dilute`)."""
+    from wetgas.analysis.transport import TransportMeter
+    from wetgas.theory.transport import dilute, enskog
+
+    if progress:
+        progress(f"transport: {dim}-D dry gas, N = {n}, n sigma^D = {density:g}")
+    phi = ob.packing_fraction(dim, density)
+    state = random_state(dim, n, phi, temperature=1.0, seed=seed)
+    sim = Simulation(state, log_events=True, seed=seed)
+    sim.run(collisions=20 * n)
+    meter = TransportMeter(sim, lags=60, block_collisions=collisions // 10)
+    meter.advance(collisions)
+    r = meter.result()
+    ens = enskog(dim, r.density, ob.contact_value(dim, phi), r.temperature)
+    th = dilute(dim, 0.0, order=3)
+    c = r.curves
+    t = np.asarray(c["lag_time"])
+    keys = ("self_diffusion", "shear_viscosity", "thermal_conductivity")
+    vals = (r.self_diffusion, r.shear_viscosity, r.thermal_conductivity)
+    errs = (r.self_diffusion_error, r.shear_viscosity_error, r.thermal_conductivity_error)
+    return {"t": t.tolist(),
+            "gk": (np.asarray(c["gk"]) / ens["self_diffusion"]).tolist(),
+            "shear": (np.gradient(c["shear"], t) / ens["shear_viscosity"]).tolist(),
+            "heat": (np.gradient(c["heat"], t) / ens["thermal_conductivity"]).tolist(),
+            "ratio": [v / ens[k] for k, v in zip(keys, vals, strict=True)],
+            "ratio_err": [e / ens[k] for k, e in zip(keys, errs, strict=True)],
+            "dilute_factor": [th[k] / th["first_sonine"][k] for k in keys],
+            "fit_window": list(r.fit_window), "blocks": r.blocks,
+            "params": {"dim": dim, "n": n, "density": density, "collisions": collisions,
+                       "seed": seed, "model": "dry"}}
