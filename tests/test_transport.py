@@ -216,6 +216,19 @@ def test_meter_resumes_bitwise_with_a_thermostat():
     assert a.result().shear_viscosity == b.result().shear_viscosity
 
 
+@pytest.mark.parametrize("thermostat", ["andersen", "rescale"])
+def test_kicks_fall_on_piece_ends(thermostat):
+    """A kick changes velocities without an event: the replay must meet every kick at a
+    piece end, else the logged velocities before the next events disagree with it."""
+    st = random_state(2, 40, 0.1, temperature=1.0, seed=4)
+    sim = Simulation(st, thermostat=thermostat, thermostat_every=30, chunk=70,
+                     log_events=True, seed=4, restitution=0.9)
+    meter = TransportMeter(sim, lags=4, block_collisions=500)
+    meter.advance(1000)
+    assert meter.misc[2] == 0.0
+    assert meter.pos_mismatch < 1e-9
+
+
 def test_driver_resume_is_bitwise_and_writes_its_files(tmp_path):
     from wetgas.runs.config import TransportConfig
     from wetgas.runs.simulate import RunInterrupted
