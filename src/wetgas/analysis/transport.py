@@ -341,7 +341,9 @@ class TransportMeter:
         Time between samples (default: half the Enskog mean free time 1/nu_E at the
         current T and density).
     lags : int
-        Lags per curve, ``>= 4``: the curves reach t_max = lags * sample_interval.
+        Lags per curve, ``>= 4`` (default 200): the curves reach t_max = lags *
+        sample_interval, 100 mean free times by default; at moderate density the running
+        D(t) is still rising at 50 (nσ³ = 0.5: by ~1 %).
     block_collisions : int, optional
         Core collisions per error block (default 250 N, about 500 mean free times); the
         lag pairs that end in a block are its sample.  Blocks should be several t_max
@@ -351,7 +353,7 @@ class TransportMeter:
     """
 
     def __init__(self, sim: Simulation, sample_interval: float | None = None,
-                 lags: int = 100, block_collisions: int | None = None,
+                 lags: int = 200, block_collisions: int | None = None,
                  fit_from: float = 0.5):
         if not isinstance(sim, Simulation):
             raise ParameterError("sim", type(sim).__name__, "a wetgas Simulation")

@@ -87,7 +87,7 @@ def transport(
     sample_interval: float | None = typer.Option(
         None, "--sample-interval", help="time between samples (default: half the Enskog "
         "mean free time)"),
-    lags: int | None = typer.Option(None, "--lags", help="lags per curve (default 100)"),
+    lags: int | None = typer.Option(None, "--lags", help="lags per curve (default 200)"),
     blocks: int | None = typer.Option(None, "--blocks", help="error blocks (default 10)"),
     fit_from: float | None = typer.Option(None, "--fit-from", help="fit window starts "
                                           "at this fraction of t_max (default 0.5)"),

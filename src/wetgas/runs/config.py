@@ -835,7 +835,7 @@ class TransportTable(_Model):
         Time between samples of the moments and positions, ``> 0`` (default: half the
         Enskog mean free time at T0 and the density).
     lags : int
-        Lags per correlation curve, ``4 <= lags <= 10^4`` (default 100): the curves reach
+        Lags per correlation curve, ``4 <= lags <= 10^4`` (default 200): the curves reach
         ``lags * sample_interval``.
     blocks : int
         Error blocks, ``2 <= blocks <= 10^5`` (default 10): the measurement is cut into
@@ -850,7 +850,7 @@ class TransportTable(_Model):
     warmup: int = 0
     collisions: int
     sample_interval: float | None = None
-    lags: int = 100
+    lags: int = 200
     blocks: int = 10
     fit_from: float = 0.5
     chunk: int | None = None
@@ -895,7 +895,7 @@ class TransportConfig(GasConfig):
         [transport]
         warmup = 50000
         collisions = 4000000
-        # sample_interval, lags = 100, blocks = 10, fit_from = 0.5, chunk
+        # sample_interval, lags = 200, blocks = 10, fit_from = 0.5, chunk
 
     Parameters
     ----------
