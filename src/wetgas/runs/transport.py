@@ -142,7 +142,10 @@ def summary_from_result(result, dim: int, n: int, volume: float) -> dict:
         "thermal_conductivity": result.thermal_conductivity,
         "thermal_conductivity_error": result.thermal_conductivity_error,
         "pressure": result.pressure,
-        "compressibility_factor": result.pressure / result.pressure_kinetic,
+        # 1 + collisional virial / (n T): the ideal part exactly 1; the zero-momentum
+        # box's kinetic pressure is (N - 1) T / V, which would read 1 - 1/N here
+        "compressibility_factor": 1.0 + (result.pressure - result.pressure_kinetic)
+        / (dens * T),
         "enskog_self_diffusion": ens["self_diffusion"],
         "enskog_shear_viscosity": ens["shear_viscosity"],
         "enskog_bulk_viscosity": ens["bulk_viscosity"],
@@ -233,8 +236,8 @@ def run_transport(config: TransportConfig, *, out=None, progress=None, resume: b
         block ``_error`` (None with fewer than two complete blocks), the Yeh–Hummer
         ``self_diffusion_infinite_n`` (D = 3: D_N + 2.837297 T / (6 pi eta L); None in
         2-D, see ``notes``), the pressure from the moments and its compressibility
-        factor p / (n T_N) (T_N = 2 K / (D N): the ideal part is exactly 1, the excess
-        the collisional virial; with T = 2K/(D(N-1)) it would read 1 - 1/N + ...),
+        factor 1 + W / (D N T) (W the collisional virial; the measured p / (n T) of the
+        zero-momentum box is that minus 1/N),
         the first-Sonine Enskog values and the measured / Enskog ratios, the
         run's T, density, box length, fit window, blocks, time, counts, replay residuals,
         ``bound_pairs`` and ``largest_cluster_fraction`` at the end (a note warns above
