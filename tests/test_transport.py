@@ -330,3 +330,16 @@ def test_an_aggregating_gas_is_flagged():
     s = run_transport(cfg)
     assert s["largest_cluster_fraction"] > 0.1
     assert any("aggregates" in note for note in s["notes"])
+
+
+def test_resume_with_another_configuration_names_the_key(tmp_path):
+    from wetgas.errors import ParameterError
+    from wetgas.runs.config import TransportConfig
+    from wetgas.runs.transport import run_transport
+
+    base = {"dim": 2, "n": 30, "density": 0.05, "model": "dry", "temperature": 1.0,
+            "seed": 1, "transport": {"collisions": 2000, "lags": 4}}
+    run_transport(TransportConfig.from_dict(base), out=tmp_path)
+    with pytest.raises(ParameterError, match="seed: 1 in the run, 2 given"):
+        run_transport(TransportConfig.from_dict({**base, "seed": 2}), out=tmp_path,
+                      resume=True)

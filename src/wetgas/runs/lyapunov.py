@@ -217,14 +217,15 @@ def _spectrum_csv(result) -> bytes:
 
 
 # -- resume --------------------------------------------------------------------------------
-def _differences(files: LyapunovFiles, config: LyapunovConfig) -> str:
-    """'key: a in the run, b given' for every key where DIR/config.toml differs."""
+def _differences(files, config, kind: str = "tangent") -> str:
+    """'key: a in the run, b given' for every key where DIR/config.toml differs
+    (``files.config`` is read as a configuration of ``config``'s class, a ``kind`` run)."""
     try:
-        old = LyapunovConfig.from_dict(read_toml(files.config)).normalized()
+        old = type(config).from_dict(read_toml(files.config)).normalized()
     except OSError:
         return "its config.toml is missing or unreadable"
     except ConfigError as exc:
-        return f"its config.toml is not a tangent run's: {exc.name}: {exc.allowed}"
+        return f"its config.toml is not a {kind} run's: {exc.name}: {exc.allowed}"
 
     def flat(d, prefix=""):
         out = {}

@@ -44,7 +44,7 @@ from wetgas.io.atomic import atomic_write
 from wetgas.io.checkpoint import CheckpointMismatchError, read_checkpoint, write_checkpoint
 from wetgas.io.text import dumps, to_jsonable
 from wetgas.runs.config import TransportConfig
-from wetgas.runs.lyapunov import _provenance
+from wetgas.runs.lyapunov import _differences, _provenance
 from wetgas.runs.simulate import RunInterrupted, _catch_sigint, _engine_kwargs, check_memory
 from wetgas.sim.engine import Simulation
 from wetgas.sim.initial import random_state
@@ -275,8 +275,9 @@ def run_transport(config: TransportConfig, *, out=None, progress=None, resume: b
             d = read_checkpoint(files.checkpoint, expect_config_hash=config.config_hash(),
                                 as_arrays=True)
         except CheckpointMismatchError:
+            diff = _differences(files, config, "transport")
             raise ParameterError("config", os.fspath(files.dir), "the configuration of the "
-                                 "run in that directory (its config.toml)") from None
+                                 f"run in that directory ({diff})") from None
         if d.get("driver.format") != DRIVER_FORMAT:
             raise ParameterError("resume", os.fspath(files.checkpoint),
                                  "a checkpoint written by wetgas.runs.transport")
