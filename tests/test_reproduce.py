@@ -115,7 +115,8 @@ def _simulation_figures(out):
     from wetgas.figures.kse_map import kse_map
 
     data = {n: json.loads((out / "data" / f"{n}.json").read_text())
-            for n in ("bond_numbers", "free_cooling", "kse_measured", "assumptions", "b_chain")}
+            for n in ("bond_numbers", "free_cooling", "kse_measured", "assumptions", "b_chain",
+                      "transport_dilute")}
     bond, cool, kse = data["bond_numbers"], data["free_cooling"], data["kse_measured"]
     chain = data["b_chain"]
     yield fs.bond_numbers(bond), [f"N = {bond['params']['n']}", "D = 3", "rescaling thermostat",
@@ -129,6 +130,9 @@ def _simulation_figures(out):
         "no thermostat", f"{data['assumptions']['params']['collisions']:,} collisions"]
     yield fa.b_chain(chain), [f"{chain['params']['collisions']:,} collisions",
                               "identity (energy is conserved)", "convention 'paper'"]
+    tr = data["transport_dilute"]
+    yield fs.transport_dilute(tr), [f"N = {tr['params']['n']}", "no thermostat",
+                                    f"{tr['params']['collisions']:,} collisions", "Enskog"]
     with xr.open_dataset(out / "data" / "kse_map_quick.nc", engine="h5netcdf") as ds:
         ds = ds.load()
     yield kse_map(ds), [f"N = {int(ds['n'].max())}", "rescaling thermostat",

@@ -11,7 +11,7 @@ Units: sigma = m = k_B = 1, T the granular temperature of the state (``SimState`
 box volume, t the engine's time.
 
 Definitions (derivations in docs/transport.md)
----------------------------------------------
+----------------------------------------------
 With periodic boundaries the moments are accumulated as *increments*, never from
 absolute positions (Allen & Tildesley; DynamO's Einstein–Helfand correlators):
 
@@ -28,7 +28,7 @@ absolute positions (Allen & Tildesley; DynamO's Einstein–Helfand correlators):
   leaves at the pair's midpoint, and a thermostat's kick moves no energy or momentum
   through space: it changes the velocities only.
 
-Then, for t much longer than the correlation times,
+Then, for t much longer than the correlation times::
 
     eta   = <[Delta G_xy(t)]^2> / (2 V T t)   (every traceless component: xy, ...,
                                                (G_xx - G_yy)/2, ...)
@@ -489,7 +489,7 @@ class TransportMeter:
     @classmethod
     def from_state_dict(cls, d: dict, **sim_kwargs) -> TransportMeter:
         """Continue from :meth:`state_dict`; ``sim_kwargs`` go to
-        :meth:`Simulation.from_state` (``log_events`` is set)."""
+        :meth:`~wetgas.sim.engine.Simulation.from_state` (``log_events`` is set)."""
         def text(key):
             raw = d[key]
             raw = raw.item() if isinstance(raw, np.ndarray) else raw

@@ -34,6 +34,9 @@ KINDS: dict[str, tuple[str, dict]] = {
              {"ls": "none", "marker": "o"}),
     "kac": ("Kac process (Monte Carlo with molecular chaos), error bars one standard error",
             {"ls": "none", "marker": "s"}),
+    "data_curve": ("measured curve of this run (EDMD), e.g. a running coefficient: thin "
+                   "line with sparse circles", {"ls": "-", "lw": 0.9, "marker": "o",
+                                                "ms": 2.0, "markevery": 0.1}),
     "fit": ("fit to the measurement", {"ls": ":", "lw": 1.3}),
     "theory": ("closed form without an ensemble choice (two-body, mean-field law)",
                {"ls": "-", "lw": 1.3}),

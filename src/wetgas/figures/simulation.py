@@ -205,24 +205,46 @@ def transport_dilute(result: dict):
     par = result["params"]
     names = (r"$D$", r"$\eta$", r"$\kappa$")
     with style():
-        fig, (ax, bx) = plt.subplots(1, 2, figsize=(6.4, 3.0), width_ratios=(2, 1))
-        for key, label in zip(("gk", "shear", "heat"), names, strict=True):
-            ax.plot(t, result[key], label=label + r"$(t)/$Enskog")
-        ax.axvspan(*result["fit_window"], color="0.9", zorder=0, label="fit window")
-        ax.axhline(1.0, color="0.4", lw=0.8)
-        ax.set_ylim(0.5, 1.5)
-        ax.set_xlabel(r"$t\ [\sigma\sqrt{m/T}]$")
+        fig, (ax, bx) = plt.subplots(1, 2, figsize=(6.4, 3.2), width_ratios=(2, 1))
+        curves = [np.asarray(result[c]) for c in ("gk", "shear", "heat")]
+        for i, (y, label) in enumerate(zip(curves, names, strict=True)):
+            ax.plot(t, y, **line("data_curve", color=f"C{i}",
+                                 label=label + r"$(t)$ / Enskog, EDMD"))
+        ax.axvspan(*result["fit_window"], color="0.92", zorder=0, label="fit window")
+        ax.axhline(1.0, **line("guide"))
+        late = np.concatenate([y[t >= 0.5 * result["fit_window"][0]] for y in curves])
+        lo, hi = np.nanmin(late), np.nanmax(late)
+        pad = 0.1 * max(hi - lo, 0.05)
+        ax.set_ylim(min(lo, 0.95) - pad, max(hi, 1.05) + pad)
+        ax.set_xlabel(r"lag time $t$ $[\sigma\sqrt{m/T}]$")
         ax.set_ylabel("running coefficient / Enskog (1st Sonine)")
-        ax.legend(fontsize=7)
         x = np.arange(3)
-        bx.errorbar(x, result["ratio"], yerr=result["ratio_err"], fmt="o", capsize=3,
-                    label=f"EDMD, {result['blocks']} blocks")
-        bx.plot(x, result["dilute_factor"], "_", ms=18, mew=2, label="exact dilute")
+        ratio, err = np.asarray(result["ratio"]), np.asarray(result["ratio_err"])
+        points(bx, x, ratio, yerr=err, color="C3",
+               label=f"EDMD, fitted over the window ({result['blocks']} blocks)")
+        for xi, f in zip(x, result["dilute_factor"], strict=True):
+            bx.plot([xi - 0.3, xi + 0.3], [f, f], **line("theory", color="0.2",
+                    label="Chapman-Enskog, Sonine order 3 (exact dilute)" if xi == 0 else None))
+        bx.axhline(1.0, **line("guide"))
         bx.set_xticks(x, names)
-        bx.axhline(1.0, color="0.4", lw=0.8)
-        bx.set_ylabel("measured / Enskog")
-        bx.legend(fontsize=7)
-        fig.suptitle(rf"dry, $D={par['dim']}$, $N={par['n']}$, "
-                     rf"$n\sigma^D={par['density']:g}$, {par['collisions']:.0e} collisions",
-                     fontsize=8)
+        ys = np.concatenate([ratio - err, ratio + err, result["dilute_factor"], [1.0]])
+        pad = 0.15 * (ys.max() - ys.min())
+        bx.set_ylim(ys.min() - pad, ys.max() + pad)
+        bx.set_ylabel("measured / Enskog (1st Sonine)")
+        handles, labels = ax.get_legend_handles_labels()
+        more = bx.get_legend_handles_labels()
+        bottom_legend(fig, handles + more[0], labels + more[1], ncol=3)
+        dev = [(r - f) / e for r, f, e in zip(ratio, result["dilute_factor"], err, strict=True)]
+        note(bx, "measured - exact dilute:\n" + ", ".join(
+            f"{n} {d:+.1f}" + r"$\sigma$" for n, d in zip(names, dev, strict=True)), 0.03, 0.03,
+             va="bottom")
+        provenance(fig, f"EDMD, {par['model']} hard spheres (D = {par['dim']}), "
+                   f"N = {par['n']}, n sigma^D = {par['density']:g}",
+                   thermostat_text(par.get("thermostat")),
+                   f"{par['collisions']:,} collisions after {par.get('warmup', 20 * par['n']):,}"
+                   f" warm-up, seed {par['seed']}",
+                   "Einstein-Helfand moments (eta, kappa) and Green-Kubo (D), slopes fitted "
+                   "over the shaded window in each block", "theory: Enskog first Sonine; "
+                   "exact dilute factors from the package's collision integrals",
+                   ERROR_BARS)
     return fig

@@ -12,16 +12,15 @@ run's temperature (the Enskog values are evaluated at the measured mean T).
 
 Files (``out=DIR``)
 -------------------
-``config.toml``          the normalised configuration (what ``--resume`` reads back);
-``checkpoint.ckpt.npz``  the engine state and (while measuring) the meter's
-                         :meth:`~wetgas.analysis.transport.TransportMeter.state_dict`,
-                         atomic and checksummed, keyed by the configuration hash, written
-                         at the first piece boundary after ``checkpoint_seconds`` of wall
-                         time and/or ``checkpoint_every`` core collisions, on Ctrl-C and
-                         at the end;
-``curves.csv``           lag time, MSD, D_gk(t), and the Einstein–Helfand curves
-                         <Delta G^2>/(2 V T [T]) of shear, bulk and heat;
-``summary.json``         the summary, written last: its presence means the run is done.
+* ``config.toml``: the normalised configuration (what ``--resume`` reads back);
+* ``checkpoint.ckpt.npz``: the engine state and (while measuring) the meter's
+  :meth:`~wetgas.analysis.transport.TransportMeter.state_dict`, atomic and checksummed,
+  keyed by the configuration hash, written at the first piece boundary after
+  ``checkpoint_seconds`` of wall time and/or ``checkpoint_every`` core collisions, on
+  Ctrl-C and at the end;
+* ``curves.csv``: lag time, MSD, D_gk(t), and the Einstein–Helfand curves
+  <Delta G^2>/(2 V T [T]) of shear, bulk and heat;
+* ``summary.json``: the summary, written last: its presence means the run is done.
 
 Restarts are bitwise: every checkpoint is taken at a piece boundary (a synchronisation
 point of the engine), where the engine state and the meter's arrays are the whole state
@@ -241,7 +240,7 @@ def run_transport(config: TransportConfig, *, out=None, progress=None, resume: b
         the first-Sonine Enskog values and the measured / Enskog ratios, the
         run's T, density, box length, fit window, blocks, time, counts, replay residuals,
         ``bound_pairs`` and ``largest_cluster_fraction`` at the end (a note warns above
-        :data:`CLUSTER_WARNING`: an aggregating gas has no transport coefficients),
+        ``CLUSTER_WARNING``: an aggregating gas has no transport coefficients),
         thermostat, configuration and provenance.
 
     Raises

@@ -21,7 +21,7 @@ exact (infinite-order) dilute coefficients are larger by the factors of
 :data:`SONINE_FACTORS`, which :func:`dilute` recomputes from the collision integrals.
 
 Dilute gas from two-body scattering: :func:`dilute`
---------------------------------------------------
+---------------------------------------------------
 The matrix elements of the linearised collision operator in the weak form, valid for the
 inelastic scattering cycles of the wet gas too,
 
