@@ -208,40 +208,53 @@ def replay(kind, times, ii, jj, normal, vib, vjb, via, vja, radius, x, v, tl, bo
     for e in range(e0, e1):
         i = ii[e]
         j = jj[e]
-        t = times[e]
-        advance(i, t, x, v, tl, T, B)
-        advance(j, t, x, v, tl, T, B)
-        r2 = 0.0
-        for d in range(D):
-            diag[G_VEL] = max(diag[G_VEL], abs(v[i, d] - vib[e, d]),
-                              abs(v[j, d] - vjb[e, d]))
-            rd = _mi(x[j, d] - x[i, d], box[d])
-            n[d] = rd
-            r2 += rd * rd
-        s = np.sqrt(r2)
-        diag[G_RADIUS] = max(diag[G_RADIUS], abs(s - radius[e]))
-        vr = 0.0
-        vr2 = 0.0
-        for d in range(D):
-            n[d] /= s
-            diag[G_NORMAL] = max(diag[G_NORMAL], abs(n[d] - normal[e, d]))
-            n[d] = normal[e, d]
-            u[d] = vjb[e, d] - vib[e, d]
-            vr += u[d] * n[d]
-            vr2 += (vja[e, d] - via[e, d]) * n[d]
-        changed = vr2 != vr
-        if changed and vr != 0.0 and vr2 != 0.0:
-            k = kind[e]
-            if k == T_CORE or k == T_CAPTURE:
-                fprime = vr2 / vr
-            else:
-                fprime = vr / vr2
+        advance(i, times[e], x, v, tl, T, B)
+        advance(j, times[e], x, v, tl, T, B)
+        fprime, vr, vr2 = event_geometry(e, i, j, kind, normal, vib, vjb, via, vja, radius,
+                                         x, v, box, diag, n, u)
+        if fprime != 0.0:
             event_map(i, j, radius[e], n, u, vr, vr2, fprime, T, w)
             if B.shape[1]:
                 event_adjoint(i, j, radius[e], n, u, vr, vr2, fprime, B, w)
         for d in range(D):
             v[i, d] = via[e, d]
             v[j, d] = vja[e, d]
+
+
+@jit
+def event_geometry(e, i, j, kind, normal, vib, vjb, via, vja, radius, x, v, box, diag,
+                   n, u):
+    """The replay check of event e (i and j brought to its time) and its map's data.
+
+    Updates the running maxima ``diag``, writes the logged unit normal into ``n`` and the
+    relative velocity before into ``u``, and returns (F'(v_r), v_r, v_r') (module
+    docstring), F' = 0.0 where the event leaves the radial speed unchanged (no map).
+    """
+    D = x.shape[1]
+    r2 = 0.0
+    for d in range(D):
+        diag[G_VEL] = max(diag[G_VEL], abs(v[i, d] - vib[e, d]),
+                          abs(v[j, d] - vjb[e, d]))
+        rd = _mi(x[j, d] - x[i, d], box[d])
+        n[d] = rd
+        r2 += rd * rd
+    s = np.sqrt(r2)
+    diag[G_RADIUS] = max(diag[G_RADIUS], abs(s - radius[e]))
+    vr = 0.0
+    vr2 = 0.0
+    for d in range(D):
+        n[d] /= s
+        diag[G_NORMAL] = max(diag[G_NORMAL], abs(n[d] - normal[e, d]))
+        n[d] = normal[e, d]
+        u[d] = vjb[e, d] - vib[e, d]
+        vr += u[d] * n[d]
+        vr2 += (vja[e, d] - via[e, d]) * n[d]
+    if vr2 == vr or vr == 0.0 or vr2 == 0.0:
+        return 0.0, vr, vr2
+    k = kind[e]
+    if k == T_CORE or k == T_CAPTURE:
+        return vr2 / vr, vr, vr2
+    return vr / vr2, vr, vr2
 
 
 @jit

@@ -1,0 +1,119 @@
+"""The KS entropy split by event class (h_by_event): the Cholesky bookkeeping against
+brute-force log-volumes, the bridge-graph classes, and the split of whole runs (sum,
+dry gas, the Sinai billiard, an isolated bound pair)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from wetgas.errors import ParameterError
+from wetgas.sim.engine import Simulation
+from wetgas.sim.initial import random_state
+from wetgas.sim.state import SimState
+from wetgas.tangent import _byevent as BE
+from wetgas.tangent import _kernels as TK
+from wetgas.tangent.spectrum import KIND_CODES, LyapunovRun, _log_arrays
+
+WET = {"model": "squarewell", "eloss": 1.0, "rcrit": 1.5}
+
+
+def _lnvol(V):
+    """ln R_jj of V = Q R by numpy (the brute-force log-volume increments)."""
+    return np.log(np.abs(np.diagonal(np.linalg.qr(V, mode="r"))))
+
+
+def _chol(V):
+    r = np.linalg.qr(V, mode="r")
+    return np.ascontiguousarray(np.sign(np.diagonal(r))[:, None] * r)
+
+
+def test_update_and_downdate_give_the_cholesky_factor_of_the_new_gram_matrix():
+    rng = np.random.default_rng(3)
+    m, k = 40, 12
+    V = rng.normal(size=(m, k)) * np.exp(np.linspace(6.0, -6.0, k))  # spread 12 nats
+    R = _chol(V)
+    rows = [3, 17, 29]
+    new = V.copy()
+    new[rows] = rng.normal(size=(3, k)) * np.exp(np.linspace(6.0, -6.0, k))
+    Xn = np.zeros((4, k))
+    Xo = np.zeros((4, k))
+    Xn[:3], Xo[:3] = new[rows], V[rows]
+    BE.chol_rows(R, Xn, 3, Xo, 3)
+    assert np.allclose(np.log(np.diagonal(R)), _lnvol(new), atol=1e-9, rtol=0)
+    assert np.allclose(R, _chol(new), rtol=1e-8, atol=1e-8 * np.abs(R).max())
+
+
+def _wet_log(seed=2, n=6, time=6.0):
+    st = random_state(2, n, 0.25, seed=seed, rcrit=WET["rcrit"])
+    sim = Simulation(st, log_events=True, **WET)
+    sim.run(time=time)
+    return st, sim
+
+
+@pytest.mark.parametrize("adjoint", [False, True])
+def test_every_local_share_is_the_brute_force_change_of_the_log_volumes(adjoint):
+    st, sim = _wet_log()
+    log = sim.event_log()
+    assert {"capture", "rupture", "reflection", "core"} <= set(log["kind"])
+    arrs = _log_arrays(log, sim.R, st.time)
+    N, D = st.n, st.dim
+    cls = np.empty(len(arrs[0]), dtype=np.int64)
+    BE.classify(arrs[0], arrs[2], arrs[3], N, st.bonds, cls)
+    k = 5
+    rng = np.random.default_rng(1)
+    M = rng.normal(size=(2 * D * N, k))
+    none = np.empty((2 * D * N, 0))
+    T, B = (none, M) if adjoint else (M, none)
+    x, v, tl = st.pos.copy(), st.vel.copy(), np.zeros(N)
+    diag, w = np.zeros(3), np.empty((3, k))
+    XT, XB = np.zeros((2, 2 * D, T.shape[1])), np.zeros((2, 2 * D, B.shape[1]))
+    sign = -1.0 if adjoint else 1.0
+    worst, seen = 0.0, set()
+    for e in range(len(cls)):
+        V0 = (B if adjoint else T).copy()
+        i, j, t = arrs[2][e], arrs[3][e], arrs[1][e]
+        V1 = V0.copy()  # the two grains' free flights, by hand
+        for g in (i, j):
+            r = 2 * D * g
+            if adjoint:
+                V1[r + D:r + 2 * D] -= (t - tl[g]) * V1[r:r + D]
+            else:
+                V1[r:r + D] += (t - tl[g]) * V1[r + D:r + 2 * D]
+        RT, RB = (np.zeros((0, 0)), _chol(V0)) if adjoint else (_chol(V0), np.zeros((0, 0)))
+        acc = np.zeros((len(BE.CLASSES), k))
+        BE.replay_book(*arrs, cls, x, v, tl, st.box, T, B, diag, e, e + 1, w, RT, RB, acc,
+                       XT, XB, np.empty(k))
+        V2 = B if adjoint else T
+        flight = sign * (_lnvol(V1) - _lnvol(V0))
+        event = sign * (_lnvol(V2) - _lnvol(V1))
+        worst = max(worst, np.max(np.abs(acc[BE.C_FLIGHT] - flight)),
+                    np.max(np.abs(acc[cls[e]] - event)))
+        other = np.delete(acc, [BE.C_FLIGHT, cls[e]], axis=0)
+        assert not np.any(other)
+        seen.add(BE.CLASSES[cls[e]])
+        if abs(event).max() > 1e-3:
+            assert np.max(np.abs(acc[cls[e]])) > 1e-3  # not trivially zero
+    assert worst < 1e-9
+    assert {"capture", "rupture", "reflection", "core_bridge_2"} <= seen
+
+
+def test_the_classes_follow_the_bridge_graph():
+    c, r, f, x = (KIND_CODES[k] for k in ("core", "capture", "rupture", "reflection"))
+    # 0-1 bridged at the start; 2 hits 1 (third body, joins: cluster 0-1-2); 0-1 core in
+    # a cluster of 3; 3 joins (4); 0-1 rupture; 1-2 core (cluster 1-2-3... of 3); 4-5
+    # free capture; 4-5 reflection; 4-5 core (pair of 2)
+    ev = [(r, 1, 2), (c, 0, 1), (r, 2, 3), (c, 0, 1), (f, 0, 1), (c, 1, 2), (r, 4, 5),
+          (x, 4, 5), (c, 4, 5), (f, 4, 5), (f, 1, 2), (f, 2, 3), (c, 0, 1)]
+    kind = np.array([e[0] for e in ev], dtype=np.int64)
+    ii = np.array([e[1] for e in ev], dtype=np.int64)
+    jj = np.array([e[2] for e in ev], dtype=np.int64)
+    out = np.empty(len(ev), dtype=np.int64)
+    nbr, deg = BE.classify(kind, ii, jj, 6, np.array([[0, 1]]), out)
+    want = ["third_body", "core_bridge_3", "third_body", "core_bridge_4plus", "rupture",
+            "core_bridge_3", "capture", "reflection", "core_bridge_2", "rupture",
+            "rupture", "rupture", "core_free"]
+    assert [BE.CLASSES[o] for o in out] == want
+    assert not np.any(deg)
