@@ -60,6 +60,7 @@ from wetgas.errors import ParameterError, check_range
 from wetgas.sim.engine import EVENT_KINDS, Simulation, check_collapse
 from wetgas.sim.state import SimState
 from wetgas.tangent import _blas
+from wetgas.tangent import _byevent as BE
 from wetgas.tangent import _kernels as TK
 
 #: Kernel code of each logged event kind (the engine's LOG_* codes).
@@ -317,6 +318,14 @@ class LyapunovResult:
     full_method : str
         'halves' or 'direct' (:func:`lyapunov_spectrum`); with 'halves',
         ``reorthonormalisations`` counts QR steps of both halves (two QRs each).
+    h_by_event, h_by_event_error : dict or None
+        With ``h_by_event=True``: ``ks_entropy`` split by event class
+        ({class: part}, classes :data:`H_CLASSES`, same units; docs/tangent.md, "Where
+        h comes from") and each part's block error; None otherwise.
+    h_by_event_check : dict or None
+        ``residual``: ks_entropy minus the sum of the parts (what the bookkeeping missed,
+        per time); ``max_qr_mismatch``: the largest |ln R_jj| difference between the
+        booked factor and a QR's own, over all measured QRs (nats).
     """
 
     exponents: np.ndarray
@@ -343,6 +352,9 @@ class LyapunovResult:
     redone: int = 0
     max_spread: float = math.nan
     full_method: str = "direct"
+    h_by_event: dict | None = None
+    h_by_event_error: dict | None = None
+    h_by_event_check: dict | None = None
 
     def pair_sums(self) -> np.ndarray:
         """lambda_i + lambda_{k+1-i} for i = 1..k/2 (conjugate pairing: all ~0 if symplectic)."""
@@ -489,7 +501,7 @@ class LyapunovRun:
     ----------
     state, model, eloss, rcrit, collisions, k, reortho_every, steps, restitution, blocks,
     transient, thermostat, seed, andersen_fraction, elastic_speed, chunk, max_spread,
-    blas_threads, full_method
+    blas_threads, full_method, h_by_event
         As for :func:`lyapunov_spectrum`.
     on_qr : callable, optional
         Called after every accepted QR (transient and measurement) as
@@ -533,11 +545,13 @@ class LyapunovRun:
                  thermostat=False, seed: int = 0, andersen_fraction: float = 0.1,
                  elastic_speed: float = 0.0, chunk: int | None = None,
                  max_spread: float = MAX_SPREAD, blas_threads: int | None = 1,
-                 on_qr=None, full_method: str | None = None):
+                 on_qr=None, full_method: str | None = None, h_by_event: bool = False):
         if not isinstance(state, SimState):
             raise ParameterError("state", type(state).__name__, "a SimState")
         if on_qr is not None and not callable(on_qr):
             raise ParameterError("on_qr", type(on_qr).__name__, "None or a callable")
+        if not isinstance(h_by_event, bool | np.bool_):
+            raise ParameterError("h_by_event", h_by_event, "True or False")
         N, D = state.n, state.dim
         m = 2 * D * N
         k = m if k is None else _check_int("k", k, 1)
@@ -612,6 +626,14 @@ class LyapunovRun:
         self._cur = self._sim.state()
         self.last_log = None
         self.last_log_r = None
+        self.h_by_event = bool(h_by_event)
+        if self.h_by_event:  # per block, class and vector: the booked ln R_jj changes
+            kt, kb = self._T.shape[1], self._B.shape[1]
+            self._bcls = np.zeros((blocks, len(H_CLASSES), k))
+            self._bres = np.zeros((blocks, k))  # the QR's ln R_jj minus the booked sum
+            self._hb_worst = 0.0
+            self._hb_scratch = (np.zeros((2, 2 * D, kt)), np.zeros((2, 2 * D, kb)),
+                                np.empty(max(kt, kb)))
 
     # -- progress ----------------------------------------------------------------------
     @property
@@ -703,6 +725,9 @@ class LyapunovRun:
         log = sim.event_log()
         arrs = _log_arrays(log, self._R, t0)
         codes, times = arrs[0], arrs[1]
+        if self.h_by_event:
+            cls = np.empty(len(codes), dtype=np.int64)
+            BE.classify(codes, arrs[2], arrs[3], N, cur.bonds, cls)
         is_coll = (codes == KIND_CODES["core"]) | (codes == KIND_CODES["capture"])
         ncum = np.cumsum(is_coll)
         self._stretch_t += sim.time - t0
@@ -740,9 +765,19 @@ class LyapunovRun:
                 e1 = len(times) if last else int(np.searchsorted(ncum, c0 + c - done)) + 1
                 t_q = t_end if last else times[e1 - 1]
                 saved = (self._T.copy(), self._B.copy(), x.copy(), v.copy(), tl.copy())
-                TK.replay(*arrs, x, v, tl, cur.box, self._T, self._B, self._diag, e0, e1,
-                          self._w)
-                TK.sync_all(t_q, x, v, tl, self._T, self._B)
+                book = self.h_by_event and meas
+                if book:  # the vectors are orthonormal here: R = I
+                    RT, RB = np.eye(self._T.shape[1]), np.eye(self._B.shape[1])
+                    acc = np.zeros((len(H_CLASSES), self.k))
+                    BE.replay_book(*arrs, cls, x, v, tl, cur.box, self._T, self._B,
+                                   self._diag, e0, e1, self._w, RT, RB, acc,
+                                   *self._hb_scratch)
+                    BE.sync_book(t_q, x, v, tl, self._T, self._B, RT, RB, acc,
+                                 *self._hb_scratch)
+                else:
+                    TK.replay(*arrs, x, v, tl, cur.box, self._T, self._B, self._diag, e0,
+                              e1, self._w)
+                    TK.sync_all(t_q, x, v, tl, self._T, self._B)
                 if last and kick:
                     def kicked(T):
                         Y = _from_matrix(T, N, D)
@@ -787,6 +822,8 @@ class LyapunovRun:
                 logr, lam = np.concatenate([logr, logb]), np.concatenate([logr, -logb])
             else:
                 lam = logr
+            if book:
+                res = self._book_qr(acc, lam, self._qr(pre)[1] if last and kick else lam)
             self._nqr += 1
             if want_r:
                 self.on_qr(self, _from_matrix(Q, N, D), R, t0 + t_q)
@@ -803,6 +840,9 @@ class LyapunovRun:
             if meas:
                 self._blog[b] += lam
                 self._btime[b] += t_q - t_prev
+                if book:
+                    self._bcls[b] += acc
+                    self._bres[b] += res
                 nk = np.bincount(codes[e0:e1], minlength=max(KIND_CODES.values()) + 1)
                 ncore, ncap = int(nk[KIND_CODES["core"]]), int(nk[KIND_CODES["capture"]])
                 self._bcoll[b] += ncore + ncap
@@ -818,6 +858,18 @@ class LyapunovRun:
         self._sim, self._cur = sim, new
         self._done = end
         self.last_log = log
+
+    def _book_qr(self, acc: np.ndarray, lam: np.ndarray, flow: np.ndarray) -> np.ndarray:
+        """Close one booked segment at its QR: ``lam`` the QR's ln |R_jj| (a kick's
+        included), ``flow`` those of the vectors before the kick (``lam`` itself without
+        one).  The kick's share goes to its class; returns the residual flow - booked
+        sum and keeps its largest modulus (a NaN, from a failed downdate, counts inf)."""
+        res = flow - acc.sum(axis=0)
+        if flow is not lam:
+            acc[BE.C_KICK] += lam - flow
+        worst = float(np.max(np.abs(res))) if res.size else 0.0
+        self._hb_worst = max(self._hb_worst, math.inf if math.isnan(worst) else worst)
+        return res
 
     def _safe(self, spread: float, growth: float) -> bool:
         """Whether one QR kept its precision (spread) and stayed far from overflow."""
@@ -852,6 +904,9 @@ class LyapunovRun:
             "K0": np.float64(self.K0), "T0": np.float64(self.T0),
             "rng_kick_json": json.dumps(self._rng_kick.bit_generator.state),
         })
+        if self.h_by_event:
+            d.update({"hbe.classes": self._bcls.copy(), "hbe.residual": self._bres.copy(),
+                      "hbe.worst": np.float64(self._hb_worst)})
         return d
 
     @classmethod
@@ -914,6 +969,13 @@ class LyapunovRun:
         run._sim = Simulation(state, **run._kw)
         run._cur = state
         run._rng_kick.bit_generator.state = json.loads(text("rng_kick_json"))
+        if run.h_by_event != ("hbe.classes" in d):
+            raise ParameterError("h_by_event", run.h_by_event,
+                                 f"{not run.h_by_event}, as recorded in the checkpoint")
+        if run.h_by_event:
+            run._bcls = np.array(d["hbe.classes"], dtype=float)
+            run._bres = np.array(d["hbe.residual"], dtype=float)
+            run._hb_worst = float(np.asarray(d["hbe.worst"]))
         return run
 
     # -- the result --------------------------------------------------------------------
@@ -953,6 +1015,18 @@ class LyapunovRun:
             hee = float(bhe.std(ddof=1) / math.sqrt(blocks))
         else:  # a block without any encounter (a gas frozen into clusters)
             hee = math.inf
+        split = {}
+        if self.h_by_event:  # the classes' shares of the exponents counted in h
+            sel = order[pos]
+            part = self._bcls[:, :, sel].sum(axis=2)  # (blocks, classes)
+            bpart = part / btime[:, None]
+            perr = bpart.std(axis=0, ddof=1) / math.sqrt(blocks)
+            split = {"h_by_event": dict(zip(H_CLASSES, (part.sum(axis=0) / ttot).tolist(),
+                                            strict=True)),
+                     "h_by_event_error": dict(zip(H_CLASSES, perr.tolist(), strict=True)),
+                     "h_by_event_check": {
+                         "residual": float(self._bres[:, sel].sum() / ttot),
+                         "max_qr_mismatch": self._hb_worst}}
         return LyapunovResult(
             exponents=lam, errors=err, block_exponents=blam, ks_entropy=h, ks_error=herr,
             collision_frequency=nu, h_per_collision=h / (N * nu),
@@ -964,7 +1038,11 @@ class LyapunovRun:
             replay_mismatch=tuple(float(x) for x in self._diag), n=N, dim=self.dim,
             density=N / self.volume, counts=dict(self._counts),
             reorthonormalisations=self._nqr, redone=self._redone,
-            max_spread=self._worst, full_method=self._config["full_method"])
+            max_spread=self._worst, full_method=self._config["full_method"], **split)
+
+
+#: The event classes of ``h_by_event`` (docs/tangent.md, "Where h comes from").
+H_CLASSES = BE.CLASSES
 
 
 def _temperature(vel: np.ndarray) -> float:
@@ -992,7 +1070,8 @@ def lyapunov_spectrum(state: SimState, model="dry", eloss: float = 0.0, rcrit: f
                       elastic_speed: float = 0.0, chunk: int | None = None,
                       max_spread: float = MAX_SPREAD,
                       blas_threads: int | None = 1,
-                      full_method: str | None = None) -> LyapunovResult:
+                      full_method: str | None = None,
+                      h_by_event: bool = False) -> LyapunovResult:
     """Lyapunov spectrum by Benettin / QR re-orthonormalisation along an EDMD run.
 
     ``LyapunovRun(...).run().result()``; use :class:`LyapunovRun` directly to checkpoint.
@@ -1059,6 +1138,11 @@ def lyapunov_spectrum(state: SimState, model="dry", eloss: float = 0.0, rcrit: f
         the spread, ~3x fewer QR flops.  The halves need invertible maps: not with a
         thermostat (ParameterError).  None (default): 'halves' where they apply (k =
         2 D N, no thermostat, no ``on_qr``), else 'direct'.  Part of the run's definition.
+    h_by_event : bool
+        Also split ``ks_entropy`` by event class (``LyapunovResult.h_by_event``;
+        docs/tangent.md, "Where h comes from"): every local map of the measurement is
+        booked by an O(rows k^2) update of the QR's R factor.  The trajectory, the
+        exponents and the QRs are those of the run without it; a checkpoint records it.
 
     Returns
     -------
@@ -1069,5 +1153,6 @@ def lyapunov_spectrum(state: SimState, model="dry", eloss: float = 0.0, rcrit: f
                        restitution=restitution, blocks=blocks, transient=transient,
                        thermostat=thermostat, seed=seed, andersen_fraction=andersen_fraction,
                        elastic_speed=elastic_speed, chunk=chunk, max_spread=max_spread,
-                       blas_threads=blas_threads, full_method=full_method).run().result()
+                       blas_threads=blas_threads, full_method=full_method,
+                       h_by_event=h_by_event).run().result()
 
