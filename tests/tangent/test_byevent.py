@@ -117,3 +117,85 @@ def test_the_classes_follow_the_bridge_graph():
             "rupture", "rupture", "core_free"]
     assert [BE.CLASSES[o] for o in out] == want
     assert not np.any(deg)
+
+
+def _split(st, **kw):
+    return LyapunovRun(st, h_by_event=True, seed=1, **kw).run().result()
+
+
+@pytest.mark.parametrize("kw", [
+    {**WET, "thermostat": "rescale", "k": 16, "reortho_every": 20},   # direct, kicks
+    {**WET, "thermostat": "andersen", "k": 32, "reortho_every": 20},  # Andersen, full k
+    WET,                                                       # the halves
+])
+def test_the_parts_sum_to_ks_entropy_and_the_run_is_unchanged(kw):
+    st = random_state(2, 8, 0.2, seed=3, rcrit=WET["rcrit"])
+    run = dict(collisions=1200, transient=100, blocks=4, **kw)
+    r = _split(st, **run)
+    plain = LyapunovRun(st, seed=1, **run).run().result()
+    assert np.array_equal(r.exponents, plain.exponents) and r.ks_entropy == plain.ks_entropy
+    assert plain.h_by_event is None
+    parts = r.h_by_event
+    assert set(parts) == set(BE.CLASSES) == set(r.h_by_event_error)
+    assert abs(sum(parts.values()) - r.ks_entropy) < 1e-6 * r.ks_entropy
+    assert abs(r.h_by_event_check["residual"]) < 1e-8 * r.ks_entropy
+    assert r.h_by_event_check["max_qr_mismatch"] < 1e-5
+    # several classes take part, not one class holding everything
+    assert sum(abs(v) > 0.02 * r.ks_entropy for v in parts.values()) >= 3
+    assert (parts["kick"] != 0.0) == ("thermostat" in kw)
+    assert parts["core_free"] == 0.0 and parts["step"] == 0.0  # wet contacts capture
+
+
+@pytest.mark.parametrize("n, phi", [(12, 0.1), (2, 0.002)])  # a dry gas; the Sinai billiard
+def test_a_dry_gas_grows_by_its_cores_and_flights_only(n, phi):
+    st = random_state(2, n, phi, seed=2)
+    r = _split(st, model="dry", collisions=800 if n > 2 else 2000, blocks=4)
+    parts = r.h_by_event
+    assert {c for c, v in parts.items() if v != 0.0} == {"core_free", "flight"}
+    assert abs(parts["core_free"] + parts["flight"] - r.ks_entropy) < 1e-6 * r.ks_entropy
+    assert r.ks_entropy > 0 and parts["core_free"] > 0
+    if n == 2:  # the relative coordinate is a Sinai billiard: one positive exponent
+        assert np.sum(r.exponents > 1e-3 * r.exponents[0]) == 1
+
+
+def test_an_isolated_bound_pair_stretches_nothing_in_any_class():
+    # E_loss = 50 T: the pair captured once never ruptures; the annulus billiard is
+    # integrable, tangent vectors grow linearly and every exponent ~ ln t / t
+    kw = {"model": "squarewell", "eloss": 50.0, "rcrit": 1.5}
+    sim = Simulation(random_state(2, 2, 0.05, seed=4, rcrit=1.5), **kw)
+    while not len(sim.state().bonds):
+        sim.run(collisions=1)
+    st = sim.state()
+    short, long = (_split(st, collisions=c, blocks=4, **kw) for c in (1000, 8000))
+    active = {"core_bridge_2", "reflection", "flight"}
+    for r in (short, long):
+        assert {c for c, v in r.h_by_event.items() if v != 0.0} <= active
+        assert abs(sum(r.h_by_event.values()) - r.ks_entropy) < 1e-6 * r.ks_entropy
+    # 8x the time: ln t / t falls 6-fold; a chaotic part would stay put
+    for c in active:
+        assert abs(long.h_by_event[c]) < abs(short.h_by_event[c]) / 4.0
+    assert long.ks_entropy < short.ks_entropy / 4.0
+
+
+def test_a_checkpoint_carries_the_split_and_resumes_bitwise():
+    st = random_state(2, 8, 0.2, seed=3, rcrit=WET["rcrit"])
+    kw = dict(collisions=1200, transient=100, blocks=4, chunk=300, h_by_event=True, **WET)
+    whole = LyapunovRun(st, **kw).run().result()
+    part = LyapunovRun(st, **kw)
+    part.advance(500)
+    d = part.state_dict()
+    back = LyapunovRun.from_state_dict(d, **kw).run().result()
+    assert back.h_by_event == whole.h_by_event
+    assert back.h_by_event_error == whole.h_by_event_error
+    with pytest.raises(ParameterError, match="h_by_event"):
+        LyapunovRun.from_state_dict(d, **{**kw, "h_by_event": False})
+    with pytest.raises(ParameterError, match="h_by_event"):
+        LyapunovRun(st, h_by_event="yes")
+
+
+def test_a_failed_downdate_is_reported_not_hidden():
+    R = np.eye(3)
+    Xo = np.zeros((1, 3))
+    Xo[0, 1] = 1.5  # removing more than the Gram matrix holds
+    BE.chol_rows(R, np.zeros((1, 3)), 0, Xo, 1)
+    assert math.isnan(R[1, 1])

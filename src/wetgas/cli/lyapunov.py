@@ -25,7 +25,7 @@ __all__ = ["lyapunov", "build_config", "render"]
 
 #: Flags that set keys of the ``[lyapunov]`` table.
 TABLE_KEYS = ("k", "reortho_every", "transient", "collisions", "blocks", "max_spread",
-              "full_method")
+              "full_method", "h_by_event")
 
 #: The flag of each configuration key (what a message names when the user typed it).
 FLAGS = {**{k: f for k, f in SIMULATE_FLAGS.items()
@@ -93,6 +93,13 @@ def render(summary: dict, files=None) -> str:
         shown[f"theory ({measure})"] = (f"h/(N nu_enc) = {t['h_per_collision']:.6g}  "
                                         f"(A = {t['A']:.6g}, B = {t['B']:.6g}; "
                                         f"{th['model']}, E_loss/T = {th['eps']:.6g})")
+    split, err = shown.pop("h_by_event"), shown.pop("h_by_event_error")
+    check = shown.pop("h_by_event_check")
+    if split is not None:  # --h-by-event: one row per class that takes part
+        shown.update({f"h_by_event {c}": f"{v:.6g} +- {err[c]:.2g}"
+                      for c, v in split.items() if v != 0.0})
+        shown["h_by_event check"] = (f"residual {check['residual']:.3g}, QR mismatch "
+                                     f"{check['max_qr_mismatch']:.3g} nats")
     if files is not None:
         shown["files"] = os.fspath(files)
     return key_values(shown)
@@ -145,6 +152,9 @@ def lyapunov(
         None, "--full-method", metavar="METHOD", help="auto (default: halves where they "
         "apply) | halves (D N vectors forward, D N by the inverse transpose: full "
         "spectrum, no thermostat) | direct"),
+    h_by_event: bool = typer.Option(
+        False, "--h-by-event", help="also split ks_entropy by event class (h_by_event in "
+        "the summary; costs O(k^2) per event)"),
     seed: int | None = typer.Option(None, "--seed", help="root seed >= 0"),
     out: Path | None = typer.Option(None, "--out", help="output directory (files written "
                                     "only with one)"),
@@ -175,7 +185,7 @@ def lyapunov(
                  "andersen_fraction": andersen_fraction, "k": k,
                  "reortho_every": reortho_every, "transient": transient,
                  "collisions": collisions, "blocks": blocks, "max_spread": max_spread,
-                 "full_method": full_method, "seed": seed}
+                 "full_method": full_method, "h_by_event": h_by_event or None, "seed": seed}
     typed = {("lyapunov." + k if k in TABLE_KEYS else k) for k, v in overrides.items()
              if v is not None} | {"checkpoint_seconds", "checkpoint_every", "out"}
     try:

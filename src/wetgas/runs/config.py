@@ -693,6 +693,11 @@ class LyapunovTable(_Model):
         full spectrum, no thermostat), else direct.  ``'auto'`` is stored as ``None``,
         and so is ``'direct'`` where the halves do not apply (it is what ``'auto'``
         means there), so configurations keep the hash they had before the key existed.
+    h_by_event : bool, optional
+        Also split the KS entropy by event class (the summary's ``h_by_event``;
+        docs/tangent.md, "Where h comes from").  ``false`` is stored as ``None``, so
+        configurations without it keep their hash; the trajectory and the spectrum do
+        not depend on it.
     """
 
     k: int | None = None
@@ -703,6 +708,12 @@ class LyapunovTable(_Model):
     chunk: int | None = None
     max_spread: float | None = None
     full_method: str | None = None
+    h_by_event: bool | None = None
+
+    @field_validator("h_by_event")
+    @classmethod
+    def _h_by_event(cls, v):
+        return True if v else None
 
     @field_validator("full_method", mode="before")
     @classmethod

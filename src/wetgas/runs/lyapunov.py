@@ -75,7 +75,8 @@ SUMMARY_KEYS = ("exponents", "errors", "ks_entropy", "ks_error", "lambda_max",
                 "zero_exponents", "pair_sum_max", "temperature_start", "temperature_end",
                 "density", "collisions", "events", "wall_s", "collisions_per_s",
                 "replay_mismatch", "full_method", "theory", "thermostat", "thermostat_every",
-                "andersen_fraction", "config", "config_hash", "provenance")
+                "andersen_fraction", "config", "config_hash", "provenance",
+                "h_by_event", "h_by_event_error", "h_by_event_check")
 #: Keys that depend on the wall clock (all others are bitwise reproducible).
 WALL_KEYS = ("wall_s", "collisions_per_s")
 #: An exponent with |lambda| < ZERO_FRACTION * lambda_max counts as a zero exponent.
@@ -120,7 +121,8 @@ def _tangent_kwargs(config: LyapunovConfig) -> dict:
             "seed": config.seed, "andersen_fraction": config.andersen_fraction or 0.1,
             "elastic_speed": config.elastic_speed or 0.0, "chunk": lyap.chunk,
             "full_method": lyap.full_method,
-            **({} if lyap.max_spread is None else {"max_spread": lyap.max_spread})}
+            **({} if lyap.max_spread is None else {"max_spread": lyap.max_spread}),
+            **({"h_by_event": True} if lyap.h_by_event else {})}
 
 
 def theory_prediction(config: LyapunovConfig) -> dict:
@@ -201,6 +203,9 @@ def _summary(result, config: LyapunovConfig, wall_s: float, run_collisions: int)
         "andersen_fraction": config.andersen_fraction,
         "config": config.normalized(), "config_hash": config.config_hash(),
         "provenance": _provenance(),
+        # lyapunov.h_by_event: ks_entropy split by event class (None when not asked for)
+        "h_by_event": result.h_by_event, "h_by_event_error": result.h_by_event_error,
+        "h_by_event_check": result.h_by_event_check,
     }
     assert tuple(summary) == SUMMARY_KEYS
     return to_jsonable(summary)
@@ -309,7 +314,10 @@ def run_lyapunov(config: LyapunovConfig, *, out=None, progress=None, resume: boo
         k < 2 D N; a run resumed from a checkpoint older than the halves is 'direct');
         ``theory`` (:func:`theory_prediction`); the thermostat (``thermostat``,
         ``thermostat_every``: collisions between kicks, ``andersen_fraction``);
-        ``config`` (normalised), ``config_hash`` and ``provenance`` (versions).
+        ``config`` (normalised), ``config_hash`` and ``provenance`` (versions);
+        with ``lyapunov.h_by_event``, ``h_by_event`` ({class: part of ks_entropy}, same
+        units, the parts summing to it), ``h_by_event_error`` (block errors) and
+        ``h_by_event_check`` (``residual``, ``max_qr_mismatch``), else None.
 
     Raises
     ------

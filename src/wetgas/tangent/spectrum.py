@@ -325,7 +325,8 @@ class LyapunovResult:
     h_by_event_check : dict or None
         ``residual``: ks_entropy minus the sum of the parts (what the bookkeeping missed,
         per time); ``max_qr_mismatch``: the largest |ln R_jj| difference between the
-        booked factor and a QR's own, over all measured QRs (nats).
+        booked factor and a QR's own, over all measured QRs and the exponents counted in
+        h (nats; the others, far below the leading ones, lose more digits in both).
     """
 
     exponents: np.ndarray
@@ -631,7 +632,7 @@ class LyapunovRun:
             kt, kb = self._T.shape[1], self._B.shape[1]
             self._bcls = np.zeros((blocks, len(H_CLASSES), k))
             self._bres = np.zeros((blocks, k))  # the QR's ln R_jj minus the booked sum
-            self._hb_worst = 0.0
+            self._hb_worst = np.zeros(k)  # per vector, the largest |QR - booked|
             self._hb_scratch = (np.zeros((2, 2 * D, kt)), np.zeros((2, 2 * D, kb)),
                                 np.empty(max(kt, kb)))
 
@@ -863,12 +864,13 @@ class LyapunovRun:
         """Close one booked segment at its QR: ``lam`` the QR's ln |R_jj| (a kick's
         included), ``flow`` those of the vectors before the kick (``lam`` itself without
         one).  The kick's share goes to its class; returns the residual flow - booked
-        sum and keeps its largest modulus (a NaN, from a failed downdate, counts inf)."""
+        sum and keeps each vector's largest modulus (a NaN, from a failed downdate,
+        counts inf)."""
         res = flow - acc.sum(axis=0)
         if flow is not lam:
             acc[BE.C_KICK] += lam - flow
-        worst = float(np.max(np.abs(res))) if res.size else 0.0
-        self._hb_worst = max(self._hb_worst, math.inf if math.isnan(worst) else worst)
+        err = np.abs(res)
+        self._hb_worst = np.fmax(self._hb_worst, np.where(np.isnan(err), np.inf, err))
         return res
 
     def _safe(self, spread: float, growth: float) -> bool:
@@ -906,7 +908,7 @@ class LyapunovRun:
         })
         if self.h_by_event:
             d.update({"hbe.classes": self._bcls.copy(), "hbe.residual": self._bres.copy(),
-                      "hbe.worst": np.float64(self._hb_worst)})
+                      "hbe.worst": self._hb_worst.copy()})
         return d
 
     @classmethod
@@ -975,7 +977,7 @@ class LyapunovRun:
         if run.h_by_event:
             run._bcls = np.array(d["hbe.classes"], dtype=float)
             run._bres = np.array(d["hbe.residual"], dtype=float)
-            run._hb_worst = float(np.asarray(d["hbe.worst"]))
+            run._hb_worst = np.array(d["hbe.worst"], dtype=float)
         return run
 
     # -- the result --------------------------------------------------------------------
@@ -1026,7 +1028,7 @@ class LyapunovRun:
                      "h_by_event_error": dict(zip(H_CLASSES, perr.tolist(), strict=True)),
                      "h_by_event_check": {
                          "residual": float(self._bres[:, sel].sum() / ttot),
-                         "max_qr_mismatch": self._hb_worst}}
+                         "max_qr_mismatch": float(self._hb_worst[sel].max(initial=0.0))}}
         return LyapunovResult(
             exponents=lam, errors=err, block_exponents=blam, ks_entropy=h, ks_error=herr,
             collision_frequency=nu, h_per_collision=h / (N * nu),
