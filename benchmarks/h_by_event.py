@@ -62,6 +62,10 @@ def _mean(rows, get, get_err):
     return float(x.mean()), float(max(scatter, math.sqrt(np.sum(e**2)) / n))
 
 
+def _pm(v):
+    return f"{v[0]:.3f} +- {v[1]:.3f}"
+
+
 def table(path):
     groups = defaultdict(list)
     with open(path) as fh:
@@ -88,8 +92,8 @@ def table(path):
     print("|" + "---|" * len(head))
     for key, m in means.items():
         cells = [key[0], f"{key[1]:g}", f"{key[2]:g}", str(key[3]), str(m["seeds"]),
-                 f"{m['cores_per_capture']:.3g}", "%.3f +- %.3f" % m["h_enc"]]
-        cells += ["%.3f +- %.3f" % m[c] for c in shown]
+                 f"{m['cores_per_capture']:.3g}", _pm(m["h_enc"])]
+        cells += [_pm(m[c]) for c in shown]
         print("| " + " | ".join(cells) + " |")
     print()
     print("wet - dry, per class (same thermostat, density, N):")
@@ -105,9 +109,10 @@ def table(path):
             cells.append(f"{d:+.3f} +- {e:.3f}")
         print("| " + " | ".join(cells) + " |")
     print()
-    print("bookkeeping: largest |sum of parts - h| / h = %.1e, largest QR mismatch %.1e nats"
-          % (max(m["sum_rel_error"] for m in means.values()),
-             max(m["max_qr_mismatch"] for m in means.values())))
+    rel = max(m["sum_rel_error"] for m in means.values())
+    qr = max(m["max_qr_mismatch"] for m in means.values())
+    print(f"bookkeeping: largest |sum of parts - h| / h = {rel:.1e}, largest QR mismatch "
+          f"{qr:.1e} nats")
 
 
 def main():

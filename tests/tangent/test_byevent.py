@@ -12,9 +12,7 @@ import pytest
 from wetgas.errors import ParameterError
 from wetgas.sim.engine import Simulation
 from wetgas.sim.initial import random_state
-from wetgas.sim.state import SimState
 from wetgas.tangent import _byevent as BE
-from wetgas.tangent import _kernels as TK
 from wetgas.tangent.spectrum import KIND_CODES, LyapunovRun, _log_arrays
 
 WET = {"model": "squarewell", "eloss": 1.0, "rcrit": 1.5}
@@ -70,6 +68,7 @@ def test_every_local_share_is_the_brute_force_change_of_the_log_volumes(adjoint)
     x, v, tl = st.pos.copy(), st.vel.copy(), np.zeros(N)
     diag, w = np.zeros(3), np.empty((3, k))
     XT, XB = np.zeros((2, 2 * D, T.shape[1])), np.zeros((2, 2 * D, B.shape[1]))
+    deg = np.bincount(st.bonds.ravel(), minlength=N).astype(np.int64)
     sign = -1.0 if adjoint else 1.0
     worst, seen = 0.0, set()
     for e in range(len(cls)):
@@ -84,20 +83,28 @@ def test_every_local_share_is_the_brute_force_change_of_the_log_volumes(adjoint)
                 V1[r:r + D] += (t - tl[g]) * V1[r + D:r + 2 * D]
         RT, RB = (np.zeros((0, 0)), _chol(V0)) if adjoint else (_chol(V0), np.zeros((0, 0)))
         acc = np.zeros((len(BE.CLASSES), k))
+        bridged = [deg[i] > 0, deg[j] > 0]
         BE.replay_book(*arrs, cls, x, v, tl, st.box, T, B, diag, e, e + 1, w, RT, RB, acc,
-                       XT, XB, np.empty(k))
+                       XT, XB, np.empty(k), deg)
         V2 = B if adjoint else T
         flight = sign * (_lnvol(V1) - _lnvol(V0))
         event = sign * (_lnvol(V2) - _lnvol(V1))
-        worst = max(worst, np.max(np.abs(acc[BE.C_FLIGHT] - flight)),
-                    np.max(np.abs(acc[cls[e]] - event)))
-        other = np.delete(acc, [BE.C_FLIGHT, cls[e]], axis=0)
+        fl = acc[BE.C_FLIGHT] + acc[BE.C_FLIGHT_BRIDGED]
+        worst = max(worst, np.max(np.abs(fl - flight)), np.max(np.abs(acc[cls[e]] - event)))
+        other = np.delete(acc, [BE.C_FLIGHT, BE.C_FLIGHT_BRIDGED, cls[e]], axis=0)
         assert not np.any(other)
+        if not any(bridged):  # the flight class follows the grains' bridges
+            assert not np.any(acc[BE.C_FLIGHT_BRIDGED])
+        if all(bridged):
+            assert not np.any(acc[BE.C_FLIGHT])
+        seen |= {c for c in ("flight_free", "flight_bridged") if np.any(acc[BE.CLASSES.index(c)])}
         seen.add(BE.CLASSES[cls[e]])
         if abs(event).max() > 1e-3:
             assert np.max(np.abs(acc[cls[e]])) > 1e-3  # not trivially zero
     assert worst < 1e-9
-    assert {"capture", "rupture", "reflection", "core_bridge_2"} <= seen
+    assert {"capture", "rupture", "reflection", "core_bridge_2", "flight_free",
+            "flight_bridged"} <= seen
+    assert np.array_equal(deg, np.bincount(sim.state().bonds.ravel(), minlength=N))
 
 
 def test_the_classes_follow_the_bridge_graph():
@@ -151,8 +158,8 @@ def test_a_dry_gas_grows_by_its_cores_and_flights_only(n, phi):
     st = random_state(2, n, phi, seed=2)
     r = _split(st, model="dry", collisions=800 if n > 2 else 2000, blocks=4)
     parts = r.h_by_event
-    assert {c for c, v in parts.items() if v != 0.0} == {"core_free", "flight"}
-    assert abs(parts["core_free"] + parts["flight"] - r.ks_entropy) < 1e-6 * r.ks_entropy
+    assert {c for c, v in parts.items() if v != 0.0} == {"core_free", "flight_free"}
+    assert abs(parts["core_free"] + parts["flight_free"] - r.ks_entropy) < 1e-6 * r.ks_entropy
     assert r.ks_entropy > 0 and parts["core_free"] > 0
     if n == 2:  # the relative coordinate is a Sinai billiard: one positive exponent
         assert np.sum(r.exponents > 1e-3 * r.exponents[0]) == 1
@@ -167,7 +174,7 @@ def test_an_isolated_bound_pair_stretches_nothing_in_any_class():
         sim.run(collisions=1)
     st = sim.state()
     short, long = (_split(st, collisions=c, blocks=4, **kw) for c in (1000, 8000))
-    active = {"core_bridge_2", "reflection", "flight"}
+    active = {"core_bridge_2", "reflection", "flight_bridged"}
     for r in (short, long):
         assert {c for c, v in r.h_by_event.items() if v != 0.0} <= active
         assert abs(sum(r.h_by_event.values()) - r.ks_entropy) < 1e-6 * r.ks_entropy

@@ -29,9 +29,10 @@ from wetgas.tangent import _kernels as TK
 
 #: The event classes, in the order of the kernels' class codes (docs/tangent.md).
 CLASSES = ("core_free", "core_bridge_2", "core_bridge_3", "core_bridge_4plus",
-           "third_body", "capture", "rupture", "reflection", "step", "flight", "kick")
+           "third_body", "capture", "rupture", "reflection", "step", "flight_free",
+           "flight_bridged", "kick")
 (C_CORE, C_BRIDGE2, C_BRIDGE3, C_BRIDGE4, C_THIRD, C_CAPTURE, C_RUPTURE, C_REFLECT,
- C_STEP, C_FLIGHT, C_KICK) = range(len(CLASSES))
+ C_STEP, C_FLIGHT, C_FLIGHT_BRIDGED, C_KICK) = range(len(CLASSES))
 
 
 @jit
@@ -87,11 +88,14 @@ def _book(R, Xn, Xo, nrows, acc, cls, off, sign, old):
 
 
 @jit
-def _flight(i, t, x, v, tl, T, B, RT, RB, acc, XT, XB, old):
-    """:func:`advance` of grain i to t, booked as class C_FLIGHT."""
+def _flight(i, t, x, v, tl, T, B, RT, RB, acc, XT, XB, old, deg):
+    """:func:`advance` of grain i to t, booked as ``flight_bridged`` if the grain is
+    bridged (``deg[i]`` bridges: they change only at the grain's own events, so over
+    the whole lazy flight), else ``flight_free``."""
     dt = t - tl[i]
     if dt == 0.0:
         return
+    c = C_FLIGHT_BRIDGED if deg[i] else C_FLIGHT
     D = x.shape[1]
     k = T.shape[1]
     kb = B.shape[1]
@@ -107,9 +111,9 @@ def _flight(i, t, x, v, tl, T, B, RT, RB, acc, XT, XB, old):
             XT[0, d, a] = T[r + d, a]
         for a in range(kb):
             XB[0, d, a] = B[r + D + d, a]
-    _book(RT, XT[0], XT[1], D, acc, C_FLIGHT, 0, 1.0, old)
+    _book(RT, XT[0], XT[1], D, acc, c, 0, 1.0, old)
     if kb:
-        _book(RB, XB[0], XB[1], D, acc, C_FLIGHT, k, -1.0, old)
+        _book(RB, XB[0], XB[1], D, acc, c, k, -1.0, old)
 
 
 @jit
@@ -123,14 +127,15 @@ def _differences(M, ri, rj, X):
 
 @jit
 def replay_book(kind, times, ii, jj, normal, vib, vjb, via, vja, radius, cls, x, v, tl,
-                box, T, B, diag, e0, e1, w, RT, RB, acc, XT, XB, old):
+                box, T, B, diag, e0, e1, w, RT, RB, acc, XT, XB, old, deg):
     """:func:`wetgas.tangent._kernels.replay` with every local map booked.
 
     ``cls`` (M,) is the class code of each event (:func:`classify`); RT (k, k) and RB
     (kb, kb) the Cholesky factors of T^T T and B^T B (updated in place); ``acc`` (classes,
     k + kb) receives the change of ln R_jj of every map, the adjoint's with the sign of
     its exponents (minus); XT (2, 2 D, k) and XB (2, 2 D, kb) scratch for the new and
-    old rows, ``old`` (max(k, kb),).
+    old rows, ``old`` (max(k, kb),); ``deg`` (N,) int64, every grain's number of
+    bridges, carried along (captures +1, ruptures -1).
     """
     D = x.shape[1]
     k = T.shape[1]
@@ -141,8 +146,8 @@ def replay_book(kind, times, ii, jj, normal, vib, vjb, via, vja, radius, cls, x,
     for e in range(e0, e1):
         i = ii[e]
         j = jj[e]
-        _flight(i, times[e], x, v, tl, T, B, RT, RB, acc, XT, XB, old)
-        _flight(j, times[e], x, v, tl, T, B, RT, RB, acc, XT, XB, old)
+        _flight(i, times[e], x, v, tl, T, B, RT, RB, acc, XT, XB, old, deg)
+        _flight(j, times[e], x, v, tl, T, B, RT, RB, acc, XT, XB, old, deg)
         fprime, vr, vr2 = TK.event_geometry(e, i, j, kind, normal, vib, vjb, via, vja,
                                             radius, x, v, box, diag, n, u)
         if fprime != 0.0:
@@ -159,13 +164,16 @@ def replay_book(kind, times, ii, jj, normal, vib, vjb, via, vja, radius, cls, x,
         for d in range(D):
             v[i, d] = via[e, d]
             v[j, d] = vja[e, d]
+        step = 1 if kind[e] == TK.T_CAPTURE else (-1 if kind[e] == TK.T_RUPTURE else 0)
+        deg[i] += step
+        deg[j] += step
 
 
 @jit
-def sync_book(t, x, v, tl, T, B, RT, RB, acc, XT, XB, old):
+def sync_book(t, x, v, tl, T, B, RT, RB, acc, XT, XB, old, deg):
     """:func:`wetgas.tangent._kernels.sync_all`, every grain's flight booked."""
     for i in range(x.shape[0]):
-        _flight(i, t, x, v, tl, T, B, RT, RB, acc, XT, XB, old)
+        _flight(i, t, x, v, tl, T, B, RT, RB, acc, XT, XB, old, deg)
 
 
 @jit
