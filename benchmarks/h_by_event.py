@@ -9,7 +9,8 @@ N nu_enc (h/(N nu_enc) = sum of the parts), block errors, the bookkeeping check.
 
 Usage:
   python benchmarks/h_by_event.py EPS NSIGMA2 [--n 100] [--seed 1] [--collisions 20000]
-      [--transient 5000] [--thermostat rescale|andersen|none] [--k K] >> out.jsonl
+      [--transient 5000] [--thermostat rescale|andersen|none] [--k K] [--temperature T]
+      >> out.jsonl
   python benchmarks/h_by_event.py --table out.jsonl
       seed means (error: the larger of the seed scatter / sqrt(seeds) and the combined
       block errors), and wet - dry per class at the same density and thermostat.
@@ -32,9 +33,10 @@ RCRIT = 1.1
 def run(a):
     phi = a.nsigma2 * math.pi / 4.0
     wet = a.eps > 0
-    st = random_state(2, a.n, phi, seed=a.seed, rcrit=RCRIT if wet else 1.0)
+    st = random_state(2, a.n, phi, seed=a.seed, rcrit=RCRIT if wet else 1.0,
+                      temperature=a.temperature)
     k = a.k or 2 * a.n  # D N
-    kw = ({"model": "squarewell", "eloss": a.eps, "rcrit": RCRIT} if wet
+    kw = ({"model": "squarewell", "eloss": a.eps * a.temperature, "rcrit": RCRIT} if wet
           else {"model": "dry"})
     t0 = time.time()
     r = lyapunov_spectrum(st, collisions=a.collisions, transient=a.transient, blocks=8,
@@ -43,7 +45,8 @@ def run(a):
     norm = a.n * r.encounter_frequency
     lam = r.exponents
     return {"eps": a.eps, "nsigma2": a.nsigma2, "n": a.n, "seed": a.seed,
-            "thermostat": a.thermostat, "k": k, "collisions": a.collisions,
+            "thermostat": a.thermostat, "k": k, "temperature": a.temperature,
+            "collisions": a.collisions,
             "h": r.ks_entropy, "h_err": r.ks_error, "nu_enc": r.encounter_frequency,
             "h_enc": r.h_per_encounter, "h_enc_err": r.h_per_encounter_error,
             "parts": {c: v / norm for c, v in r.h_by_event.items()},
@@ -71,7 +74,9 @@ def table(path):
     with open(path) as fh:
         for line in fh:
             r = json.loads(line)
-            groups[(r["thermostat"], r["nsigma2"], r["eps"], r["n"])].append(r)
+            th = r["thermostat"] + ("" if r.get("temperature", 1.0) == 1.0
+                                    else f", T = {r['temperature']:g}")
+            groups[(th, r["nsigma2"], r["eps"], r["n"])].append(r)
     means = {}
     for key, rows in sorted(groups.items()):
         m = {"h_enc": _mean(rows, lambda r: r["h_enc"], lambda r: r["h_enc_err"]),
@@ -128,6 +133,9 @@ def main():
     p.add_argument("--transient", type=int, default=5000)
     p.add_argument("--thermostat", default="rescale", choices=("rescale", "andersen", "none"))
     p.add_argument("--k", type=int, default=None)
+    p.add_argument("--temperature", type=float, default=1.0,
+                   help="T (E_loss = EPS T): the same gas in another velocity unit, so "
+                   "another metric of tangent space (dq, dv)")
     print(json.dumps(run(p.parse_args())), flush=True)
 
 
