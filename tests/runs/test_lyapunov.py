@@ -75,7 +75,8 @@ def test_defaults_are_filled_into_the_hash_and_toml_round_trips(tmp_path):
 
 @pytest.mark.parametrize("over, lyap, key, allowed", [
     ({}, {"kk": 3}, "lyapunov.kk",
-     "known keys: blocks, chunk, collisions, full_method, k, max_spread, reortho_every"),
+     "known keys: blocks, chunk, collisions, full_method, h_by_event, k, max_spread,"
+     " reortho_every"),
     ({"warmup_collisions": 3}, {}, "warmup_collisions", "known keys: andersen_fraction"),
     ({}, {"k": 65}, "lyapunov.k", "2 D N = 64"),
     ({}, {"k": 0}, "lyapunov.k", ">= 1"),
