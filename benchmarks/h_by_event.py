@@ -3,13 +3,15 @@ comes from"), wet square-well disks against the dry gas.
 
 One run = one (E_loss/T, n sigma^2, N, thermostat, seed) point: ``lyapunov_spectrum(...,
 h_by_event=True)`` with k tangent vectors (default D N, which hold the positive
-exponents of the thermostatted gas), r_crit = 1.1 sigma, kicks every N/4 collisions.
+exponents of the thermostatted gas), r_crit = 1.1 sigma (``--rcrit``), kicks every N/4
+collisions.
 E_loss/T = 0 is the dry gas (model 'dry').  Prints one JSON line: the split in units of
 N nu_enc (h/(N nu_enc) = sum of the parts), block errors, the bookkeeping check.
 
 Usage:
   python benchmarks/h_by_event.py EPS NSIGMA2 [--n 100] [--seed 1] [--collisions 20000]
       [--transient 5000] [--thermostat rescale|andersen|none] [--k K] [--temperature T]
+      [--rcrit R]
       >> out.jsonl
   python benchmarks/h_by_event.py --table out.jsonl
       seed means (error: the larger of the seed scatter / sqrt(seeds) and the combined
@@ -33,10 +35,10 @@ RCRIT = 1.1
 def run(a):
     phi = a.nsigma2 * math.pi / 4.0
     wet = a.eps > 0
-    st = random_state(2, a.n, phi, seed=a.seed, rcrit=RCRIT if wet else 1.0,
+    st = random_state(2, a.n, phi, seed=a.seed, rcrit=a.rcrit if wet else 1.0,
                       temperature=a.temperature)
     k = a.k or 2 * a.n  # D N
-    kw = ({"model": "squarewell", "eloss": a.eps * a.temperature, "rcrit": RCRIT} if wet
+    kw = ({"model": "squarewell", "eloss": a.eps * a.temperature, "rcrit": a.rcrit} if wet
           else {"model": "dry"})
     t0 = time.time()
     r = lyapunov_spectrum(st, collisions=a.collisions, transient=a.transient, blocks=8,
@@ -46,6 +48,7 @@ def run(a):
     lam = r.exponents
     return {"eps": a.eps, "nsigma2": a.nsigma2, "n": a.n, "seed": a.seed,
             "thermostat": a.thermostat, "k": k, "temperature": a.temperature,
+            "rcrit": a.rcrit if wet else None,
             "collisions": a.collisions,
             "h": r.ks_entropy, "h_err": r.ks_error, "nu_enc": r.encounter_frequency,
             "h_enc": r.h_per_encounter, "h_enc_err": r.h_per_encounter_error,
@@ -76,6 +79,7 @@ def table(path):
             r = json.loads(line)
             th = r["thermostat"] + ("" if r.get("temperature", 1.0) == 1.0
                                     else f", T = {r['temperature']:g}")
+            th += "" if r.get("rcrit") in (None, RCRIT) else f", r_crit = {r['rcrit']:g}"
             groups[(th, r["nsigma2"], r["eps"], r["n"])].append(r)
     means = {}
     for key, rows in sorted(groups.items()):
@@ -133,6 +137,7 @@ def main():
     p.add_argument("--transient", type=int, default=5000)
     p.add_argument("--thermostat", default="rescale", choices=("rescale", "andersen", "none"))
     p.add_argument("--k", type=int, default=None)
+    p.add_argument("--rcrit", type=float, default=RCRIT)
     p.add_argument("--temperature", type=float, default=1.0,
                    help="T (E_loss = EPS T): the same gas in another velocity unit, so "
                    "another metric of tangent space (dq, dv)")
