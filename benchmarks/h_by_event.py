@@ -27,7 +27,7 @@ from collections import defaultdict
 import numpy as np
 
 from wetgas.sim.initial import random_state
-from wetgas.tangent.spectrum import H_CLASSES, lyapunov_spectrum
+from wetgas.tangent.spectrum import lyapunov_spectrum
 
 RCRIT = 1.1
 
@@ -81,6 +81,9 @@ def table(path):
                                     else f", T = {r['temperature']:g}")
             th += "" if r.get("rcrit") in (None, RCRIT) else f", r_crit = {r['rcrit']:g}"
             groups[(th, r["nsigma2"], r["eps"], r["n"])].append(r)
+    classes = list(next(iter(groups.values()))[0]["parts"])  # the file's class set
+    if any(list(r["parts"]) != classes for rows in groups.values() for r in rows):
+        raise SystemExit(f"{path}: rows from code with different classes; split the file")
     means = {}
     for key, rows in sorted(groups.items()):
         m = {"h_enc": _mean(rows, lambda r: r["h_enc"], lambda r: r["h_enc_err"]),
@@ -91,10 +94,10 @@ def table(path):
                  for r in rows])),
              "sum_rel_error": max(r["sum_rel_error"] for r in rows),
              "max_qr_mismatch": max(r["check"]["max_qr_mismatch"] for r in rows)}
-        for c in H_CLASSES:
+        for c in classes:
             m[c] = _mean(rows, lambda r, c=c: r["parts"][c], lambda r, c=c: r["parts_err"][c])
         means[key] = m
-    shown = [c for c in H_CLASSES
+    shown = [c for c in classes
              if any(abs(m[c][0]) > 0 for m in means.values())]
     head = ["thermostat", "n s^2", "E/T", "N", "seeds", "cores/capt", "h/(N nu_enc)"] + shown
     print("| " + " | ".join(head) + " |")

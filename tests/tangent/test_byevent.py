@@ -8,6 +8,8 @@ import math
 
 import numpy as np
 import pytest
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
 
 from wetgas.errors import ParameterError
 from wetgas.sim.engine import Simulation
@@ -59,7 +61,8 @@ def test_every_local_share_is_the_brute_force_change_of_the_log_volumes(adjoint)
     arrs = _log_arrays(log, sim.R, st.time)
     N, D = st.n, st.dim
     cls = np.empty(len(arrs[0]), dtype=np.int64)
-    BE.classify(arrs[0], arrs[2], arrs[3], N, st.bonds, cls)
+    fsize = np.empty((len(cls), 2), dtype=np.int64)
+    BE.classify(arrs[0], arrs[2], arrs[3], N, st.bonds, cls, fsize)
     k = 5
     rng = np.random.default_rng(1)
     M = rng.normal(size=(2 * D * N, k))
@@ -68,7 +71,7 @@ def test_every_local_share_is_the_brute_force_change_of_the_log_volumes(adjoint)
     x, v, tl = st.pos.copy(), st.vel.copy(), np.zeros(N)
     diag, w = np.zeros(3), np.empty((3, k))
     XT, XB = np.zeros((2, 2 * D, T.shape[1])), np.zeros((2, 2 * D, B.shape[1]))
-    deg = np.bincount(st.bonds.ravel(), minlength=N).astype(np.int64)
+
     sign = -1.0 if adjoint else 1.0
     worst, seen = 0.0, set()
     for e in range(len(cls)):
@@ -83,28 +86,29 @@ def test_every_local_share_is_the_brute_force_change_of_the_log_volumes(adjoint)
                 V1[r:r + D] += (t - tl[g]) * V1[r + D:r + 2 * D]
         RT, RB = (np.zeros((0, 0)), _chol(V0)) if adjoint else (_chol(V0), np.zeros((0, 0)))
         acc = np.zeros((len(BE.CLASSES), k))
-        bridged = [deg[i] > 0, deg[j] > 0]
         BE.replay_book(*arrs, cls, x, v, tl, st.box, T, B, diag, e, e + 1, w, RT, RB, acc,
-                       XT, XB, np.empty(k), deg)
+                       XT, XB, np.empty(k), fsize)
         V2 = B if adjoint else T
         flight = sign * (_lnvol(V1) - _lnvol(V0))
         event = sign * (_lnvol(V2) - _lnvol(V1))
-        fl = acc[BE.C_FLIGHT] + acc[BE.C_FLIGHT_BRIDGED]
-        worst = max(worst, np.max(np.abs(fl - flight)), np.max(np.abs(acc[cls[e]] - event)))
-        other = np.delete(acc, [BE.C_FLIGHT, BE.C_FLIGHT_BRIDGED, cls[e]], axis=0)
+        fc = sorted({BE.flight_class(fsize[e, 0]), BE.flight_class(fsize[e, 1])})
+        worst = max(worst, np.max(np.abs(acc[fc].sum(axis=0) - flight)),
+                    np.max(np.abs(acc[cls[e]] - event)))
+        other = np.delete(acc, fc + [cls[e]], axis=0)  # the flights' classes: their sizes
         assert not np.any(other)
-        if not any(bridged):  # the flight class follows the grains' bridges
-            assert not np.any(acc[BE.C_FLIGHT_BRIDGED])
-        if all(bridged):
-            assert not np.any(acc[BE.C_FLIGHT])
-        seen |= {c for c in ("flight_free", "flight_bridged") if np.any(acc[BE.CLASSES.index(c)])}
+        seen |= {BE.CLASSES[c] for c in fc if np.any(acc[c])}
         seen.add(BE.CLASSES[cls[e]])
         if abs(event).max() > 1e-3:
             assert np.max(np.abs(acc[cls[e]])) > 1e-3  # not trivially zero
     assert worst < 1e-9
-    assert {"capture", "rupture", "reflection", "core_bridge_2", "flight_free",
-            "flight_bridged"} <= seen
-    assert np.array_equal(deg, np.bincount(sim.state().bonds.ravel(), minlength=N))
+    assert {"capture", "rupture", "reflection_2", "core_bridge_2", "flight_free",
+            "flight_bridge_2"} <= seen
+    size = np.empty(N, dtype=np.int64)  # the graph followed through the log: the engine's
+    BE.cluster_sizes(arrs[0], arrs[2], arrs[3], N, st.bonds, len(cls), size)
+    b = sim.state().bonds
+    _, lab = connected_components(coo_matrix((np.ones(len(b)), (b[:, 0], b[:, 1])),
+                                             shape=(N, N)), directed=False)
+    assert np.array_equal(size, np.bincount(lab)[lab])
 
 
 def test_the_classes_follow_the_bridge_graph():
@@ -118,12 +122,18 @@ def test_the_classes_follow_the_bridge_graph():
     ii = np.array([e[1] for e in ev], dtype=np.int64)
     jj = np.array([e[2] for e in ev], dtype=np.int64)
     out = np.empty(len(ev), dtype=np.int64)
-    nbr, deg = BE.classify(kind, ii, jj, 6, np.array([[0, 1]]), out)
+    fsize = np.empty((len(ev), 2), dtype=np.int64)
+    nbr, deg = BE.classify(kind, ii, jj, 6, np.array([[0, 1]]), out, fsize)
     want = ["third_body", "core_bridge_3", "third_body", "core_bridge_4plus", "rupture",
-            "core_bridge_3", "capture", "reflection", "core_bridge_2", "rupture",
+            "core_bridge_3", "capture", "reflection_2", "core_bridge_2", "rupture",
             "rupture", "rupture", "core_free"]
     assert [BE.CLASSES[o] for o in out] == want
+    assert fsize.tolist() == [[2, 1], [3, 3], [3, 1], [4, 4], [4, 4], [3, 3], [1, 1],
+                              [2, 2], [2, 2], [2, 2], [3, 3], [2, 2], [1, 1]]
     assert not np.any(deg)
+    size = np.empty(6, dtype=np.int64)
+    BE.cluster_sizes(kind, ii, jj, 6, np.array([[0, 1]]), 4, size)  # after 3 joined
+    assert size.tolist() == [4, 4, 4, 4, 1, 1]
 
 
 def _split(st, **kw):
@@ -174,7 +184,7 @@ def test_an_isolated_bound_pair_stretches_nothing_in_any_class():
         sim.run(collisions=1)
     st = sim.state()
     short, long = (_split(st, collisions=c, blocks=4, **kw) for c in (1000, 8000))
-    active = {"core_bridge_2", "reflection", "flight_bridged"}
+    active = {"core_bridge_2", "reflection_2", "flight_bridge_2"}
     for r in (short, long):
         assert {c for c, v in r.h_by_event.items() if v != 0.0} <= active
         assert abs(sum(r.h_by_event.values()) - r.ks_entropy) < 1e-6 * r.ks_entropy

@@ -29,10 +29,25 @@ from wetgas.tangent import _kernels as TK
 
 #: The event classes, in the order of the kernels' class codes (docs/tangent.md).
 CLASSES = ("core_free", "core_bridge_2", "core_bridge_3", "core_bridge_4plus",
-           "third_body", "capture", "rupture", "reflection", "step", "flight_free",
-           "flight_bridged", "kick")
-(C_CORE, C_BRIDGE2, C_BRIDGE3, C_BRIDGE4, C_THIRD, C_CAPTURE, C_RUPTURE, C_REFLECT,
- C_STEP, C_FLIGHT, C_FLIGHT_BRIDGED, C_KICK) = range(len(CLASSES))
+           "third_body", "capture", "rupture", "reflection_2", "reflection_3",
+           "reflection_4plus", "step", "flight_free", "flight_bridge_2", "flight_bridge_3",
+           "flight_bridge_4plus", "kick")
+(C_CORE, C_BRIDGE2, C_BRIDGE3, C_BRIDGE4, C_THIRD, C_CAPTURE, C_RUPTURE, C_REFLECT2,
+ C_REFLECT3, C_REFLECT4, C_STEP, C_FLIGHT, C_FLIGHT2, C_FLIGHT3, C_FLIGHT4,
+ C_KICK) = range(len(CLASSES))
+
+
+@jit
+def _sized(base, size):
+    """The class of cluster size ``size`` >= 2 in the run base (2), base + 1 (3),
+    base + 2 (>= 4)."""
+    return base + min(size, 4) - 2
+
+
+@jit
+def flight_class(size):
+    """The class of a grain's flight, by the size of its bridged cluster (1: free)."""
+    return C_FLIGHT if size < 2 else _sized(C_FLIGHT2, size)
 
 
 @jit
@@ -88,14 +103,11 @@ def _book(R, Xn, Xo, nrows, acc, cls, off, sign, old):
 
 
 @jit
-def _flight(i, t, x, v, tl, T, B, RT, RB, acc, XT, XB, old, deg):
-    """:func:`advance` of grain i to t, booked as ``flight_bridged`` if the grain is
-    bridged (``deg[i]`` bridges: they change only at the grain's own events, so over
-    the whole lazy flight), else ``flight_free``."""
+def _flight(i, t, x, v, tl, T, B, RT, RB, acc, XT, XB, old, c):
+    """:func:`advance` of grain i to t, booked as class c."""
     dt = t - tl[i]
     if dt == 0.0:
         return
-    c = C_FLIGHT_BRIDGED if deg[i] else C_FLIGHT
     D = x.shape[1]
     k = T.shape[1]
     kb = B.shape[1]
@@ -127,15 +139,16 @@ def _differences(M, ri, rj, X):
 
 @jit
 def replay_book(kind, times, ii, jj, normal, vib, vjb, via, vja, radius, cls, x, v, tl,
-                box, T, B, diag, e0, e1, w, RT, RB, acc, XT, XB, old, deg):
+                box, T, B, diag, e0, e1, w, RT, RB, acc, XT, XB, old, fsize):
     """:func:`wetgas.tangent._kernels.replay` with every local map booked.
 
     ``cls`` (M,) is the class code of each event (:func:`classify`); RT (k, k) and RB
     (kb, kb) the Cholesky factors of T^T T and B^T B (updated in place); ``acc`` (classes,
     k + kb) receives the change of ln R_jj of every map, the adjoint's with the sign of
     its exponents (minus); XT (2, 2 D, k) and XB (2, 2 D, kb) scratch for the new and
-    old rows, ``old`` (max(k, kb),); ``deg`` (N,) int64, every grain's number of
-    bridges, carried along (captures +1, ruptures -1).
+    old rows, ``old`` (max(k, kb),); ``fsize`` (M, 2) the cluster sizes of i and j
+    just before each event (:func:`classify`), which label the two grains' flights
+    booked there (:func:`flight_class`).
     """
     D = x.shape[1]
     k = T.shape[1]
@@ -146,8 +159,10 @@ def replay_book(kind, times, ii, jj, normal, vib, vjb, via, vja, radius, cls, x,
     for e in range(e0, e1):
         i = ii[e]
         j = jj[e]
-        _flight(i, times[e], x, v, tl, T, B, RT, RB, acc, XT, XB, old, deg)
-        _flight(j, times[e], x, v, tl, T, B, RT, RB, acc, XT, XB, old, deg)
+        _flight(i, times[e], x, v, tl, T, B, RT, RB, acc, XT, XB, old,
+                flight_class(fsize[e, 0]))
+        _flight(j, times[e], x, v, tl, T, B, RT, RB, acc, XT, XB, old,
+                flight_class(fsize[e, 1]))
         fprime, vr, vr2 = TK.event_geometry(e, i, j, kind, normal, vib, vjb, via, vja,
                                             radius, x, v, box, diag, n, u)
         if fprime != 0.0:
@@ -164,16 +179,14 @@ def replay_book(kind, times, ii, jj, normal, vib, vjb, via, vja, radius, cls, x,
         for d in range(D):
             v[i, d] = via[e, d]
             v[j, d] = vja[e, d]
-        step = 1 if kind[e] == TK.T_CAPTURE else (-1 if kind[e] == TK.T_RUPTURE else 0)
-        deg[i] += step
-        deg[j] += step
 
 
 @jit
-def sync_book(t, x, v, tl, T, B, RT, RB, acc, XT, XB, old, deg):
-    """:func:`wetgas.tangent._kernels.sync_all`, every grain's flight booked."""
+def sync_book(t, x, v, tl, T, B, RT, RB, acc, XT, XB, old, size):
+    """:func:`wetgas.tangent._kernels.sync_all`, every grain's flight booked by the size
+    of its cluster then (``size`` (N,), :func:`cluster_sizes`)."""
     for i in range(x.shape[0]):
-        _flight(i, t, x, v, tl, T, B, RT, RB, acc, XT, XB, old, deg)
+        _flight(i, t, x, v, tl, T, B, RT, RB, acc, XT, XB, old, flight_class(size[i]))
 
 
 @jit
@@ -213,52 +226,82 @@ def _unlink(i, j, nbr, deg):
 
 
 @jit
-def classify(kind, ii, jj, n, bonds, out):
+def _link(i, j, nbr, deg):
+    """Add the bridge i-j (growing the neighbour table when full); returns the table."""
+    if max(deg[i], deg[j]) == nbr.shape[1]:
+        grown = np.empty((nbr.shape[0], 2 * nbr.shape[1]), dtype=np.int64)
+        grown[:, :nbr.shape[1]] = nbr
+        nbr = grown
+    nbr[i, deg[i]] = j
+    deg[i] += 1
+    nbr[j, deg[j]] = i
+    deg[j] += 1
+    return nbr
+
+
+@jit
+def classify(kind, ii, jj, n, bonds, out, fsize):
     """The class code of every logged event, from the bridge graph at its time.
 
     The graph starts from ``bonds`` (K, 2), the bridges of the state the log starts
     from, and follows the log: a capture adds its pair, a rupture removes it.  A contact
     (core or capture) of a bridged pair is ``core_bridge_s`` with s the size of the
-    bridged cluster holding it (2, 3, >= 4); a contact of a pair not bridged to each
-    other where either grain is bridged to a third is ``third_body``; other contacts are
-    ``capture`` or ``core_free`` by their kind.  Returns the final bridges as (nbr, deg).
+    bridged cluster holding it (2, 3, >= 4), a reflection likewise ``reflection_s``; a
+    contact of a pair not bridged to each other where either grain is bridged to a
+    third is ``third_body``; other contacts are ``capture`` or ``core_free`` by their
+    kind.  ``fsize`` (M, 2) receives the cluster sizes of i and j just before each event
+    (1: a free grain).  Returns the final bridges as (nbr, deg).
     """
-    cap = 4
-    nbr = np.empty((n, cap), dtype=np.int64)
+    nbr = np.empty((n, 4), dtype=np.int64)
     deg = np.zeros(n, dtype=np.int64)
     seen = np.zeros(n, dtype=np.int64)
     stack = np.empty(n, dtype=np.int64)
-    for e in range(-bonds.shape[0], kind.shape[0]):
-        if e < 0:  # the initial bridges, as captures
-            i, j, kd = bonds[e, 0], bonds[e, 1], TK.T_CAPTURE
-        else:
-            i, j, kd = ii[e], jj[e], kind[e]
+    for b in range(bonds.shape[0]):
+        nbr = _link(bonds[b, 0], bonds[b, 1], nbr, deg)
+    for e in range(kind.shape[0]):
+        i, j, kd = ii[e], jj[e], kind[e]
+        si = _cluster_size(i, nbr, deg, seen, 2 * e + 1, stack) if deg[i] else 1
+        sj = _cluster_size(j, nbr, deg, seen, 2 * e + 2, stack) if deg[j] else 1
+        fsize[e, 0] = si
+        fsize[e, 1] = sj
+        bonded = _bonded(i, j, nbr, deg)
         if kd == TK.T_CORE or kd == TK.T_CAPTURE:
-            if _bonded(i, j, nbr, deg):
-                s = _cluster_size(i, nbr, deg, seen, e + bonds.shape[0] + 1, stack)
-                c = C_BRIDGE2 if s == 2 else (C_BRIDGE3 if s == 3 else C_BRIDGE4)
+            if bonded:
+                c = _sized(C_BRIDGE2, si)
             elif deg[i] > 0 or deg[j] > 0:
                 c = C_THIRD
             else:
                 c = C_CAPTURE if kd == TK.T_CAPTURE else C_CORE
-            if kd == TK.T_CAPTURE and not _bonded(i, j, nbr, deg):
-                if max(deg[i], deg[j]) == cap:
-                    cap *= 2
-                    grown = np.empty((n, cap), dtype=np.int64)
-                    grown[:, :cap // 2] = nbr
-                    nbr = grown
-                nbr[i, deg[i]] = j
-                deg[i] += 1
-                nbr[j, deg[j]] = i
-                deg[j] += 1
+            if kd == TK.T_CAPTURE and not bonded:
+                nbr = _link(i, j, nbr, deg)
         elif kd == TK.T_RUPTURE:
             c = C_RUPTURE
             _unlink(i, j, nbr, deg)
             _unlink(j, i, nbr, deg)
         elif kd == TK.T_REFLECT:
-            c = C_REFLECT
+            c = _sized(C_REFLECT2, si)
         else:
             c = C_STEP
-        if e >= 0:
-            out[e] = c
+        out[e] = c
     return nbr, deg
+
+
+@jit
+def cluster_sizes(kind, ii, jj, n, bonds, e1, size):
+    """``size`` (N,): every grain's bridged-cluster size (1: free) after events
+    0 .. e1 - 1 of the log, the graph followed as in :func:`classify`."""
+    nbr = np.empty((n, 4), dtype=np.int64)
+    deg = np.zeros(n, dtype=np.int64)
+    for b in range(bonds.shape[0]):
+        nbr = _link(bonds[b, 0], bonds[b, 1], nbr, deg)
+    for e in range(e1):
+        i, j = ii[e], jj[e]
+        if kind[e] == TK.T_CAPTURE and not _bonded(i, j, nbr, deg):
+            nbr = _link(i, j, nbr, deg)
+        elif kind[e] == TK.T_RUPTURE:
+            _unlink(i, j, nbr, deg)
+            _unlink(j, i, nbr, deg)
+    seen = np.zeros(n, dtype=np.int64)
+    stack = np.empty(n, dtype=np.int64)
+    for g in range(n):
+        size[g] = _cluster_size(g, nbr, deg, seen, g + 1, stack) if deg[g] else 1

@@ -728,8 +728,9 @@ class LyapunovRun:
         codes, times = arrs[0], arrs[1]
         if self.h_by_event:
             cls = np.empty(len(codes), dtype=np.int64)
-            BE.classify(codes, arrs[2], arrs[3], N, cur.bonds, cls)
-            deg = np.bincount(cur.bonds.ravel(), minlength=N).astype(np.int64)
+            fsize = np.empty((len(codes), 2), dtype=np.int64)
+            BE.classify(codes, arrs[2], arrs[3], N, cur.bonds, cls, fsize)
+            size = np.empty(N, dtype=np.int64)
         is_coll = (codes == KIND_CODES["core"]) | (codes == KIND_CODES["capture"])
         ncum = np.cumsum(is_coll)
         self._stretch_t += sim.time - t0
@@ -771,21 +772,16 @@ class LyapunovRun:
                 if book:  # the vectors are orthonormal here: R = I
                     RT, RB = np.eye(self._T.shape[1]), np.eye(self._B.shape[1])
                     acc = np.zeros((len(H_CLASSES), self.k))
-                    deg0 = deg.copy()  # a segment redone starts from its bridges
                     BE.replay_book(*arrs, cls, x, v, tl, cur.box, self._T, self._B,
                                    self._diag, e0, e1, self._w, RT, RB, acc,
-                                   *self._hb_scratch, deg)
+                                   *self._hb_scratch, fsize)
+                    BE.cluster_sizes(codes, arrs[2], arrs[3], N, cur.bonds, e1, size)
                     BE.sync_book(t_q, x, v, tl, self._T, self._B, RT, RB, acc,
-                                 *self._hb_scratch, deg)
+                                 *self._hb_scratch, size)
                 else:
                     TK.replay(*arrs, x, v, tl, cur.box, self._T, self._B, self._diag, e0,
                               e1, self._w)
                     TK.sync_all(t_q, x, v, tl, self._T, self._B)
-                    if self.h_by_event:  # the transient's bridges, for the flights
-                        step = ((codes[e0:e1] == KIND_CODES["capture"]).astype(np.int64)
-                                - (codes[e0:e1] == KIND_CODES["rupture"]))
-                        np.add.at(deg, arrs[2][e0:e1], step)
-                        np.add.at(deg, arrs[3][e0:e1], step)
                 if last and kick:
                     def kicked(T):
                         Y = _from_matrix(T, N, D)
@@ -822,8 +818,6 @@ class LyapunovRun:
                         f"collision spread the tangent vectors at core collision "
                         f"{c0 + 1}; double precision cannot orthonormalise that")
                 self._T, self._B, x, v, tl = saved
-                if book:
-                    deg = deg0
                 self._redone += 1
                 c = max(1, c // 2)
             self._T = Q
