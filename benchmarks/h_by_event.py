@@ -30,6 +30,14 @@ from wetgas.sim.initial import random_state
 from wetgas.tangent.spectrum import lyapunov_spectrum
 
 RCRIT = 1.1
+#: Groups of classes: what happens to free grains, to bound pairs, to larger clusters
+#: (a flight and the contacts next to it trade shares when the metric changes; the
+#: groups keep them together: docs/tangent.md)
+GROUPS = {"free": ("core_free", "capture", "third_body", "flight_free"),
+          "pairs": ("core_bridge_2", "reflection_2", "flight_bridge_2"),
+          "clusters": ("core_bridge_3", "core_bridge_4plus", "reflection_3",
+                       "reflection_4plus", "flight_bridge_3", "flight_bridge_4plus"),
+          "rupture": ("rupture",), "kick": ("kick",)}
 
 
 def run(a):
@@ -96,6 +104,11 @@ def table(path):
              "max_qr_mismatch": max(r["check"]["max_qr_mismatch"] for r in rows)}
         for c in classes:
             m[c] = _mean(rows, lambda r, c=c: r["parts"][c], lambda r, c=c: r["parts_err"][c])
+        if set(sum(GROUPS.values(), ())) <= set(classes):
+            for g, members in GROUPS.items():  # block errors of a group: not summed in
+                m[g] = _mean(rows, lambda r, ms=members: sum(r["parts"][c] for c in ms),
+                             lambda r, ms=members: math.sqrt(sum(r["parts_err"][c] ** 2
+                                                                 for c in ms)))
         means[key] = m
     shown = [c for c in classes
              if any(abs(m[c][0]) > 0 for m in means.values())]
@@ -120,6 +133,22 @@ def table(path):
             d, e = m[c][0] - dry[c][0], math.hypot(m[c][1], dry[c][1])
             cells.append(f"{d:+.3f} +- {e:.3f}")
         print("| " + " | ".join(cells) + " |")
+    if all(g in m for m in means.values() for g in GROUPS):
+        print()
+        print("groups (free grains: encounters and free flights; bound pairs; clusters of "
+              "3 or more), wet - dry:")
+        print("| " + " | ".join(head[:4] + ["h/(N nu_enc)", "dry"] + list(GROUPS)) + " |")
+        print("|" + "---|" * (6 + len(GROUPS)))
+        for key, m in means.items():
+            dry = means.get((key[0], key[1], 0.0, key[3]))
+            if key[2] == 0 or dry is None:
+                continue
+            cells = [key[0], f"{key[1]:g}", f"{key[2]:g}", str(key[3]), _pm(m["h_enc"]),
+                     _pm(dry["h_enc"])]
+            for g in GROUPS:
+                d, e = m[g][0] - dry[g][0], math.hypot(m[g][1], dry[g][1])
+                cells.append(f"{d:+.3f} +- {e:.3f}")
+            print("| " + " | ".join(cells) + " |")
     print()
     rel = max(m["sum_rel_error"] for m in means.values())
     qr = max(m["max_qr_mismatch"] for m in means.values())

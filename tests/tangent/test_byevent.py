@@ -216,3 +216,20 @@ def test_a_failed_downdate_is_reported_not_hidden():
     Xo[0, 1] = 1.5  # removing more than the Gram matrix holds
     BE.chol_rows(R, np.zeros((1, 3)), 0, Xo, 1)
     assert math.isnan(R[1, 1])
+
+
+def test_an_isolated_bound_trimer_is_chaotic_in_its_own_classes():
+    # the contrast to the pair: three grains held in one cluster (E_loss = 50 T) form a
+    # non-integrable billiard; h per collision stays put as the run grows
+    kw = {"model": "squarewell", "eloss": 50.0, "rcrit": 1.1}
+    sim = Simulation(random_state(2, 3, 0.3, seed=4, rcrit=1.1), **kw)
+    while len(sim.state().bonds) < 2:
+        sim.run(collisions=1)
+    st = sim.state()
+    short, long = (_split(st, collisions=c, blocks=4, **kw) for c in (1000, 4000))
+    for r in (short, long):
+        assert r.h_per_collision > 0.1
+        big = {c for c, v in r.h_by_event.items() if abs(v) > 0.01 * r.ks_entropy}
+        assert big <= {"core_bridge_3", "reflection_3", "flight_bridge_3"}
+        assert "core_bridge_3" in big
+    assert abs(long.h_per_collision - short.h_per_collision) < 0.15 * long.h_per_collision
