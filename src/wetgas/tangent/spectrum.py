@@ -66,6 +66,9 @@ from wetgas.tangent import _kernels as TK
 #: Kernel code of each logged event kind (the engine's LOG_* codes).
 KIND_CODES = {name: code for code, name in EVENT_KINDS.items()}
 
+#: The event classes of ``h_by_event`` (docs/tangent.md, "Where h comes from").
+H_CLASSES = BE.CLASSES
+
 
 def _radii(log: dict, R: np.ndarray) -> np.ndarray:
     """Nominal separation (sigma) of every logged event, from its kind and new region."""
@@ -1044,10 +1047,6 @@ class LyapunovRun:
             density=N / self.volume, counts=dict(self._counts),
             reorthonormalisations=self._nqr, redone=self._redone,
             max_spread=self._worst, full_method=self._config["full_method"], **split)
-
-
-#: The event classes of ``h_by_event`` (docs/tangent.md, "Where h comes from").
-H_CLASSES = BE.CLASSES
 
 
 def _temperature(vel: np.ndarray) -> float:
