@@ -497,3 +497,12 @@ def test_gather_of_a_store_without_finished_tasks_is_refused(tmp_path):
     out = tmp_path / "g.nc"
     assert_refused(invoke("sweep", "gather", store, "--out", out), "no", "sweep run")
     assert not out.exists()
+
+
+@pytest.mark.parametrize("base", [LYAP, ENSEMBLE], ids=["lyapunov", "ensemble"])
+def test_a_run_too_big_says_only_that(base):
+    """One line: the error, not a start line promising the run first."""
+    res = invoke(*set_flag(base, "--n", BIG_N))
+    assert_refused(res, "--n")
+    lines = [ln for ln in res.stderr.splitlines() if ln.strip()]
+    assert len(lines) == 1 and lines[0].startswith("error:"), lines

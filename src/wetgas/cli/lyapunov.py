@@ -233,7 +233,7 @@ def _configure_and_run(config_file, overrides, out, resume, checkpoint_seconds,
     """The configuration of the call (file, or the run's own on resume, flags on top),
     then the run with a progress line; returns the summary."""
     from wetgas.errors import ParameterError
-    from wetgas.runs.lyapunov import LyapunovFiles
+    from wetgas.runs.lyapunov import LyapunovFiles, check_tangent_memory
 
     if resume and out is None:
         raise ParameterError("--out", None, "the directory of the run to resume (--out "
@@ -252,6 +252,7 @@ def _configure_and_run(config_file, overrides, out, resume, checkpoint_seconds,
     if resume and not LyapunovFiles(out).checkpoint.exists():
         typer.echo(f"wetgas: no checkpoint in {out}: starting the run from the beginning",
                    err=True)
+    check_tangent_memory(config)  # before the start line: a run too big says only that
     bar = ProgressLine(label="lyapunov")
     lyap = config.lyapunov  # at once: building a large run takes seconds
     bar.say(f"lyapunov: N = {config.n}, {lyap.k or 'all'} tangent vectors, "

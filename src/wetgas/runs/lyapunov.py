@@ -313,6 +313,18 @@ def _discarding_failed_starts(fn):
     return wrapper
 
 
+def check_tangent_memory(config: LyapunovConfig) -> None:
+    """Refuse a run whose engine, tangent vectors (2 D N x k) and one piece's event log
+    would not fit this machine's memory (:func:`~wetgas.runs.simulate.check_memory`),
+    before anything is allocated."""
+    lyap = config.lyapunov
+    check_memory(config.n, BYTES_PER_TANGENT_ENTRY * 2 * config.dim * config.n * lyap.k
+                 + BYTES_PER_LOGGED_COLLISION * lyap.chunk,
+                 extra_key=("lyapunov.k", lyap.k),
+                 what=f"a tangent run with k = {lyap.k} vectors of 2 D N = "
+                      f"{2 * config.dim * config.n} entries")
+
+
 @_discarding_failed_starts
 def run_lyapunov(config: LyapunovConfig, *, out=None, progress=None, resume: bool = False,
                  checkpoint_seconds: float | None = 60.0,
@@ -411,12 +423,7 @@ def run_lyapunov(config: LyapunovConfig, *, out=None, progress=None, resume: boo
     if files is not None and files.dir.exists() and not files.dir.is_dir():
         raise ParameterError("out", os.fspath(files.dir), "a directory (this is a file)")
     kwargs = _tangent_kwargs(config)
-    lyap = config.lyapunov
-    check_memory(config.n, BYTES_PER_TANGENT_ENTRY * 2 * config.dim * config.n * lyap.k
-                 + BYTES_PER_LOGGED_COLLISION * lyap.chunk,
-                 extra_key=("lyapunov.k", lyap.k),
-                 what=f"a tangent run with k = {lyap.k} vectors of 2 D N = "
-                      f"{2 * config.dim * config.n} entries")
+    check_tangent_memory(config)
     wall_before = 0.0
     if resume and files.checkpoint.exists():
         run, wall_before = _load(files, config, kwargs)
