@@ -349,9 +349,10 @@ def figures(
 @handle_errors
 def reproduce(
     quick: bool = typer.Option(False, "--quick", help="every figure, the paper check, the "
-                               "theory tables, three small simulations and the quick KSE "
-                               "map: 1.5 min the first time on a quiet 2-core machine "
-                               "(numba compiles its kernels), under a minute afterwards"),
+                               "theory tables, the small simulations, dilute transport "
+                               "and the quick KSE map: about 100 s the first time on a "
+                               "2-core machine (numba compiles its kernels), about 70 s "
+                               "afterwards"),
     full: bool = typer.Option(False, "--full", help="finer tables, longer simulations and "
                               "the full KSE maps (hours here: use --executor / --scheduler; "
                               "run again to continue an interrupted one)"),
