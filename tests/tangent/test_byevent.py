@@ -161,6 +161,15 @@ def test_the_parts_sum_to_ks_entropy_and_the_run_is_unchanged(kw):
     assert sum(abs(v) > 0.02 * r.ks_entropy for v in parts.values()) >= 3
     assert (parts["kick"] != 0.0) == ("thermostat" in kw)
     assert parts["core_free"] == 0.0 and parts["step"] == 0.0  # wet contacts capture
+    # the events per class, against the run's own counts by kind (measured part)
+    ev = r.h_by_event_events
+    contacts = ("core_free", "core_bridge_2", "core_bridge_3", "core_bridge_4plus",
+                "third_body", "capture")
+    assert sum(ev[c] for c in contacts) == r.counts["core"] + r.counts["capture"] \
+        == r.collisions
+    assert ev["rupture"] == r.counts["rupture"]
+    assert sum(ev[f"reflection_{s}"] for s in ("2", "3", "4plus")) == r.counts["reflection"]
+    assert ev["flight_free"] == ev["kick"] == 0
 
 
 @pytest.mark.parametrize("n, phi", [(12, 0.1), (2, 0.002)])  # a dry gas; the Sinai billiard
@@ -204,6 +213,7 @@ def test_a_checkpoint_carries_the_split_and_resumes_bitwise():
     back = LyapunovRun.from_state_dict(d, **kw).run().result()
     assert back.h_by_event == whole.h_by_event
     assert back.h_by_event_error == whole.h_by_event_error
+    assert back.h_by_event_events == whole.h_by_event_events
     with pytest.raises(ParameterError, match="h_by_event"):
         LyapunovRun.from_state_dict(d, **{**kw, "h_by_event": False})
     with pytest.raises(ParameterError, match="h_by_event"):

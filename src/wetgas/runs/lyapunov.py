@@ -88,7 +88,7 @@ SUMMARY_KEYS = ("exponents", "errors", "ks_entropy", "ks_error", "lambda_max",
                 "density", "collisions", "events", "wall_s", "collisions_per_s",
                 "replay_mismatch", "full_method", "theory", "thermostat", "thermostat_every",
                 "andersen_fraction", "config", "config_hash", "provenance",
-                "h_by_event", "h_by_event_error", "h_by_event_check")
+                "h_by_event", "h_by_event_error", "h_by_event_check", "h_by_event_events")
 #: Keys that depend on the wall clock (all others are bitwise reproducible).
 WALL_KEYS = ("wall_s", "collisions_per_s")
 #: An exponent with |lambda| < ZERO_FRACTION * lambda_max counts as a zero exponent.
@@ -225,6 +225,7 @@ def _summary(result, config: LyapunovConfig, wall_s: float, run_collisions: int)
         # lyapunov.h_by_event: ks_entropy split by event class (None when not asked for)
         "h_by_event": result.h_by_event, "h_by_event_error": result.h_by_event_error,
         "h_by_event_check": result.h_by_event_check,
+        "h_by_event_events": result.h_by_event_events,
     }
     assert tuple(summary) == SUMMARY_KEYS
     return to_jsonable(summary)
@@ -387,7 +388,8 @@ def run_lyapunov(config: LyapunovConfig, *, out=None, progress=None, resume: boo
         ``config`` (normalised), ``config_hash`` and ``provenance`` (versions);
         with ``lyapunov.h_by_event``, ``h_by_event`` ({class: part of ks_entropy}, same
         units, the parts summing to it), ``h_by_event_error`` (block errors) and
-        ``h_by_event_check`` (``residual``, ``max_qr_mismatch``), else None.
+        ``h_by_event_check`` (``residual``, ``max_qr_mismatch``) and ``h_by_event_events``
+        (measured events per class), else None.
 
     Raises
     ------

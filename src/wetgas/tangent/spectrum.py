@@ -334,6 +334,10 @@ class LyapunovResult:
         per time); ``max_qr_mismatch``: the largest |ln R_jj| difference between the
         booked factor and a QR's own, over all measured QRs and the exponents counted in
         h (nats; the others, far below the leading ones, lose more digits in both).
+    h_by_event_events : dict or None
+        The measured events of each class ({class: count}; 0 for the flight classes and
+        the kick, which are not events), to turn a class's part into its stretching per
+        event: part x time / count.
     """
 
     exponents: np.ndarray
@@ -363,6 +367,7 @@ class LyapunovResult:
     h_by_event: dict | None = None
     h_by_event_error: dict | None = None
     h_by_event_check: dict | None = None
+    h_by_event_events: dict | None = None
 
     def pair_sums(self) -> np.ndarray:
         """lambda_i + lambda_{k+1-i} for i = 1..k/2 (conjugate pairing: all ~0 if symplectic)."""
@@ -642,6 +647,7 @@ class LyapunovRun:
             self._bcls = np.zeros((blocks, len(H_CLASSES), k))
             self._bres = np.zeros((blocks, k))  # the QR's ln R_jj minus the booked sum
             self._hb_worst = np.zeros(k)  # per vector, the largest |QR - booked|
+            self._hb_events = np.zeros(len(H_CLASSES), dtype=np.int64)  # measured, by class
             self._hb_scratch = (np.zeros((2, 2 * D, kt)), np.zeros((2, 2 * D, kb)),
                                 np.empty(max(kt, kb)))
 
@@ -863,6 +869,7 @@ class LyapunovRun:
                 if book:
                     self._bcls[b] += acc
                     self._bres[b] += res
+                    self._hb_events += np.bincount(cls[e0:e1], minlength=len(H_CLASSES))
                 nk = np.bincount(codes[e0:e1], minlength=max(KIND_CODES.values()) + 1)
                 ncore, ncap = int(nk[KIND_CODES["core"]]), int(nk[KIND_CODES["capture"]])
                 self._bcoll[b] += ncore + ncap
@@ -929,7 +936,8 @@ class LyapunovRun:
         })
         if self.h_by_event:
             d.update({"hbe.classes": self._bcls.copy(), "hbe.residual": self._bres.copy(),
-                      "hbe.worst": self._hb_worst.copy()})
+                      "hbe.worst": self._hb_worst.copy(),
+                      "hbe.events": self._hb_events.copy()})
         return d
 
     @classmethod
@@ -999,6 +1007,7 @@ class LyapunovRun:
             run._bcls = np.array(d["hbe.classes"], dtype=float)
             run._bres = np.array(d["hbe.residual"], dtype=float)
             run._hb_worst = np.array(d["hbe.worst"], dtype=float)
+            run._hb_events = np.array(d["hbe.events"], dtype=np.int64)
         return run
 
     # -- the result --------------------------------------------------------------------
@@ -1054,7 +1063,9 @@ class LyapunovRun:
                      "h_by_event_error": dict(zip(H_CLASSES, perr.tolist(), strict=True)),
                      "h_by_event_check": {
                          "residual": float(self._bres[:, sel].sum() / ttot),
-                         "max_qr_mismatch": float(self._hb_worst[sel].max(initial=0.0))}}
+                         "max_qr_mismatch": float(self._hb_worst[sel].max(initial=0.0))},
+                     "h_by_event_events": dict(zip(H_CLASSES, self._hb_events.tolist(),
+                                                   strict=True))}
         return LyapunovResult(
             exponents=lam, errors=err, block_exponents=blam, ks_entropy=h, ks_error=herr,
             collision_frequency=nu, h_per_collision=h / (N * nu),
