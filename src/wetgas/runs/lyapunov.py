@@ -104,25 +104,38 @@ BYTES_PER_TANGENT_ENTRY = 32
 BYTES_PER_LOGGED_COLLISION = 320
 
 
-class LyapunovFiles:
-    """The file names of a tangent run in its output directory.
+class RunFiles:
+    """The file names of a run in its output directory: ``config.toml``, the checkpoint,
+    the run's table (``TABLE``, as ``data``) and ``summary.json``.
 
     Parameters
     ----------
     directory : path-like
     """
 
+    TABLE = "table.csv"
+
     def __init__(self, directory):
         self.dir = Path(directory)
         self.config = self.dir / "config.toml"
         self.checkpoint = self.dir / "checkpoint.ckpt.npz"
-        self.spectrum = self.dir / "spectrum.csv"
+        self.data = self.dir / self.TABLE
         self.summary = self.dir / "summary.json"
 
     def previous_run(self) -> list[Path]:
         """Files of an earlier run present in the directory (empty for a fresh one)."""
-        return [p for p in (self.config, self.checkpoint, self.spectrum, self.summary)
+        return [p for p in (self.config, self.checkpoint, self.data, self.summary)
                 if p.exists()]
+
+
+class LyapunovFiles(RunFiles):
+    """The file names of a tangent run; its table is ``spectrum.csv``."""
+
+    TABLE = "spectrum.csv"
+
+    @property
+    def spectrum(self) -> Path:
+        return self.data
 
 
 # -- configuration -> the tangent driver and the theory -----------------------------------

@@ -43,7 +43,7 @@ from wetgas.io.atomic import atomic_write
 from wetgas.io.checkpoint import CheckpointMismatchError, read_checkpoint, write_checkpoint
 from wetgas.io.text import dumps, to_jsonable
 from wetgas.runs.config import TransportConfig
-from wetgas.runs.lyapunov import _differences, _provenance
+from wetgas.runs.lyapunov import RunFiles, _differences, _provenance
 from wetgas.runs.simulate import RunInterrupted, _catch_sigint, _engine_kwargs, check_memory
 from wetgas.sim.engine import Simulation
 from wetgas.sim.initial import random_state
@@ -79,20 +79,14 @@ CLUSTER_WARNING = 0.1
 DRIVER_FORMAT = 1
 
 
-class TransportFiles:
-    """File names of a transport run in its output directory."""
+class TransportFiles(RunFiles):
+    """The file names of a transport run; its table is ``curves.csv``."""
 
-    def __init__(self, directory):
-        self.dir = Path(directory)
-        self.config = self.dir / "config.toml"
-        self.checkpoint = self.dir / "checkpoint.ckpt.npz"
-        self.curves = self.dir / "curves.csv"
-        self.summary = self.dir / "summary.json"
+    TABLE = "curves.csv"
 
-    def previous_run(self) -> list[Path]:
-        """Files of an earlier run present in the directory."""
-        return [p for p in (self.config, self.checkpoint, self.curves, self.summary)
-                if p.exists()]
+    @property
+    def curves(self) -> Path:
+        return self.data
 
 
 def _sim_kwargs(config: TransportConfig) -> dict:
