@@ -480,3 +480,24 @@ def test_wet_model_without_its_bridge_names_both_parameters():
     with pytest.raises(ParameterError, match="needs its bridge.*eloss") as e:
         Simulation(st, model="minimal")
     assert e.value.name == "rcrit"
+
+
+def test_bridge_tables_start_small_grow_in_the_kernel_and_change_no_result(monkeypatch):
+    """The rows start at one cache line (15 bridges) instead of the kissing bound; a
+    grain that captures a 16th grows them mid-run (ST_BONDS_FULL), bitwise as if they
+    had been large from the start."""
+    import wetgas.sim.engine as eng
+
+    def run(start):
+        monkeypatch.setattr(eng, "BRIDGES_START", start)
+        st = random_state(3, 200, 0.45, seed=3, rcrit=1.8)
+        sim = eng.Simulation(st, model="minimal", eloss=100.0, rcrit=1.8,
+                             thermostat="rescale", seed=3)
+        assert sim.bp.shape[1] == (15 if start == 15 else 111)   # one line; the bound
+        sim.run(collisions=40000)
+        return sim.state(), sim.bp.shape[1], int(sim.nb.max())
+
+    small, cap, most = run(15)
+    large, _, _ = run(10**6)
+    assert most > 15 and cap >= most          # it grew while running
+    assert small.equal(large)

@@ -83,6 +83,12 @@ from wetgas.sim.state import SimState, unit_ball_volume, validate_state
 
 MODEL_NAMES = ("dry", "minimal", "squarewell", "extended")
 
+#: Bridges a grain's row holds at the start (one cache line of int32 with its count); a
+#: grain that needs more grows every row (``_grow_bonds``, up to the kissing bound).  The
+#: kissing bound itself (31 in 3-D at r_crit = 1.1) cost 283 B per particle in bridge
+#: tables where a dilute wet grain holds 0-3 bridges.  No result depends on it.
+BRIDGES_START = 15
+
 #: Most logged events held before the log is read (160 B each: 3.2 GB); a run whose log
 #: grows past it without reaching its collisions raises NoCollisions instead of filling
 #: the machine's memory
@@ -344,7 +350,7 @@ class Simulation:
         self.NL = _aligned_rows(N, cap + 1, np.int32)
         self.buf = np.zeros(self.NL.shape[1], dtype=np.int64)  # last slot: scratch of _gather
         self.sc = np.zeros(27, dtype=np.int64)  # scratch: the cells a gather scans
-        maxb = min(N - 1, kissing_bound(D, rcrit)) if self.wet else 1
+        maxb = min(N - 1, kissing_bound(D, rcrit), BRIDGES_START) if self.wet else 1
         # column 0: bridge count; wet rows padded to whole lines (the kernels read a dry
         # gas's BP width of 2 as "no bridges": that one stays unpadded)
         self.BP = _aligned_rows(N, maxb + 1, np.int32, pad=self.wet)
