@@ -327,6 +327,26 @@ def _discarding_failed_starts(fn):
     return wrapper
 
 
+def run_files(cls, out, resume, checkpoint_seconds, checkpoint_every):
+    """Check a run's output arguments and return its files (``cls(out)``, None without
+    ``out``): the checkpoint cadence, ``--resume`` with a directory, ``out`` no file."""
+    if checkpoint_seconds is not None and not (
+            isinstance(checkpoint_seconds, int | float) and checkpoint_seconds > 0):
+        raise ParameterError("checkpoint_seconds", checkpoint_seconds,
+                             "a number of seconds > 0, or None")
+    if checkpoint_every is not None and (
+            isinstance(checkpoint_every, bool) or not isinstance(checkpoint_every, int)
+            or checkpoint_every < 1):
+        raise ParameterError("checkpoint_every", checkpoint_every,
+                             "an integer >= 1 (core collisions), or None")
+    if resume and out is None:
+        raise ParameterError("out", None, "the directory of the run to resume")
+    files = None if out is None else cls(out)
+    if files is not None and files.dir.exists() and not files.dir.is_dir():
+        raise ParameterError("out", os.fspath(files.dir), "a directory (this is a file)")
+    return files
+
+
 def check_tangent_memory(config: LyapunovConfig) -> None:
     """Refuse a run whose engine, tangent vectors (2 D N x k) and one piece's event log
     would not fit this machine's memory (:func:`~wetgas.runs.simulate.check_memory`),
@@ -423,20 +443,7 @@ def run_lyapunov(config: LyapunovConfig, *, out=None, progress=None, resume: boo
     if not isinstance(config, LyapunovConfig):
         raise ParameterError("config", type(config).__name__, "a LyapunovConfig "
                              "(wetgas.runs.config.LyapunovConfig.from_dict / load_config)")
-    if checkpoint_seconds is not None and not (
-            isinstance(checkpoint_seconds, int | float) and checkpoint_seconds > 0):
-        raise ParameterError("checkpoint_seconds", checkpoint_seconds,
-                             "a number of seconds > 0, or None")
-    if checkpoint_every is not None and (
-            isinstance(checkpoint_every, bool) or not isinstance(checkpoint_every, int)
-            or checkpoint_every < 1):
-        raise ParameterError("checkpoint_every", checkpoint_every,
-                             "an integer >= 1 (core collisions), or None")
-    if resume and out is None:
-        raise ParameterError("out", None, "the directory of the run to resume")
-    files = None if out is None else LyapunovFiles(out)
-    if files is not None and files.dir.exists() and not files.dir.is_dir():
-        raise ParameterError("out", os.fspath(files.dir), "a directory (this is a file)")
+    files = run_files(LyapunovFiles, out, resume, checkpoint_seconds, checkpoint_every)
     kwargs = _tangent_kwargs(config)
     check_tangent_memory(config)
     wall_before = 0.0

@@ -43,7 +43,7 @@ from wetgas.io.atomic import atomic_write
 from wetgas.io.checkpoint import CheckpointMismatchError, read_checkpoint, write_checkpoint
 from wetgas.io.text import dumps, to_jsonable
 from wetgas.runs.config import TransportConfig
-from wetgas.runs.lyapunov import RunFiles, _differences, _provenance
+from wetgas.runs.lyapunov import RunFiles, _differences, _provenance, run_files
 from wetgas.runs.simulate import RunInterrupted, _catch_sigint, _engine_kwargs, check_memory
 from wetgas.sim.engine import Simulation
 from wetgas.sim.initial import random_state
@@ -244,20 +244,7 @@ def run_transport(config: TransportConfig, *, out=None, progress=None, resume: b
     """
     if not isinstance(config, TransportConfig):
         raise ParameterError("config", type(config).__name__, "a TransportConfig")
-    if checkpoint_seconds is not None and not (
-            isinstance(checkpoint_seconds, int | float) and checkpoint_seconds > 0):
-        raise ParameterError("checkpoint_seconds", checkpoint_seconds,
-                             "a number of seconds > 0, or None")
-    if checkpoint_every is not None and (
-            isinstance(checkpoint_every, bool) or not isinstance(checkpoint_every, int)
-            or checkpoint_every < 1):
-        raise ParameterError("checkpoint_every", checkpoint_every,
-                             "an integer >= 1 (core collisions), or None")
-    if resume and out is None:
-        raise ParameterError("out", None, "the directory of the run to resume")
-    files = None if out is None else TransportFiles(out)
-    if files is not None and files.dir.exists() and not files.dir.is_dir():
-        raise ParameterError("out", os.fspath(files.dir), "a directory (this is a file)")
+    files = run_files(TransportFiles, out, resume, checkpoint_seconds, checkpoint_every)
     check_memory(config.n)
     tr = config.transport
     kw = _sim_kwargs(config)
