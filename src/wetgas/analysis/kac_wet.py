@@ -125,6 +125,8 @@ class KacWetResult:
         Accepted contact candidates that a bridge partner hid (0 unless ``shielding``).
     bridged_captures, binding, shielding : bool
         The switches (module docstring).
+    clusters : str
+        The clusters' geometry, 'tree' or 'compact'.
     dim, n, density, eloss, rcrit, thermostat, collisions, captures, time, qr_every,
     worst_spread, redone, blocks
         The run (``collisions``: contacts + cores measured; ``time``: measured duration).
@@ -150,6 +152,7 @@ class KacWetResult:
     bridged_captures: bool
     binding: bool
     shielding: bool
+    clusters: str
     dim: int
     n: int
     density: float
@@ -189,10 +192,30 @@ class WetKacState:
         self.count = np.zeros(N_COUNTERS, dtype=np.int64)
         self.lastp = np.full(N, -1, dtype=np.int64)  # each grain's partner in its last event
         self.K0 = 0.5 * float(np.sum(self.vel * self.vel))
+        # clusters='compact': positions, cluster labels (a free grain: its own), the next
+        # unused label, and each bridge's pending first arrival by pair
+        self.x = np.zeros((N, D))
+        self.cl = np.arange(N, dtype=np.int64)
+        self.nextlab = np.full(1, N, dtype=np.int64)
+        self.firstm = np.zeros((N, N), dtype=np.int64)
 
     def arrays(self):
         return (self.vel, self.now, self.nb, self.bi, self.bj, self.r0, self.t0, self.first,
                 self.slot, self.deg, self.count, self.lastp)
+
+    def generate(self, n_coll, lam, rcrit, eloss, kick_every, rng, bridged_captures=True,
+                 binding=True, repeat_pairs=True, shielding=False, clusters="tree"):
+        """Events until ``n_coll`` collisions (contacts + cores) or 8 n_coll + 64 events:
+        the log, kick indices, factors and velocities (:func:`_wet_kernel`)."""
+        M = 8 * int(n_coll) + 64
+        if clusters == "compact":
+            return _cluster_kernel(self.vel, self.now, self.x, self.cl, self.nextlab,
+                                   self.slot, self.deg, self.firstm, self.count, self.lastp,
+                                   int(n_coll), M, lam, float(rcrit), float(eloss),
+                                   kick_every, self.K0, rng, bool(binding), bool(repeat_pairs))
+        return _wet_kernel(*self.arrays(), int(n_coll), M, lam, float(rcrit), float(eloss),
+                           kick_every, self.K0, rng, bool(bridged_captures), bool(binding),
+                           bool(repeat_pairs), bool(shielding))
 
 
 @jit
@@ -349,7 +372,7 @@ def _wet_kernel(vel, now, nb, bi, bj, r0, t0, first, slot, deg, count, lastp, n_
     via = np.zeros((M, D))
     vja = np.zeros((M, D))
     rad = np.ones(M)
-    K = n_coll // max(kick_every, 1) + 2
+    K = n_coll // kick_every + 2 if kick_every > 0 else 1  # kicks at most
     kick_e = np.zeros(K, dtype=np.int64)
     kick_f = np.zeros(K)
     kick_vm = np.zeros((K, N, D))
@@ -535,9 +558,356 @@ def _wet_kernel(vel, now, nb, bi, bj, r0, t0, first, slot, deg, count, lastp, n_
              vja[:ne], rad[:ne]), kick_e[:nk], kick_f[:nk], kick_vm[:nk])
 
 
+@jit
+def _pair_next(p, q, x, vel, bonded, rcrit):
+    """Time from now to pair (p, q)'s next event inside a compact cluster, and its kind:
+    a core at |r| = sigma (bonded or not), or, bonded only, the arrival at r_crit."""
+    D = vel.shape[1]
+    a = 0.0
+    b = 0.0
+    rr = 0.0
+    for d in range(D):
+        u = vel[q, d] - vel[p, d]
+        r = x[q, d] - x[p, d]
+        a += u * u
+        b += r * u
+        rr += r * r
+    if a == 0.0:
+        return np.inf, TK.T_REFLECT
+    if b < 0.0:
+        c1 = rr - 1.0
+        disc = b * b - a * c1
+        if disc > 0.0:
+            return max(c1 / (-b + math.sqrt(disc)), 0.0), TK.T_CORE
+    if not bonded:
+        return np.inf, TK.T_CORE
+    cr = rr - rcrit * rcrit
+    qq = math.sqrt(max(b * b - a * cr, 0.0))
+    s_out = (-b + qq) / a if b <= 0.0 else -cr / (b + qq)
+    return max(s_out, 0.0), TK.T_RUPTURE
+
+
+@jit
+def _renext_cluster(members, nm, x, vel, slot, cl, rcrit, tnow, tev, kev):
+    """Next events of every pair among ``members[:nm]`` that share a cluster (others: inf)."""
+    for a in range(nm):
+        p = members[a]
+        for c in range(nm):
+            q = members[c]
+            if q <= p:
+                continue
+            if cl[p] == cl[q]:
+                dt, kk = _pair_next(p, q, x, vel, slot[p, q] >= 0, rcrit)
+                tev[p, q] = tnow + dt
+                kev[p, q] = kk
+            else:
+                tev[p, q] = np.inf
+            tev[q, p] = tev[p, q]
+
+
+@jit
+def _members(c1, c2, cl, out):
+    """Grains of clusters c1 and c2 into ``out``; their number."""
+    m = 0
+    for p in range(cl.shape[0]):
+        if cl[p] == c1 or cl[p] == c2:
+            out[m] = p
+            m += 1
+    return m
+
+
+@jit
+def _cluster_kernel(vel, now, x, cl, nextlab, slot, deg, firstm, count, lastp, n_coll,
+                    max_events, lam, rcrit, eloss, kick_every, K0, rng, binding,
+                    repeat_pairs):
+    """The wet Kac process with compact clusters (``clusters='compact'``, module docstring).
+
+    Grains carry positions ``x`` (N, D) streamed with the velocities; ``cl`` labels the
+    connected components of the bridge graph (a free grain: a cluster of one).  Pairs of
+    one cluster move deterministically: cores at sigma (a contact of two unbridged grains
+    of a cluster is a capture), reflections or ruptures of bridges at r_crit.  Grains of
+    different clusters meet only by random contacts; the contacted clusters are joined
+    rigidly (the smaller one moved) with the contact at sigma along the drawn normal, and
+    the contact is rejected (counted as shielded) when any other pair of their grains
+    overlaps or, flown back on straight lines, overlapped.  ``slot[p, q] >= 0`` marks a
+    bridge, ``firstm`` its pending first arrival at r_crit.  Same log, kicks and counters
+    as :func:`_wet_kernel`.
+    """
+    N, D = vel.shape
+    M = max_events
+    kind = np.zeros(M, dtype=np.int64)
+    t = np.zeros(M)
+    ii = np.zeros(M, dtype=np.int64)
+    jj = np.zeros(M, dtype=np.int64)
+    nrm = np.zeros((M, D))
+    vib = np.zeros((M, D))
+    vjb = np.zeros((M, D))
+    via = np.zeros((M, D))
+    vja = np.zeros((M, D))
+    rad = np.ones(M)
+    K = n_coll // kick_every + 2 if kick_every > 0 else 1  # kicks at most
+    kick_e = np.zeros(K, dtype=np.int64)
+    kick_f = np.zeros(K)
+    kick_vm = np.zeros((K, N, D))
+    nk = 0
+    tev = np.full((N, N), np.inf)
+    kev = np.zeros((N, N), dtype=np.int64)
+    allp = np.arange(N)
+    members = np.empty(N, dtype=np.int64)
+    seen = np.zeros(N, dtype=np.bool_)
+    stack = np.empty(N, dtype=np.int64)
+    tnow = now[0]
+    _renext_cluster(allp, N, x, vel, slot, cl, rcrit, tnow, tev, kev)
+    vmax = _speed_max(vel)
+    npairs = 0.5 * N * (N - 1)
+    g = np.empty(D)
+    e = np.empty(D)
+    n = np.empty(D)
+    shift = np.empty(D)
+    rel = np.empty(D)
+    w = np.empty(D)
+    ne = 0
+    nc = 0
+    while nc < n_coll and ne < M:
+        gmax = 2.0 * vmax
+        t_cand = tnow + rng.exponential(1.0 / (npairs * lam * gmax))
+        pb = -1
+        qb = -1
+        tb = np.inf
+        for p in range(N):
+            for q in range(p + 1, N):
+                if tev[p, q] < tb:
+                    tb = tev[p, q]
+                    pb = p
+                    qb = q
+        internal = tb < t_cand
+        t_ev = tb if internal else t_cand
+        if not internal:  # draw the candidate before moving anything
+            i, j, gn = draw_pair(vel, rng, g)
+            if slot[i, j] >= 0 or cl[i] == cl[j]:
+                continue  # a cluster's own pairs meet by its geometry, not at random
+            if rng.random() * gmax >= gn:
+                continue
+            if not repeat_pairs and lastp[i] == j and lastp[j] == i:
+                continue
+        dt = t_ev - tnow
+        if dt != 0.0:
+            for p in range(N):
+                for d in range(D):
+                    x[p, d] += vel[p, d] * dt
+        tnow = t_ev
+        merged = False
+        split = False
+        if internal:
+            i = pb
+            j = qb
+            rn = 0.0
+            for d in range(D):
+                rn += (x[j, d] - x[i, d]) ** 2
+            rn = math.sqrt(rn)
+            vr = 0.0
+            for d in range(D):
+                n[d] = (x[j, d] - x[i, d]) / rn
+                vr += (vel[j, d] - vel[i, d]) * n[d]
+            if kev[i, j] == TK.T_CORE:
+                radius = 1.0
+                vr2 = -vr
+                if slot[i, j] >= 0:
+                    code = TK.T_CORE
+                    count[C_CORE] += 1
+                else:  # two unbridged grains of one cluster touch: a capture
+                    code = TK.T_CAPTURE
+                    count[C_CAPTURE] += 1
+                    count[C_CAP_BRIDGED] += 1
+                    slot[i, j] = 1
+                    slot[j, i] = 1
+                    deg[i] += 1
+                    deg[j] += 1
+                    firstm[i, j] = _FIRST_BRIDGED
+            else:
+                radius = rcrit
+                sub = 0.25 * vr * vr <= eloss
+                if not sub:
+                    code = TK.T_RUPTURE
+                    vr2 = math.sqrt(vr * vr - 4.0 * eloss)
+                    count[C_RUPTURE] += 1
+                elif binding:
+                    code = TK.T_REFLECT
+                    vr2 = -vr
+                    count[C_REFLECT] += 1
+                else:
+                    code = TK.T_RUPTURE
+                    vr2 = vr
+                    count[C_RELEASE] += 1
+                fw = firstm[i, j]
+                if fw != _FIRST_NONE:
+                    bound = 1 if sub else 0
+                    count[C_ALL_FIRST] += 1
+                    count[C_ALL_BOUND] += bound
+                    if fw == _FIRST_FREE:
+                        count[C_FREE_FIRST] += 1
+                        count[C_FREE_BOUND] += bound
+                    firstm[i, j] = _FIRST_NONE
+        else:
+            contact_normal(g, gn, rng, e, n)  # i -> j, approaching
+            vr = 0.0
+            for d in range(D):
+                vr -= g[d] * n[d]
+            ci = cl[i]
+            cj = cl[j]
+            si = 0
+            sj = 0
+            for p in range(N):
+                si += cl[p] == ci
+                sj += cl[p] == cj
+            move = ci if si <= sj else cj  # the smaller cluster joins the larger
+            for d in range(D):
+                shift[d] = (x[j, d] - n[d] - x[i, d]) if move == ci else (
+                    x[i, d] + n[d] - x[j, d])
+            hidden = False
+            if si + sj > 2:
+                for a in range(N):
+                    if cl[a] != ci or hidden:
+                        continue
+                    for b in range(N):
+                        if cl[b] != cj or (a == i and b == j):
+                            continue
+                        sg = 1.0 if move == ci else -1.0
+                        for d in range(D):
+                            rel[d] = x[a, d] - x[b, d] + sg * shift[d]
+                            w[d] = vel[a, d] - vel[b, d]
+                        if _ray_meets(rel, w):
+                            hidden = True
+                            break
+            if hidden:
+                count[C_SHIELDED] += 1
+                continue
+            stay = cj if move == ci else ci
+            for p in range(N):
+                if cl[p] == move:
+                    for d in range(D):
+                        x[p, d] += shift[d]
+                    cl[p] = stay
+            merged = True
+            code = TK.T_CAPTURE
+            radius = 1.0
+            vr2 = -vr
+            count[C_CAPTURE] += 1
+            on_bridged = deg[i] > 0 or deg[j] > 0
+            if on_bridged:
+                count[C_CAP_BRIDGED] += 1
+            slot[i, j] = 1
+            slot[j, i] = 1
+            deg[i] += 1
+            deg[j] += 1
+            firstm[i, j] = _FIRST_BRIDGED if on_bridged else _FIRST_FREE
+        dv = vr2 - vr
+        kind[ne] = code
+        t[ne] = tnow
+        ii[ne] = i
+        jj[ne] = j
+        rad[ne] = radius
+        for d in range(D):
+            nrm[ne, d] = n[d]
+            vib[ne, d] = vel[i, d]
+            vjb[ne, d] = vel[j, d]
+            vel[i, d] -= 0.5 * dv * n[d]
+            vel[j, d] += 0.5 * dv * n[d]
+            via[ne, d] = vel[i, d]
+            vja[ne, d] = vel[j, d]
+        ne += 1
+        lastp[i] = j
+        lastp[j] = i
+        for p in (i, j):
+            sp = 0.0
+            for d in range(D):
+                sp += vel[p, d] * vel[p, d]
+            vmax = max(vmax, math.sqrt(sp))
+        old = cl[i]
+        if code == TK.T_RUPTURE:
+            slot[i, j] = -1
+            slot[j, i] = -1
+            deg[i] -= 1
+            deg[j] -= 1
+            firstm[i, j] = _FIRST_NONE
+            for p in range(N):  # is j still reached from i through the bridges?
+                seen[p] = False
+            seen[i] = True
+            stack[0] = i
+            top = 1
+            while top > 0:
+                top -= 1
+                p = stack[top]
+                for q in range(N):
+                    if slot[p, q] >= 0 and not seen[q]:
+                        seen[q] = True
+                        stack[top] = q
+                        top += 1
+            if not seen[j]:  # the cluster splits: j's part gets a new label
+                split = True
+                lab = nextlab[0]
+                nextlab[0] += 1
+                for p in range(N):
+                    if cl[p] == old and not seen[p]:
+                        cl[p] = lab
+        if merged or split:
+            nm = _members(old, cl[j], cl, members)
+            _renext_cluster(members, nm, x, vel, slot, cl, rcrit, tnow, tev, kev)
+        else:
+            for p in (i, j):
+                for q in range(N):
+                    if q != p and cl[q] == cl[p]:
+                        dtq, kk = _pair_next(p, q, x, vel, slot[p, q] >= 0, rcrit)
+                        a0 = min(p, q)
+                        b0 = max(p, q)
+                        tev[a0, b0] = tnow + dtq
+                        tev[b0, a0] = tev[a0, b0]
+                        kev[a0, b0] = kk
+        if code == TK.T_CORE or code == TK.T_CAPTURE:
+            nc += 1
+            count[C_SINCE_KICK] += 1
+            if kick_every > 0 and count[C_SINCE_KICK] >= kick_every:
+                count[C_SINCE_KICK] = 0
+                for d in range(D):
+                    mean = 0.0
+                    for p in range(N):
+                        mean += vel[p, d]
+                    mean /= N
+                    for p in range(N):
+                        vel[p, d] -= mean
+                kin = 0.0
+                for p in range(N):
+                    for d in range(D):
+                        kin += 0.5 * vel[p, d] * vel[p, d]
+                f = math.sqrt(K0 / kin)
+                kick_e[nk] = ne - 1
+                kick_f[nk] = f
+                for p in range(N):
+                    for d in range(D):
+                        kick_vm[nk, p, d] = vel[p, d]
+                        vel[p, d] *= f
+                nk += 1
+                _renext_cluster(allp, N, x, vel, slot, cl, rcrit, tnow, tev, kev)
+                vmax = _speed_max(vel)
+    now[0] = tnow
+    return ((kind[:ne], t[:ne], ii[:ne], jj[:ne], nrm[:ne], vib[:ne], vjb[:ne], via[:ne],
+             vja[:ne], rad[:ne]), kick_e[:nk], kick_f[:nk], kick_vm[:nk])
+
+
 def _lam(dim: int, n: int, density: float) -> float:
     S = math.pi ** ((dim - 1) / 2) / math.gamma((dim + 1) / 2)
     return S * density / n
+
+
+def _check_clusters(clusters, shielding, bridged_captures):
+    if clusters not in ("tree", "compact"):
+        raise ParameterError("clusters", clusters, "'tree' or 'compact'")
+    if clusters == "compact" and not shielding:
+        raise ParameterError("shielding", shielding,
+                             "True with clusters='compact' (its geometry hides contacts)")
+    if clusters == "compact" and not bridged_captures:
+        raise ParameterError("bridged_captures", bridged_captures,
+                             "True with clusters='compact'")
 
 
 def _check(dim, n, density, eloss, rcrit):
@@ -559,7 +929,7 @@ def initial_velocities(dim: int, n: int, rng) -> np.ndarray:
 def wet_kac_log(dim: int, n: int, density: float, eloss: float, rcrit: float, *,
                 collisions: int, thermostat: bool = True, kick_every: int | None = None,
                 seed: int = 0, bridged_captures: bool = True, binding: bool = True,
-                repeat_pairs: bool = True, shielding: bool = False):
+                repeat_pairs: bool = True, shielding: bool = False, clusters: str = "tree"):
     """Generate the wet Kac process' event log alone (no tangent vectors).
 
     Parameters
@@ -581,6 +951,8 @@ def wet_kac_log(dim: int, n: int, density: float, eloss: float, rcrit: float, *,
     seed : int
     bridged_captures, binding, repeat_pairs, shielding : bool
         The model's switches (:func:`kac_wet_lyapunov`; the defaults: the plain model).
+    clusters : {'tree', 'compact'}
+        The clusters' geometry (:func:`kac_wet_lyapunov`).
 
     Returns
     -------
@@ -594,14 +966,14 @@ def wet_kac_log(dim: int, n: int, density: float, eloss: float, rcrit: float, *,
         The state at the end (its ``count`` holds the counters ``C_*``).
     """
     _check(dim, n, density, eloss, rcrit)
+    _check_clusters(clusters, shielding, bridged_captures)
     check_range("collisions", collisions, 1)
     every = _kick_every(n, thermostat, kick_every)
     rng = np.random.default_rng(seed)
     st = WetKacState(initial_velocities(dim, n, rng))
-    log, ke, kf, kvm = _wet_kernel(*st.arrays(), int(collisions), 8 * int(collisions) + 64,
-                                   _lam(dim, n, density), float(rcrit), float(eloss), every,
-                                   st.K0, rng, bool(bridged_captures), bool(binding),
-                                   bool(repeat_pairs), bool(shielding))
+    log, ke, kf, kvm = st.generate(collisions, _lam(dim, n, density), rcrit, eloss, every,
+                                   rng, bridged_captures, binding, repeat_pairs, shielding,
+                                   clusters)
     return log, (ke, kf, kvm), st
 
 
@@ -654,7 +1026,8 @@ def kac_wet_lyapunov(dim: int, n: int, density: float, eloss: float, rcrit: floa
                      qr_every: int | None = None, max_spread: float = MAX_SPREAD,
                      blocks: int = 10, seed: int = 0, bridged_captures: bool = True,
                      binding: bool = True, repeat_pairs: bool = True,
-                     shielding: bool = False, progress=None) -> KacWetResult:
+                     shielding: bool = False, clusters: str = "tree",
+                     progress=None) -> KacWetResult:
     """Lyapunov exponents of the wet Kac process (module docstring).
 
     Parameters
@@ -701,6 +1074,13 @@ def kac_wet_lyapunov(dim: int, n: int, density: float, eloss: float, rcrit: floa
         (the incoming grain's straight path back in time passes through the partner), so
         that a bridged pair presents the union of its grains' cross-sections, as in a real
         gas, not their sum (``shielded_fraction`` counts the rejections).
+    clusters : {'tree', 'compact'}
+        'tree' (default): every bridge carries its own relative position, so a cluster of
+        three or more grains is a tree of independent pairs.  'compact' (needs
+        ``shielding=True`` and ``bridged_captures=True``): grains carry positions, a
+        cluster is a rigid joining of the clusters its random contacts meet, and all its
+        pairs interact (:func:`_cluster_kernel`); the shadow test covers every pair of the
+        two clusters a contact would join.
     progress : callable, optional
         ``progress(info)`` at the start, after every re-orthonormalisation segment and at
         the end,
@@ -712,6 +1092,7 @@ def kac_wet_lyapunov(dim: int, n: int, density: float, eloss: float, rcrit: floa
     KacWetResult
     """
     _check(dim, n, density, eloss, rcrit)
+    _check_clusters(clusters, shielding, bridged_captures)
     D, N = int(dim), int(n)
     k, transient = run_parameters(D, N, k=k, transient=transient, collisions=collisions,
                                   blocks=blocks, qr_every=qr_every, max_spread=max_spread,
@@ -740,10 +1121,9 @@ def kac_wet_lyapunov(dim: int, n: int, density: float, eloss: float, rcrit: floa
             c = min(stop - done, 64 * every)
             v = st.vel.copy()
             now0, cnt0 = float(st.now[0]), st.count.copy()
-            arrs, ke, kf, kvm = _wet_kernel(*st.arrays(), c, 8 * c + 64, lam, float(rcrit),
-                                            float(eloss), kev, st.K0, rng,
-                                            bool(bridged_captures), bool(binding),
-                                            bool(repeat_pairs), bool(shielding))
+            arrs, ke, kf, kvm = st.generate(c, lam, rcrit, eloss, kev, rng,
+                                            bridged_captures, binding, repeat_pairs,
+                                            shielding, clusters)
             m = len(arrs[1])
             rep.kicks = (ke, kf, kvm)
             if progress is not None:  # collisions (contacts + cores) up to each event
@@ -800,7 +1180,8 @@ def kac_wet_lyapunov(dim: int, n: int, density: float, eloss: float, rcrit: floa
         releases_per_capture=float(tot[C_RELEASE]) / ncap,
         shielded_fraction=float(tot[C_SHIELDED]) / max(int(cap.sum() + tot[C_SHIELDED]), 1),
         bridged_captures=bool(bridged_captures), binding=bool(binding),
-        shielding=bool(shielding), dim=D, n=N, density=float(density), eloss=float(eloss),
+        shielding=bool(shielding), clusters=str(clusters), dim=D, n=N,
+        density=float(density), eloss=float(eloss),
         rcrit=float(rcrit),
         thermostat=bool(thermostat), collisions=int(collisions), captures=int(tot[C_CAPTURE]),
         time=float(btime.sum()), qr_every=every, worst_spread=worst, redone=redone,
