@@ -10,9 +10,9 @@ Both carry their rescaling thermostat's term (about E_loss/2T per encounter), so
 values are compared.
 
     python benchmarks/kac_wet_map.py --eps 0.03,0.1 --densities 0.001,0.00631,0.03981 \
-        [--map FILE --dim 3 --rcrit 1.05] [--no-shielding] [--n 36] [--seeds 2] \
-        [--collisions-per-grain 1500] > out.jsonl
-    python benchmarks/kac_wet_map.py --table out.jsonl [dry.jsonl ...]
+        [--map FILE --dim 3 --rcrit 1.05] [--no-shielding] [--clusters compact] [--n 36] \
+        [--seeds 2] [--collisions-per-grain 1500] > out.jsonl
+    python benchmarks/kac_wet_map.py --table out.jsonl [dry.jsonl ...] [--clusters compact]
 """
 
 from __future__ import annotations
@@ -66,7 +66,8 @@ def run(a):
                 t0 = time.perf_counter()
                 r = kac_wet_lyapunov(a.dim, a.n, x, e, a.rcrit,
                                      collisions=a.collisions_per_grain * a.n,
-                                     seed=seed, shielding=a.shielding, repeat_pairs=False)
+                                     seed=seed, shielding=a.shielding, repeat_pairs=False,
+                                     clusters=a.clusters)
                 rows.append((r.h_enc, r.h_enc_error, r.cores_per_capture,
                              time.perf_counter() - t0))
             h = np.array([q[0] for q in rows])
@@ -74,7 +75,7 @@ def run(a):
             print(json.dumps({
                 "dim": a.dim, "rcrit": a.rcrit, "eps": e, "density": x, "n": a.n,
                 "seeds": a.seeds, "edmd_seeds": nseeds,
-                "shielding": a.shielding, "repeat_pairs": False,
+                "shielding": a.shielding, "repeat_pairs": False, "clusters": a.clusters,
                 "collisions": a.collisions_per_grain * a.n,
                 "kac_h_enc": float(h.mean()), "kac_h_enc_error": err,
                 "kac_seed_values": h.tolist(),
@@ -84,11 +85,13 @@ def run(a):
                 "wall_s": float(sum(q[3] for q in rows))}), flush=True)
 
 
-def _rows(paths):
-    """The shadowed process' rows of ``paths``; of the same point (D, r_crit, E/T, density)
-    the longest run (dry rows pair with wet ones of the same length)."""
+def _rows(paths, clusters="tree"):
+    """The shadowed process' rows of ``paths`` with the clusters' geometry ``clusters``
+    (rows without the key are 'tree'); of the same point (D, r_crit, E/T, density) the
+    longest run (dry rows pair with wet ones of the same length)."""
     rows = [json.loads(line) for p in paths for line in Path(p).read_text().splitlines()]
-    rows = [r for r in rows if r.get("shielding", True)]
+    rows = [r for r in rows if r.get("shielding", True)
+            and r.get("clusters", "tree") == clusters]
     wet = {}
     for r in rows:
         if r["eps"] > 0:
@@ -98,12 +101,12 @@ def _rows(paths):
     return [r for r in rows if r["eps"] == 0] + list(wet.values())
 
 
-def _with_dry(paths):
+def _with_dry(paths, clusters="tree"):
     """The wet rows of ``paths`` that have their dry process in ``paths`` (same D, density,
     N, run length), each with the prediction of ``theory kse --stretching kinetic``."""
     from wetgas.theory.dry_reference import dry_reference
 
-    rows = _rows(paths)
+    rows = _rows(paths, clusters)
     dry = {(r.get("dim", 2), r["density"], r["n"], r["collisions"]): r
            for r in rows if r["eps"] == 0}
     out = []
@@ -161,14 +164,14 @@ def figure(paths, out: Path):
     save(kinetic_prediction(data), out.parent, out.name)
 
 
-def table(paths):
+def table(paths, clusters="tree"):
     """The comparison table of one or more output files.  Where the same files hold the
     dry process (E/T = 0) at the point's D, density, N and run length, the prediction of
     ``theory kse --stretching kinetic`` follows too: the simulations' dry gas plus the
     process' wet - dry increment."""
     from wetgas.theory.dry_reference import dry_reference
 
-    rows = _rows(paths)
+    rows = _rows(paths, clusters)
     dry = {(r.get("dim", 2), r["density"], r["n"], r["collisions"]): r
            for r in rows if r["eps"] == 0}
     print("| D | r_crit | E/T | nσ^D | wet Kac | kinetic prediction (dry reference + "
@@ -207,6 +210,9 @@ def main(argv=None):
     ap.add_argument("--seeds", type=int, default=2)
     ap.add_argument("--collisions-per-grain", type=int, default=1500)
     ap.add_argument("--no-shielding", dest="shielding", action="store_false")
+    ap.add_argument("--clusters", choices=("tree", "compact"), default="tree",
+                    help="the clusters' geometry (kac_wet_lyapunov); with --table: "
+                    "which rows to show")
     ap.add_argument("--table", metavar="FILE", nargs="+")
     ap.add_argument("--figure", metavar="OUT", type=Path,
                     help="with --table's files: store OUT.json and draw OUT.png/.pdf")
@@ -214,7 +220,7 @@ def main(argv=None):
     if a.table and a.figure:
         figure(a.table, a.figure)
     elif a.table:
-        table(a.table)
+        table(a.table, a.clusters)
     else:
         run(a)
 

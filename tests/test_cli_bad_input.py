@@ -113,6 +113,7 @@ NUMBERS = [
     (KINETIC, "--model", "extended"), (KINETIC, "--rcrit", 1.0),
     (KINETIC, "--kac-n", 2), (KINETIC, "--kac-collisions", HUGE), (KINETIC, "--seed", HUGE),
     (KINETIC, "--density", 0.2), (KINETIC, "--density", 1e-4),
+    (KINETIC, "--clusters", "ring"), (KAC, "--clusters", "compact"),
     # issue 17: the kinetic self-diffusion (theory transport --kinetic)
     (THEORY_T, "--kinetic-n", 8), (THEORY_T, "--kinetic-collisions", 5000),
     (THEORY_T, "--seed", 3), (KIN_T, "--dim", 4), (KIN_T, "--model", "extended"),

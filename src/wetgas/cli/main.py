@@ -124,7 +124,7 @@ _KSE_FLAGS = {"dim": "--dim", "eps": "--eps", "r_crit": "--rcrit", "rcrit": "--r
               "density": "--density", "accuracy": "--accuracy",
               "stretching": "--stretching", "n": "--kac-n", "kac_n": "--kac-n",
               "collisions": "--kac-collisions", "kac_collisions": "--kac-collisions",
-              "seed": "--seed", "thermostat": "--thermostat"}
+              "seed": "--seed", "thermostat": "--thermostat", "clusters": "--clusters"}
 #: Largest E_loss/T at which the kinetic prediction was tested within 3 % (docs/kse-map.md).
 KINETIC_EPS_TESTED = 0.1
 #: Below this n sigma^2 (D = 2, E_loss/T = 0.1) it measured 5-7 % low (docs/kse-map.md).
@@ -201,7 +201,8 @@ def _kac_wet(dim, eps, rcrit, density, n, collisions, seed) -> dict:
             "kac_wet_bound_fraction": r.bound_fraction}
 
 
-def _kinetic(dim, eps, rcrit, density, n, collisions, seed, thermostat) -> dict:
+def _kinetic(dim, eps, rcrit, density, n, collisions, seed, thermostat,
+             clusters="tree") -> dict:
     """The kinetic prediction of h/(N nu_enc) (docs/kse-map.md, "The kinetic prediction"):
     the wet increment of the wet Kac process with the bridge partners' shadow (no
     immediate repeat of a pair), wet minus dry at the same seed, on the dry gas of the
@@ -215,11 +216,13 @@ def _kinetic(dim, eps, rcrit, density, n, collisions, seed, thermostat) -> dict:
     runs = {}
     for name, e in (("dry", 0.0), ("wet", eps)) if eps > 0 else (("dry", 0.0),):
         bar = ProgressLine(label=f"kinetic ({name})")
-        bar.say(f"kinetic ({name}): wet Kac process with shadow, E_loss/T = {e:g}, N = {n}, "
-                f"n sigma^{dim} = {density:g}, {C} collisions measured after a transient")
+        bar.say(f"kinetic ({name}): wet Kac process with shadow, {clusters} clusters, "
+                f"E_loss/T = {e:g}, N = {n}, n sigma^{dim} = {density:g}, {C} collisions "
+                "measured after a transient")
         try:
             runs[name] = kac_wet_lyapunov(dim, n, density, e, rcrit, collisions=C, seed=seed,
-                                          shielding=True, repeat_pairs=False, progress=bar)
+                                          shielding=True, repeat_pairs=False,
+                                          clusters=clusters, progress=bar)
         finally:
             bar.close()
     dry = runs["dry"]
@@ -234,6 +237,7 @@ def _kinetic(dim, eps, rcrit, density, n, collisions, seed, thermostat) -> dict:
             "h_dry_reference": dry_h, "h_dry_reference_error": dry_err,
             "kinetic_thermostat": thermostat, "kinetic_thermostat_term": wet.kick_term,
             "kinetic_n": n, "kinetic_collisions": C, "kinetic_seed": seed,
+            "kinetic_clusters": clusters,
             "kinetic_collisions_per_capture": 1.0 + wet.cores_per_capture,
             "kinetic_bound_fraction": wet.bound_fraction,
             "kinetic_shielded_fraction": wet.shielded_fraction}
@@ -287,6 +291,11 @@ def theory_kse(
                                           "(--stretching kinetic): rescale (default; its "
                                           "term, about E_loss/2T per encounter, stays in) | "
                                           "none (the term removed)"),
+    clusters: str | None = typer.Option(None, help="the kinetic process's clusters "
+                                        "(--stretching kinetic): tree (default; each "
+                                        "bridge its own relative position) | compact "
+                                        "(grains carry positions, every pair of a cluster "
+                                        "interacts; docs/kse-map.md)"),
     as_json: bool = typer.Option(False, "--json", help="print JSON"),
 ):
     """Density-expansion coefficients of the KS entropy: h_KS/(N nu) = -A ln(n s^D) + B."""
@@ -318,6 +327,11 @@ def theory_kse(
         if thermostat is not None and stretching != "kinetic":
             raise ParameterError("thermostat", thermostat, "only with --stretching kinetic "
                                  "(the other stretchings describe no thermostat)")
+        if clusters is not None and stretching != "kinetic":
+            raise ParameterError("clusters", clusters, "only with --stretching kinetic")
+        clusters = "tree" if clusters is None else clusters
+        if clusters not in ("tree", "compact"):
+            raise ParameterError("clusters", clusters, "tree or compact")
         thermostat = "rescale" if thermostat is None else thermostat
         if thermostat not in ("rescale", "none"):
             raise ParameterError("thermostat", thermostat, "rescale or none (the kinetic "
@@ -364,7 +378,8 @@ def theory_kse(
         if eps > 0 and density is not None:
             kac |= _kac_wet(dim, eps, rcrit, density, kac_n, kac_collisions, seed)
     elif stretching == "kinetic":
-        kac = _kinetic(dim, eps, rcrit, density, kac_n, kac_collisions, seed, thermostat)
+        kac = _kinetic(dim, eps, rcrit, density, kac_n, kac_collisions, seed, thermostat,
+                       clusters)
     result = {"dim": dim, "eps": eps, "r_crit": rcrit, "model": model, **res.choices,
               "stretching": stretching, **(kac or {}),
               "accuracy": accuracy, "A": a, "B": _earned(b, b_err), "B_error": b_err,
