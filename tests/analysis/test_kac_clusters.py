@@ -1,7 +1,7 @@
 """The wet Kac process with compact clusters (``clusters='compact'``): an isolated cluster
 against the EDMD engine event for event, the geometry checked after every event of a
 random run (bridges in the annulus, no overlaps, labels = connected components, every
-logged event at its radius), the binary limit against the tree model, energy
+logged event at its radius), the dilute limit against the tree model, energy
 bookkeeping, the exact linearisation against finite differences, and bad input."""
 
 import numpy as np
@@ -9,6 +9,7 @@ import pytest
 
 from wetgas.analysis.clusters import bound_cluster_state
 from wetgas.analysis.kac_wet import (
+    C_CAP_BRIDGED,
     C_CAPTURE,
     C_SHIELDED,
     WetKacState,
@@ -140,13 +141,16 @@ def test_geometry_holds_after_every_event(dim):
     assert st.count[C_SHIELDED] > 0
 
 
-def test_binary_limit_is_the_tree_model():
-    # N = 2: no third grain, so compact and tree models are one process, event for event
-    kw = dict(collisions=3000, seed=4, shielding=True, thermostat=False)
-    tree = wet_kac_log(2, 2, 0.05, 0.3, RC, **kw)[0]
-    comp = wet_kac_log(2, 2, 0.05, 0.3, RC, clusters="compact", **kw)[0]
-    assert len(tree[0]) == len(comp[0]) > 3000
-    assert np.array_equal(tree[0], comp[0])
+@pytest.mark.parametrize("eloss,seed", [(0.0, 2), (0.0, 3)])
+def test_without_clusters_of_three_it_is_the_tree_model(eloss, seed):
+    # a dilute run in which no capture touches a bridged grain: the compact and tree
+    # models are then one process, random draw for random draw and event for event --
+    # rejected candidates included, whose time counts in both (thinning)
+    kw = dict(collisions=3000, seed=seed, shielding=True, repeat_pairs=False)
+    tree, _, st = wet_kac_log(2, 12, 0.001, eloss, RC, **kw)
+    comp = wet_kac_log(2, 12, 0.001, eloss, RC, clusters="compact", **kw)[0]
+    assert st.count[C_CAP_BRIDGED] == 0
+    assert np.array_equal(tree[0], comp[0]) and len(tree[0]) > 3000
     np.testing.assert_allclose(comp[1], tree[1], rtol=1e-9)
     sgn = np.where(comp[2] == tree[2], 1.0, -1.0)[:, None]  # i and j may be swapped
     np.testing.assert_allclose(comp[4] * sgn, tree[4], atol=1e-7)

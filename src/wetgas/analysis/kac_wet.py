@@ -681,8 +681,13 @@ def _cluster_kernel(vel, now, x, cl, nextlab, slot, deg, firstm, count, lastp, n
                     pb = p
                     qb = q
         internal = tb < t_cand
-        t_ev = tb if internal else t_cand
-        if not internal:  # draw the candidate before moving anything
+        dt = (tb if internal else t_cand) - tnow
+        if dt != 0.0:  # a rejected candidate, too, has used up its time (thinning)
+            for p in range(N):
+                for d in range(D):
+                    x[p, d] += vel[p, d] * dt
+        tnow = tb if internal else t_cand
+        if not internal:
             i, j, gn = draw_pair(vel, rng, g)
             if slot[i, j] >= 0 or cl[i] == cl[j]:
                 continue  # a cluster's own pairs meet by its geometry, not at random
@@ -690,12 +695,6 @@ def _cluster_kernel(vel, now, x, cl, nextlab, slot, deg, firstm, count, lastp, n
                 continue
             if not repeat_pairs and lastp[i] == j and lastp[j] == i:
                 continue
-        dt = t_ev - tnow
-        if dt != 0.0:
-            for p in range(N):
-                for d in range(D):
-                    x[p, d] += vel[p, d] * dt
-        tnow = t_ev
         merged = False
         split = False
         if internal:
