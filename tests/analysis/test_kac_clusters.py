@@ -219,29 +219,3 @@ def test_counters_of_a_compact_run():
     assert st.count[C_CAPTURE] == np.sum(kind == TK.T_CAPTURE)
     assert np.sum((kind == TK.T_CORE) | (kind == TK.T_CAPTURE)) == 5000
 
-
-def test_theory_kse_kinetic_runs_the_compact_process():
-    # --clusters compact: the same wet - dry increment on the simulations' dry gas, of the
-    # compact process (both runs)
-    import json
-
-    from typer.testing import CliRunner
-
-    from wetgas.cli.main import app
-    from wetgas.theory.dry_reference import dry_reference
-
-    args = ["theory", "kse", "--dim", "2", "--eps", "0.3", "--rcrit", "1.1", "--accuracy",
-            "fast", "--stretching", "kinetic", "--density", "0.02", "--kac-n", "8",
-            "--kac-collisions", "3000", "--seed", "2", "--clusters", "compact", "--json"]
-    res = CliRunner().invoke(app, args)
-    assert res.exit_code == 0, res.output
-    out = json.loads(res.stdout)
-    kw = dict(collisions=3000, seed=2, shielding=True, repeat_pairs=False, clusters="compact")
-    wet = kac_wet_lyapunov(2, 8, 0.02, 0.3, RC, **kw)
-    dry = kac_wet_lyapunov(2, 8, 0.02, 0.0, RC, **kw)
-    assert out["kinetic_clusters"] == "compact"
-    assert out["h_per_encounter_kinetic"] == wet.h_enc
-    assert out["h_per_encounter"] == pytest.approx(
-        dry_reference(2, 0.02)[0] + wet.h_enc - dry.h_enc, abs=1e-12)
-    tree = kac_wet_lyapunov(2, 8, 0.02, 0.3, RC, **{**kw, "clusters": "tree"})
-    assert tree.h_enc != wet.h_enc

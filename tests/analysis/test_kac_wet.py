@@ -362,7 +362,8 @@ def test_theory_kse_kinetic_is_the_shadowed_wet_kac_process():
     res, out = _theory_kinetic("--density", "0.05", "--kac-n", "6", "--kac-collisions",
                                "2000", "--seed", "2")
     assert res.exit_code == 0, res.output
-    kw = dict(collisions=2000, seed=2, shielding=True, repeat_pairs=False)
+    assert out["kinetic_clusters"] == "compact"  # the default (docs/kse-map.md)
+    kw = dict(collisions=2000, seed=2, shielding=True, repeat_pairs=False, clusters="compact")
     wet = kac_wet_lyapunov(2, 6, 0.05, 0.1, RC, **kw)
     dry = kac_wet_lyapunov(2, 6, 0.05, 0.0, RC, **kw)
     ref = dry_reference(2, 0.05)[0]
@@ -375,6 +376,10 @@ def test_theory_kse_kinetic_is_the_shadowed_wet_kac_process():
                               "2000", "--seed", "2", "--thermostat", "none")
     assert cold["kinetic_wet_increment"] == pytest.approx(
         wet.h_enc - wet.kick_term - dry.h_enc, abs=1e-12)
+    _, tree = _theory_kinetic("--density", "0.05", "--kac-n", "6", "--kac-collisions",
+                              "2000", "--seed", "2", "--clusters", "tree")
+    tw = kac_wet_lyapunov(2, 6, 0.05, 0.1, RC, **{**kw, "clusters": "tree"})
+    assert tree["h_per_encounter_kinetic"] == tw.h_enc != wet.h_enc
     _, dry_only = _theory_kinetic("--eps", "0", "--density", "0.05", "--kac-n", "6")
     assert dry_only["h_per_encounter"] == ref and dry_only["kinetic_wet_increment"] == 0.0
     res, _ = _theory_kinetic("--kac-n", "6")  # a prediction at one state needs its density

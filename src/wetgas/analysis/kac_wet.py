@@ -84,6 +84,10 @@ C_CONTACT_DRY = 10         # contacts on bridged grains that formed no bridge (s
 C_RELEASE = 11             # sub-threshold arrivals at r_crit released without loss
 C_SHIELDED = 12            # contacts rejected as hidden behind a bridge partner
 N_COUNTERS = 13
+#: The clusters' geometry of the kinetic prediction (``theory kse --stretching kinetic``,
+#: ``reproduce``): compact clusters match the measured maps as well as trees up to
+#: E_loss/T = 0.1 and better beyond (docs/kse-map.md, "Compact clusters").
+PREDICTION_CLUSTERS = "compact"
 # pending first arrival at r_crit of a bridge: 0 none, 1 free capture, 2 on a bridged grain
 _FIRST_NONE, _FIRST_FREE, _FIRST_BRIDGED = 0, 1, 2
 

@@ -201,8 +201,7 @@ def _kac_wet(dim, eps, rcrit, density, n, collisions, seed) -> dict:
             "kac_wet_bound_fraction": r.bound_fraction}
 
 
-def _kinetic(dim, eps, rcrit, density, n, collisions, seed, thermostat,
-             clusters="tree") -> dict:
+def _kinetic(dim, eps, rcrit, density, n, collisions, seed, thermostat, clusters) -> dict:
     """The kinetic prediction of h/(N nu_enc) (docs/kse-map.md, "The kinetic prediction"):
     the wet increment of the wet Kac process with the bridge partners' shadow (no
     immediate repeat of a pair), wet minus dry at the same seed, on the dry gas of the
@@ -292,10 +291,10 @@ def theory_kse(
                                           "term, about E_loss/2T per encounter, stays in) | "
                                           "none (the term removed)"),
     clusters: str | None = typer.Option(None, help="the kinetic process's clusters "
-                                        "(--stretching kinetic): tree (default; each "
-                                        "bridge its own relative position) | compact "
-                                        "(grains carry positions, every pair of a cluster "
-                                        "interacts; docs/kse-map.md)"),
+                                        "(--stretching kinetic): compact (default; grains "
+                                        "carry positions, every pair of a cluster "
+                                        "interacts) | tree (each bridge its own relative "
+                                        "position, the process before; docs/kse-map.md)"),
     as_json: bool = typer.Option(False, "--json", help="print JSON"),
 ):
     """Density-expansion coefficients of the KS entropy: h_KS/(N nu) = -A ln(n s^D) + B."""
@@ -329,7 +328,8 @@ def theory_kse(
                                  "(the other stretchings describe no thermostat)")
         if clusters is not None and stretching != "kinetic":
             raise ParameterError("clusters", clusters, "only with --stretching kinetic")
-        clusters = "tree" if clusters is None else clusters
+        if clusters is None:
+            from wetgas.analysis.kac_wet import PREDICTION_CLUSTERS as clusters
         if clusters not in ("tree", "compact"):
             raise ParameterError("clusters", clusters, "tree or compact")
         thermostat = "rescale" if thermostat is None else thermostat

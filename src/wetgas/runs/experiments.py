@@ -139,11 +139,12 @@ def kse_density(eps=(0.0, 0.1), densities=(0.0255, 0.0637, 0.127), *, dim: int =
         ``eps``, ``density``, ``h`` and ``h_err`` (len(eps) x len(density)),
         ``theory`` ({measure: {"A": [...], "B": [...]}} per eps), ``kinetic`` ({"h",
         "h_err", "params"}: the kinetic prediction, ``theory kse --stretching kinetic``,
-        the wet Kac process with the bridge partners' shadow at ``kinetic_n`` grains and
+        the wet Kac process with the bridge partners' shadow and compact clusters
+        (:data:`wetgas.analysis.kac_wet.PREDICTION_CLUSTERS`) at ``kinetic_n`` grains and
         ``kinetic_collisions`` collisions, its rescaling thermostat's term kept),
         ``cores_per_capture``, and the run parameters.
     """
-    from wetgas.analysis.kac_wet import kac_wet_lyapunov
+    from wetgas.analysis.kac_wet import PREDICTION_CLUSTERS, kac_wet_lyapunov
     from wetgas.tangent.spectrum import lyapunov_spectrum
     from wetgas.theory.kse import kse_coefficients
 
@@ -173,14 +174,16 @@ def kse_density(eps=(0.0, 0.1), densities=(0.0255, 0.0637, 0.127), *, dim: int =
             progress(f"KS entropy, kinetic prediction: E_loss/T = {e:g}")
         runs = [kac_wet_lyapunov(dim, kinetic_n, d, float(e), rcrit,
                                  collisions=kinetic_collisions, seed=seed, shielding=True,
-                                 repeat_pairs=False) for d in densities]
+                                 repeat_pairs=False, clusters=PREDICTION_CLUSTERS)
+                for d in densities]
         kin.append([r.h_enc for r in runs])
         kin_err.append([r.h_enc_error for r in runs])
     kinetic = {"h": kin, "h_err": kin_err,
                "params": {"n": kinetic_n, "collisions": kinetic_collisions, "seed": seed,
-                          "process": "wet Kac process with the bridge partners' shadow, "
-                                     "no immediate repeat of a pair, rescaling thermostat "
-                                     "every N/4 collisions (its term kept)"}}
+                          "process": f"wet Kac process with the bridge partners' shadow, "
+                                     f"{PREDICTION_CLUSTERS} clusters, no immediate repeat "
+                                     "of a pair, rescaling thermostat every N/4 collisions "
+                                     "(its term kept)"}}
     theory = {}
     for measure in ("paper", "flux"):
         # the paper's bound time and dimer (kse's default is the best estimate): the
