@@ -121,8 +121,9 @@ def _with_dry(paths, clusters="tree"):
     return out
 
 
-def figure(paths, out: Path):
-    """Store the figure's data (``out``.json) and draw it (``out``.png/.pdf)."""
+def figure(paths, out: Path, clusters="tree"):
+    """Store the figure's data (``out``.json) and draw it (``out``.png/.pdf), from the rows
+    with the clusters' geometry ``clusters``."""
     from wetgas.analysis.kac_lyapunov import kac_lyapunov
     from wetgas.cli.main import KAC_DENSITY
     from wetgas.figures.base import save
@@ -130,7 +131,7 @@ def figure(paths, out: Path):
     from wetgas.io.atomic import atomic_write
     from wetgas.theory.kse import h_per_collision, kse_coefficients
 
-    pred = _with_dry(paths)
+    pred = _with_dry(paths, clusters)
     b_kac = {}  # the Kac process' dry B against the flux measure's (theory kse --stretching kac)
     for dim in sorted({r.get("dim", 2) for r in pred}):
         kac = kac_lyapunov(dim, 36, KAC_DENSITY, collisions=1500 * 36, seed=1,
@@ -152,6 +153,7 @@ def figure(paths, out: Path):
                     "(docs/data/kse_map_2d_session.nc and the stores of "
                     "sweeps/kse_map_2d.toml, kse_map_3d.toml)",
         "kinetic_n": "/".join(str(n) for n in sorted({r["n"] for r in pred})),
+        "kinetic_clusters": clusters,
         "kac_dry_B_shift": b_kac,
         "kinetic_collisions": "1500 N collisions (15000 N at the longest)",
         "kinetic_seeds": "1, 2"},
@@ -218,7 +220,7 @@ def main(argv=None):
                     help="with --table's files: store OUT.json and draw OUT.png/.pdf")
     a = ap.parse_args(argv)
     if a.table and a.figure:
-        figure(a.table, a.figure)
+        figure(a.table, a.figure, a.clusters)
     elif a.table:
         table(a.table, a.clusters)
     else:

@@ -84,7 +84,8 @@ def kinetic_prediction(data: dict):
         bottom_legend(fig, [key("data"), key("kac", mfc="none"), key("theory_flux"),
                             key("theory_paper"), key("theory")],
                       ["EDMD tangent space, mean over seeds",
-                       "kinetic prediction: wet Kac process with the partners' shadow, "
+                       "kinetic prediction: wet Kac process, partners' shadow, "
+                       f"{data['params'].get('kinetic_clusters', 'tree')} clusters, "
                        "its wet increment on the dry gas",
                        "theory, flux measure (best analytic)",
                        "theory, the paper's convention",
