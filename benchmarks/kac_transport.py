@@ -1,4 +1,4 @@
-"""Self-diffusion of the wet Kac process against the dilute theory and the EDMD gas
+"""Transport of the wet Kac process against the dilute theory and the EDMD gas
 (docs/transport.md section 7): one JSON line per run of
 :func:`wetgas.analysis.kac_transport.kac_self_diffusion`.
 
@@ -18,6 +18,14 @@ Usage::
     python benchmarks/kac_transport.py --grid main >> docs/data/kac_transport.jsonl
     python benchmarks/kac_transport.py --grid extra >> docs/data/kac_transport.jsonl
     python benchmarks/kac_transport.py --table docs/data/kac_transport.jsonl
+    python benchmarks/kac_transport.py --grid kappa-dry >> docs/data/kac_kappa.jsonl
+    python benchmarks/kac_transport.py --grid kappa-wet >> docs/data/kac_kappa.jsonl
+    python benchmarks/kac_transport.py --extrapolate docs/data/kac_kappa.jsonl
+    python benchmarks/kac_transport.py --kappa-table docs/data/kac_kappa.jsonl
+
+``--grid kappa-dry`` runs the dry process at N = 32, 64, 128 for the 1 / N extrapolation
+of kappa (and eta) to the Boltzmann value, ``--grid kappa-wet`` the wet states of the
+dilute EDMD runs (benchmarks/transport_dilute_wet.py) and of docs/transport.md section 5.
 """
 
 from __future__ import annotations
@@ -41,6 +49,16 @@ EXTRA = ([(2, 0.05, 0.15, rc, 256, True, True, 800_000) for rc in (1.05, 1.2)]
          + [(2, 0.05, e, 1.1, 64, True, True, 800_000) for e in (0.0, 0.1, 0.15)]
          + [(2, 0.05, e, 1.1, 256, True, False, 800_000) for e in (0.1, 0.15)]
          + [(3, 0.02, e, 1.1, 256, True, False, 1_000_000) for e in (0.1, 0.2)])
+#: the dry process' kappa (and eta) at N = 32, 64, 128 for the 1/N extrapolation to the
+#: Boltzmann value (lags 64: the window [8, 16] mean free times, as the D test's)
+KAPPA_DRY = [(d, 0.01, 0.0, 1.1, n, True, True, c, 64)
+             for d in (2, 3) for n, c in ((32, 4_000_000), (64, 8_000_000),
+                                          (128, 16_000_000))]
+#: the kinetic kappa of the dilute 2-D states measured by benchmarks/transport_dilute_wet.py
+#: (N = 64 as the EDMD runs, n sigma^2 = 0.01), and of docs/data/transport_chaos_2d.json's
+KAPPA_WET = ([(2, 0.01, e, 1.1, 64, True, True, 8_000_000) for e in (0.0, 0.1, 0.2)]
+             + [(2, 0.05, e, 1.1, 64, True, True, 8_000_000) for e in (0.0, 0.1, 0.15)])
+GRIDS = {"main": MAIN, "extra": EXTRA, "kappa-dry": KAPPA_DRY, "kappa-wet": KAPPA_WET}
 
 
 def theory_ratio(dim, eps, rcrit):
@@ -81,25 +99,98 @@ def table(path):
               f"{sum(x[3] for x in v) / len(v):.2f} |")
 
 
+def kappa_theory_ratio(dim, eps, rcrit):
+    """Dilute theory's kappa_wet / kappa_dry: order 2, and order 2 times the first-Sonine
+    thermostat factor nu_kappa / (nu_kappa - 3 zeta / 2), nu_kappa = (D + 2) n / (2 kappa_1)
+    (a kick multiplies the heat current, cubic in v, by f^3: docs/transport.md section 7)."""
+    wet, dry = dilute(dim, eps, rcrit), dilute(dim, 0.0)
+    base = wet["thermal_conductivity"] / dry["thermal_conductivity"]
+    k1 = wet["first_sonine"]["thermal_conductivity"]
+    zeta = wet["zeta_over_nu"] * wet["collision_frequency"]
+    return base, base / (1.0 - 3.0 * zeta * k1 / ((dim + 2) * wet["density"]))
+
+
+def kappa_table(path):
+    """eta and kappa of a file's wet runs over the dry run of the same dim, density, N,
+    shadow and seed (block errors combined), beside the dilute theory."""
+    runs = [json.loads(line) for line in open(path)]
+    runs = [r for r in runs if "thermal_conductivity" in r]
+    key = ("dim", "density", "n", "shielding", "seed", "lags")
+    dry = {tuple(r[k] for k in key): r for r in runs if r["eloss"] == 0.0}
+    print("| D | n sigma^D | E/T | N | seed | eta / dry | kappa / dry | kappa theory order 2 "
+          "| x thermostat | D / dry |")
+    print("|---|---|---|---|---|---|---|---|---|---|")
+    for r in sorted(runs, key=lambda r: (r["dim"], r["density"], r["n"], r["eloss"])):
+        d = dry.get(tuple(r[k] for k in key))
+        if r["eloss"] == 0.0 or d is None:
+            continue
+        cells = []
+        for q in ("shear_viscosity", "thermal_conductivity", "self_diffusion"):
+            v = r[q] / d[q]
+            e = v * math.hypot(r[q + "_error"] / r[q], d[q + "_error"] / d[q])
+            cells.append(f"{v:.3f} ± {e:.3f}")
+        t0, t1 = kappa_theory_ratio(r["dim"], r["eloss"], r["rcrit"])
+        print(f"| {r['dim']} | {r['density']} | {r['eloss']} | {r['n']} | {r['seed']} | "
+              f"{cells[0]} | {cells[1]} | {t0:.3f} | {t1:.3f} | {cells[2]} |")
+
+
+def extrapolate(path):
+    """The dry runs' kappa and eta against 1 / N: the weighted straight line
+    a (1 - c / N) in 1 / N (numpy.polyfit), its intercept a against Chapman–Enskog."""
+    import numpy as np
+
+    runs = [json.loads(line) for line in open(path)]
+    for dim in (2, 3):
+        rs = sorted((r for r in runs if r["dim"] == dim and r["eloss"] == 0.0
+                     and "thermal_conductivity" in r), key=lambda r: r["n"])
+        if len(rs) < 2:
+            continue
+        x = np.array([1.0 / r["n"] for r in rs])
+        for q in ("thermal_conductivity", "shear_viscosity"):
+            y = np.array([r[q] for r in rs])
+            e = np.array([r[q + "_error"] for r in rs])
+            (b, a), cov = np.polyfit(x, y, 1, w=1.0 / e, cov="unscaled")
+            chi2 = float(np.sum(((y - (a + b * x)) / e) ** 2))
+            ex = dilute(dim, 0.0, order=4)[q]
+            first = dilute(dim, 0.0, order=1)[q]
+            ea = math.sqrt(cov[1, 1])
+            pts = ", ".join(f"N={r['n']}: {r[q]:.4f} ± {r[q + '_error']:.4f}" for r in rs)
+            print(f"{dim}-D {q}: {pts}; N -> inf: {a:.4f} ± {ea:.4f} (c = {-b / a:.2f}, "
+                  f"chi2 {chi2:.2f} for {len(rs) - 2}); exact (order 4) {ex:.4f} "
+                  f"({(a - ex) / ea:+.1f} sigma), first Sonine {first:.4f} "
+                  f"({(a - first) / ea:+.1f} sigma)")
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--grid", choices=("main", "extra"), default="main")
+    ap.add_argument("--grid", choices=tuple(GRIDS), default="main")
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--table", default=None, help="print the ratios of a JSONL file")
+    ap.add_argument("--kappa-table", default=None, help="print the eta and kappa ratios "
+                    "of a JSONL file")
+    ap.add_argument("--extrapolate", default=None, help="print the dry kappa and eta of a "
+                    "JSONL file extrapolated in 1 / N")
     args = ap.parse_args(argv)
     if args.table is not None:
         table(args.table)
         return
-    for dim, dens, eps, rc, n, shadow, binding, coll in (MAIN if args.grid == "main"
-                                                          else EXTRA):
+    if args.kappa_table is not None:
+        kappa_table(args.kappa_table)
+        return
+    if args.extrapolate is not None:
+        extrapolate(args.extrapolate)
+        return
+    for dim, dens, eps, rc, n, shadow, binding, coll, *lags in GRIDS[args.grid]:
         t0 = time.time()
         r = kac_self_diffusion(dim, n, dens, eps, rc, collisions=coll, shielding=shadow,
-                               binding=binding, kick_every=n, seed=args.seed)
+                               binding=binding, kick_every=n, seed=args.seed,
+                               lags=lags[0] if lags else 128)
         out = r.as_dict()
         out["wall_s"] = round(time.time() - t0, 1)
         print(json.dumps(out), flush=True)
         print(f"{dim}D n={dens} eps={eps} rc={rc} N={n} shadow={shadow} bind={binding}: "
-              f"D = {r.self_diffusion:.4f} +- {r.self_diffusion_error:.4f} "
+              f"D = {r.self_diffusion:.4f} +- {r.self_diffusion_error:.4f}, "
+              f"kappa = {r.thermal_conductivity:.4f} +- {r.thermal_conductivity_error:.4f} "
               f"({out['wall_s']} s)", file=sys.stderr, flush=True)
 
 

@@ -19,7 +19,8 @@ def test_running_green_kubo_matches_a_brute_force_replay_of_the_log():
     # every grain's velocity history rebuilt from the log with numpy (its own events and
     # the kicks), positions integrated per segment, v(t0).(x(t0+t) - x(t0)) summed over
     # all origins by brute force; the kernel's streamed sums, its time integral of K and
-    # its bridge counts must agree
+    # its bridge counts must agree, and so must the running Green-Kubo sums of the
+    # kinetic stress and heat current
     D, N, E, seed, dt, L = 2, 8, 0.3, 3, 0.37, 12
     log, (ke, kf, kvm), st = wet_kac_log(D, N, 0.1, E, 1.1, collisions=3000, seed=seed)
     kind, t, ii, jj, _, _, _, via, vja, _ = log
@@ -29,12 +30,12 @@ def test_running_green_kubo_matches_a_brute_force_replay_of_the_log():
     clock, state, integ = np.zeros(2), np.zeros(3, dtype=np.int64), np.zeros(3)
     acc, cnt = np.zeros((1, L)), np.zeros((1, L), dtype=np.int64)
     accb, cntb = np.zeros((1, L)), np.zeros((1, L), dtype=np.int64)
-    stress, acce = np.zeros((2, 2)), np.zeros((1, L))
-    stress[0] = _stress_brute(vel0).sum(axis=0)
+    cur, acce, acch = np.zeros((2, 4)), np.zeros((1, L)), np.zeros((1, L))
+    cur[0] = _currents_brute(vel0).sum(axis=0)
     _track(kind, t, ii, jj, via, vja, ke, kf, kvm, x, v, tl, deg, clock,
            np.zeros((L + 1, N, D)), np.zeros((L + 1, N, D)), np.zeros((L + 1, N), bool),
-           state, acc, cnt, accb, cntb, 0, dt, L, integ, stress, np.zeros((L + 1, 2, 2)),
-           acce)
+           state, acc, cnt, accb, cntb, 0, dt, L, integ, cur, np.zeros((L + 1, 2, 4)),
+           acce, acch)
     np.testing.assert_allclose(v, st.vel, atol=1e-12)
     assert state[1] == st.nb[0] and np.array_equal(deg, st.deg)
     assert state[2] == np.count_nonzero(st.deg)
@@ -60,8 +61,9 @@ def test_running_green_kubo_matches_a_brute_force_replay_of_the_log():
     X = np.zeros((N, len(s), D))
     V = np.zeros((N, len(s), D))
     B = np.zeros((N, len(s)), dtype=bool)
-    G = np.zeros((len(s), 2))  # int J dt, J = sum over grains of (vx vy, (vx^2 - vy^2)/2)
-    J = np.zeros((len(s), 2))
+    # int J dt, J = sum over grains of (vx vy, (vx^2 - vy^2)/2, vx v^2/2, vy v^2/2)
+    G = np.zeros((len(s), 4))
+    J = np.zeros((len(s), 4))
     K = 0.0
     for p in range(N):
         T0, W = np.array(starts[p]), np.array(vels[p])
@@ -71,8 +73,8 @@ def test_running_green_kubo_matches_a_brute_force_replay_of_the_log():
         X[p] = Xc[k] + W[k] * (s - T0[k])[:, None]
         V[p] = W[k]
         B[p] = np.array(bonds[p])[k] > 0
-        Sp = _stress_brute(W)
-        Gc = np.vstack([np.zeros(2), np.cumsum(Sp * seg[:, None], axis=0)])[:-1]
+        Sp = _currents_brute(W)
+        Gc = np.vstack([np.zeros(4), np.cumsum(Sp * seg[:, None], axis=0)])[:-1]
         G += Gc[k] + Sp[k] * (s - T0[k])[:, None]
         J += Sp[k]
         K += 0.5 * float(np.sum(np.sum(W * W, axis=1) * seg))
@@ -84,15 +86,19 @@ def test_running_green_kubo_matches_a_brute_force_replay_of_the_log():
                                          zip(prod, lags, strict=True)], rtol=1e-10, atol=1e-10)
     assert np.array_equal(cntb[0], [np.count_nonzero(B[:, :-lag]) for lag in lags])
     assert 0 < cntb[0, 0] < N * cnt[0, 0]
-    np.testing.assert_allclose(acce[0], [np.sum(J[:-lag] * (G[lag:] - G[:-lag]))
+    for got, c in ((acce[0], slice(0, 2)), (acch[0], slice(2, 4))):
+        np.testing.assert_allclose(got, [np.sum(J[:-lag, c] * (G[lag:, c] - G[:-lag, c]))
                                          for lag in lags], rtol=1e-9, atol=1e-9)
     assert np.array_equal(cnt[0], len(s) - np.arange(1, L + 1))
     assert abs(integ[0] - K) < 1e-9 * K
 
 
-def _stress_brute(w):
-    """Per velocity row: (vx vy, (vx^2 - vy^2) / 2), the 2-D traceless stress pieces."""
-    return np.stack([w[:, 0] * w[:, 1], 0.5 * (w[:, 0] ** 2 - w[:, 1] ** 2)], axis=1)
+def _currents_brute(w):
+    """Per velocity row: (vx vy, (vx^2 - vy^2) / 2), the 2-D traceless stress pieces, and
+    (vx, vy) v^2 / 2, the heat current's."""
+    e = 0.5 * np.sum(w * w, axis=1)
+    return np.stack([w[:, 0] * w[:, 1], 0.5 * (w[:, 0] ** 2 - w[:, 1] ** 2),
+                     w[:, 0] * e, w[:, 1] * e], axis=1)
 
 
 @pytest.mark.parametrize("dim", [2, 3])
@@ -127,6 +133,25 @@ def test_dry_kac_viscosity_equals_chapman_enskog_exact_dilute(dim):
     assert abs(r.shear_viscosity - exact) < 3 * r.shear_viscosity_error
 
 
+@pytest.mark.slow
+@pytest.mark.parametrize("dim", [2, 3])
+def test_dry_kac_heat_conductivity_extrapolates_to_chapman_enskog_exact_dilute(dim):
+    # the kinetic heat current's Green-Kubo integral of the dry process is the Boltzmann
+    # kappa up to a finite-N shortfall ~ b / N (b ~ 5: the sixth velocity moment of a
+    # gas of fixed energy and momentum, docs/transport.md section 7); kappa(N) at N = 32
+    # and 64, extrapolated linearly in 1 / N, must be the order-4 Sonine value within
+    # three errors, and each N must fall short of it (~1 min each dim)
+    runs = [kac_self_diffusion(dim, n, 0.01, 0.0, 1.1, collisions=c, seed=6, lags=64)
+            for n, c in ((32, 2_000_000), (64, 4_000_000))]
+    (k32, e32), (k64, e64) = [(r.thermal_conductivity, r.thermal_conductivity_error)
+                              for r in runs]
+    exact = dilute(dim, 0.0, order=4)["thermal_conductivity"]
+    limit, err = 2.0 * k64 - k32, math.hypot(2.0 * e64, e32)
+    assert err < 0.04 * exact
+    assert abs(limit - exact) < 3 * err
+    assert k32 + 3 * e32 < exact and k64 + 3 * e64 < exact
+
+
 def _dry_rate(D):  # n S <|g|> / n at T = 1: 4 sqrt(pi) in 3-D, 2 sqrt(pi) in 2-D
     return 4.0 * math.sqrt(math.pi) if D == 3 else 2.0 * math.sqrt(math.pi)
 
@@ -143,9 +168,10 @@ def test_bad_input(kw, name):
     assert exc.value.name == name
 
 
-def test_cli_theory_transport_kinetic_prints_the_kinetic_diffusion():
+def test_cli_theory_transport_kinetic_prints_the_kinetic_coefficients():
     # the CLI's JSON carries the process' D, its error and the ratio to the dry dilute D,
-    # the same numbers as the API call with the CLI's defaults (shadow, kicks every N)
+    # and the kinetic eta and kappa with their errors: the same numbers as the API call
+    # with the CLI's defaults (shadow, kicks every N)
     from typer.testing import CliRunner
 
     from wetgas.cli.main import app
@@ -162,3 +188,8 @@ def test_cli_theory_transport_kinetic_prints_the_kinetic_diffusion():
     assert d["self_diffusion_kinetic_over_dry"] == pytest.approx(r.self_diffusion / dry)
     assert d["kinetic"]["shadow"] is True and d["kinetic"]["n"] == 16
     assert d["shear_viscosity_kinetic"] == pytest.approx(r.shear_viscosity, rel=1e-12)
+    assert d["thermal_conductivity_kinetic"] == pytest.approx(r.thermal_conductivity,
+                                                              rel=1e-12)
+    assert d["thermal_conductivity_kinetic_error"] == pytest.approx(
+        r.thermal_conductivity_error, rel=1e-12)
+    assert 0 < r.thermal_conductivity_error < r.thermal_conductivity

@@ -1,5 +1,5 @@
-"""Self-diffusion (and the kinetic shear viscosity) of the wet Kac process: the kinetic
-theory of D with the bound cycles in.
+"""Self-diffusion, and the kinetic shear viscosity and thermal conductivity, of the wet Kac
+process: the kinetic theory of transport with the bound cycles in.
 
 The wet Kac process (:mod:`wetgas.analysis.kac_wet`) is the Boltzmann equation of the
 Capillary Model's exact two-body dynamics: molecular-chaos contacts, every bridge running
@@ -19,17 +19,33 @@ sampled every ``sample`` time units; for every lag l = 1 .. L (t = l * sample)
 (C the tagged-grain velocity autocorrelation), averaged over grains and time origins, is
 the running Green–Kubo integral, exactly (as the EDMD meter's ``D_gk``).  The same
 samples give eta(t) = (n / (N T)) < J(t0) (G(t0 + t) - G(t0)) > with J the kinetic stress
-and G = int J dt (exact: J is constant between events).  D is the mean of
-D(t) over the plateau window [t_max / 2, t_max], in each of ``blocks`` equal runs of
-collisions (a lag pair counts for the block in which it ends); value and error are the
-mean and standard error of the blocks.
+and G = int J dt (exact: J is constant between events), and kappa(t) =
+(n / (N D T^2)) < J^E(t0) . (G^E(t0 + t) - G^E(t0)) > with the heat current J^E.  D (eta,
+kappa) is the mean of D(t) over the plateau window [t_max / 2, t_max], in each of
+``blocks`` equal runs of collisions (a lag pair counts for the block in which it ends);
+value and error are the mean and standard error of the blocks.
+
+Heat current
+------------
+J^E = sum_i v_i e_i with e_i = v_i^2 / 2: the square well's potential is 0 inside the
+well, as in the engine's ledger and the EDMD meter (docs/transport.md §1).  A capture
+changes no energy; a bridge's cores and reflections move energy between its grains and
+conserve it; a rupture loses E_loss from the two grains' kinetic energies, and the
+thermostat puts it back into every grain (a kick multiplies J^E by f^3).  The process
+conserves momentum and its kicks remove the mean velocity, so sum_i v_i = 0 and the
+enthalpy term h sum_i v_i of the heat current vanishes.  Only the kinetic (convective)
+current is here: the transfer of energy across a pair's separation at its events (sigma at
+a contact or core, r_crit at a reflection or rupture), which the EDMD meter's Helfand
+moment adds, is not.  At the Boltzmann level it is O(n sigma^D); docs/transport.md §7
+derives what it does for a bound pair.
 
 The thermostat
 --------------
 The process' rescaling thermostat (every ``kick_every`` collisions, default N // 4)
 multiplies every velocity by f: the kicks are applied to the tracked velocities exactly
 (their velocities come with the log), so D contains the thermostat's effect on C(t) (the
-+zeta/2 v of docs/transport.md §2), as the EDMD runs' D does.  As there, D is divided by
++zeta/2 v of docs/transport.md §2; +zeta for the stress, +3 zeta/2 for the heat
+current), as the EDMD runs' D does.  As there, D is divided by
 sqrt(T_mean / T0), T_mean = 2 <K> / (D (N - 1)) the time average over the run (T0 = 1).
 
 Finite N
@@ -57,12 +73,8 @@ from wetgas.analysis.kac_wet import (
     C_CORE,
     C_REFLECT,
     C_SHIELDED,
-    WetKacState,
-    _check,
-    _kick_every,
-    _lam,
-    _wet_kernel,
-    initial_velocities,
+    WetKacProcess,
+    check_parameters,
 )
 from wetgas.errors import ParameterError, check_range
 from wetgas.tangent import _kernels as TK
@@ -84,6 +96,11 @@ class KacDiffusionResult:
         (its traceless components averaged; V = N / n), over the same window, at T0
         (divided by sqrt(T_mean)), and its running integral: the whole eta at the
         Boltzmann level, the kinetic part of a gas's.
+    thermal_conductivity, thermal_conductivity_error, running_thermal_conductivity
+        kappa = (n / (N D T^2)) int <J^E(0) . J^E(t)> dt of the kinetic heat current
+        J^E = sum_i v_i v_i^2 / 2 (the square well's potential 0 inside; module
+        docstring, "Heat current"), over the same window, at T0 (divided by
+        sqrt(T_mean)), and its running integral: the kinetic part of kappa.
     temperature : float
         T_mean = 2 <K> / (D (N - 1)), time-averaged.
     bridges_per_grain : float
@@ -113,6 +130,9 @@ class KacDiffusionResult:
     shear_viscosity: float
     shear_viscosity_error: float
     running_viscosity: np.ndarray
+    thermal_conductivity: float
+    thermal_conductivity_error: float
+    running_thermal_conductivity: np.ndarray
     temperature: float
     bridges_per_grain: float
     bridged_time_fraction: float
@@ -139,17 +159,21 @@ class KacDiffusionResult:
     seed: int
 
     def as_dict(self) -> dict:
-        """The scalars (every attribute but the curves ``times`` and ``running``)."""
+        """The scalars (every attribute but the curves ``times`` and ``running*``)."""
         return {k: v for k, v in self.__dict__.items()
-                if k not in ("times", "running", "running_viscosity")}
+                if k not in ("times", "running", "running_viscosity",
+                             "running_thermal_conductivity")}
 
 
 @jit
-def _stress(v, out):
-    """The independent traceless components of the kinetic stress J = sum_i v_i v_i
-    (2-D: xy, (xx - yy)/2; 3-D: xy, xz, yz, (xx - yy)/2, (xx + yy - 2 zz)/(2 sqrt 3)),
-    each with the variance of J_xy in an isotropic gas."""
+def _currents(v, out):
+    """The kinetic currents of the velocities v into out: first the independent traceless
+    components of the stress J = sum_i v_i v_i (2-D: xy, (xx - yy)/2; 3-D: xy, xz, yz,
+    (xx - yy)/2, (xx + yy - 2 zz)/(2 sqrt 3)), each with the variance of J_xy in an
+    isotropic gas; then the D components of the heat current J^E = sum_i v_i e_i,
+    e_i = v_i^2 / 2 (the square well's potential is 0 inside: module docstring)."""
     N, D = v.shape
+    nc = 2 if D == 2 else 5
     for c in range(out.shape[0]):
         out[c] = 0.0
     for p in range(N):
@@ -163,16 +187,22 @@ def _stress(v, out):
             out[3] += 0.5 * (v[p, 0] * v[p, 0] - v[p, 1] * v[p, 1])
             out[4] += ((v[p, 0] * v[p, 0] + v[p, 1] * v[p, 1] - 2.0 * v[p, 2] * v[p, 2])
                        / (2.0 * math.sqrt(3.0)))
+        e = 0.0
+        for d in range(D):
+            e += 0.5 * v[p, d] * v[p, d]
+        for d in range(D):
+            out[nc + d] += v[p, d] * e
 
 
 @jit
 def _sample(ts, x, v, tl, deg, ring, vring, bring, ns, acc, cnt, accb, cntb, block, L,
-            stress, sring, acce, t_last):
+            cur, cring, acce, acch, t_last):
     """Push the positions at time ts (streamed, not stored), the velocities and whether
     each grain is bridged into the ring; add v(t0) . (x(ts) - x(t0)) over grains for
     every lag whose origin exists (``accb``, ``cntb``: the grains bridged at t0 alone).
-    The same for the stress: ``stress`` = [J, G = int J dt up to t_last], ``sring`` holds
-    (G, J) at the samples, ``acce`` gets J(t0) . (G(ts) - G(t0))."""
+    The same for the currents (:func:`_currents`): ``cur`` = [J, G = int J dt up to
+    t_last], ``cring`` holds (G, J) at the samples, ``acce`` gets J(t0) . (G(ts) - G(t0))
+    of the stress components, ``acch`` that of the heat current."""
     N, D = x.shape
     r = ns % (L + 1)
     for p in range(N):
@@ -180,10 +210,10 @@ def _sample(ts, x, v, tl, deg, ring, vring, bring, ns, acc, cnt, accb, cntb, blo
             ring[r, p, d] = x[p, d] + v[p, d] * (ts - tl[p])
             vring[r, p, d] = v[p, d]
         bring[r, p] = deg[p] > 0
-    nc = stress.shape[1]
-    for c in range(nc):
-        sring[r, 0, c] = stress[1, c] + stress[0, c] * (ts - t_last)
-        sring[r, 1, c] = stress[0, c]
+    nc = 2 if D == 2 else 5
+    for c in range(cur.shape[1]):
+        cring[r, 0, c] = cur[1, c] + cur[0, c] * (ts - t_last)
+        cring[r, 1, c] = cur[0, c]
     for lag in range(1, min(ns, L) + 1):
         r0 = (ns - lag) % (L + 1)
         s = 0.0
@@ -203,19 +233,23 @@ def _sample(ts, x, v, tl, deg, ring, vring, bring, ns, acc, cnt, accb, cntb, blo
         cntb[block, lag - 1] += nbr
         se = 0.0
         for c in range(nc):
-            se += sring[r0, 1, c] * (sring[r, 0, c] - sring[r0, 0, c])
+            se += cring[r0, 1, c] * (cring[r, 0, c] - cring[r0, 0, c])
         acce[block, lag - 1] += se
+        sh = 0.0
+        for c in range(nc, nc + D):
+            sh += cring[r0, 1, c] * (cring[r, 0, c] - cring[r0, 0, c])
+        acch[block, lag - 1] += sh
 
 
 @jit
 def _track(kind, t, ii, jj, via, vja, ke, kf, kvm, x, v, tl, deg, clock, ring, vring,
-           bring, st, acc, cnt, accb, cntb, block, dt, L, integ, stress, sring, acce):
+           bring, st, acc, cnt, accb, cntb, block, dt, L, integ, cur, cring, acce, acch):
     """Walk one generated stretch: stream the two grains of every event to its time and
     set their logged velocities; after each kick set every velocity to kvm * f; sample
     every ``dt``.  ``deg`` counts each grain's bridges; ``clock`` = [time of the last
     event, next sample time]; ``st`` = [samples taken, bridges now, grains bridged now];
-    ``integ`` = [int K dt, int nb dt, int (grains bridged) dt]; ``stress`` = [J, int J
-    dt] (:func:`_stress`, J recomputed after every velocity change)."""
+    ``integ`` = [int K dt, int nb dt, int (grains bridged) dt]; ``cur`` = [J, int J dt]
+    (:func:`_currents`, J recomputed after every velocity change)."""
     N, D = x.shape
     q = 0
     nk = ke.shape[0]
@@ -223,7 +257,7 @@ def _track(kind, t, ii, jj, via, vja, ke, kf, kvm, x, v, tl, deg, clock, ring, v
         te = t[e]
         while clock[1] <= te:
             _sample(clock[1], x, v, tl, deg, ring, vring, bring, st[0], acc, cnt, accb, cntb,
-                    block, L, stress, sring, acce, clock[0])
+                    block, L, cur, cring, acce, acch, clock[0])
             st[0] += 1
             clock[1] += dt
         kin = 0.0
@@ -234,8 +268,8 @@ def _track(kind, t, ii, jj, via, vja, ke, kf, kvm, x, v, tl, deg, clock, ring, v
         integ[0] += kin * span
         integ[1] += st[1] * span
         integ[2] += st[2] * span
-        for c in range(stress.shape[1]):
-            stress[1, c] += stress[0, c] * span
+        for c in range(cur.shape[1]):
+            cur[1, c] += cur[0, c] * span
         clock[0] = te
         i = ii[e]
         j = jj[e]
@@ -263,7 +297,7 @@ def _track(kind, t, ii, jj, via, vja, ke, kf, kvm, x, v, tl, deg, clock, ring, v
                     v[p, d] = kvm[q, p, d] * kf[q]
                 tl[p] = te
             q += 1
-        _stress(v, stress[0])
+        _currents(v, cur[0])
 
 
 def kac_self_diffusion(dim: int, n: int, density: float, eloss: float, rcrit: float = 1.1,
@@ -273,8 +307,8 @@ def kac_self_diffusion(dim: int, n: int, density: float, eloss: float, rcrit: fl
                        kick_every: int | None = None, sample: float | None = None,
                        lags: int = 128, blocks: int = 10, seed: int = 0,
                        chunk: int = 20_000) -> KacDiffusionResult:
-    """Self-diffusion coefficient (and the kinetic shear viscosity) of the wet Kac process
-    (module docstring).
+    """Self-diffusion coefficient (and the kinetic shear viscosity and thermal conductivity)
+    of the wet Kac process (module docstring).
 
     Parameters
     ----------
@@ -313,7 +347,7 @@ def kac_self_diffusion(dim: int, n: int, density: float, eloss: float, rcrit: fl
     -------
     KacDiffusionResult
     """
-    _check(dim, n, density, eloss, rcrit)
+    check_parameters(dim, n, density, eloss, rcrit)
     check_range("collisions", collisions, 1)
     check_range("lags", lags, 4)
     check_range("blocks", blocks, 2)
@@ -326,26 +360,13 @@ def kac_self_diffusion(dim: int, n: int, density: float, eloss: float, rcrit: fl
     if sample is None:
         sample = 0.25 / _dry_frequency(D, density)
     check_range("sample", sample, 0.0, lo_open=True)
-    kev = _kick_every(N, thermostat, kick_every)
-    rng = np.random.default_rng(seed)
-    st = WetKacState(initial_velocities(D, N, rng))
-    lam = _lam(D, N, density)
-    args = (lam, float(rcrit), float(eloss), kev, st.K0, rng, True, bool(binding),
-            bool(repeat_pairs), bool(shielding))
-
-    def generate(c):
-        cnt0 = st.count.copy()
-        log, ke, kf, kvm = _wet_kernel(*st.arrays(), c, 8 * c + 64, *args)
-        d = st.count - cnt0
-        made = int(d[C_CAPTURE] + d[C_CONTACT_DRY] + d[C_CORE])
-        if made == 0:
-            raise ParameterError("state", "no collisions in 8 * c + 64 events",
-                                 "a process that keeps colliding")
-        return log, ke, kf, kvm, made, d
-
+    proc = WetKacProcess(D, N, density, eloss, rcrit, thermostat=thermostat,
+                         kick_every=kick_every, seed=seed, binding=binding,
+                         repeat_pairs=repeat_pairs, shielding=shielding)
+    st = proc.state
     done = 0
     while done < transient:
-        done += generate(min(chunk, transient - done))[4]
+        done += proc.generate(min(chunk, transient - done)).collisions
     L = int(lags)
     x = np.zeros((N, D))
     v = st.vel.copy()
@@ -359,10 +380,11 @@ def kac_self_diffusion(dim: int, n: int, density: float, eloss: float, rcrit: fl
     integ = np.zeros(3)
     bring = np.zeros((L + 1, N), dtype=np.bool_)
     nc = 2 if D == 2 else 5
-    stress = np.zeros((2, nc))
-    _stress(v, stress[0])
-    sring = np.zeros((L + 1, 2, nc))
+    cur = np.zeros((2, nc + D))
+    _currents(v, cur[0])
+    cring = np.zeros((L + 1, 2, nc + D))
     acce = np.zeros((blocks, L))
+    acch = np.zeros((blocks, L))
     acc = np.zeros((blocks, L))
     cnt = np.zeros((blocks, L), dtype=np.int64)
     accb = np.zeros((blocks, L))
@@ -373,15 +395,16 @@ def kac_self_diffusion(dim: int, n: int, density: float, eloss: float, rcrit: fl
     done = 0
     while done < collisions:
         b = int(np.searchsorted(edges, done, side="right")) - 1
-        log, ke, kf, kvm, made, d = generate(min(chunk, int(edges[b + 1]) - done))
-        kind, t, ii, jj, _, _, _, via, vja, _ = log
+        stretch = proc.generate(min(chunk, int(edges[b + 1]) - done))
+        kind, t, ii, jj, _, _, _, via, vja, _ = stretch.log
+        ke, kf, kvm = stretch.kicks
         _track(kind, t, ii, jj, via, vja, ke, kf, kvm, x, v, tl, deg, clock, ring, vring,
-               bring, state, acc, cnt, accb, cntb, b, float(sample), L, integ, stress, sring,
-               acce)
+               bring, state, acc, cnt, accb, cntb, b, float(sample), L, integ, cur, cring,
+               acce, acch)
         mismatch = max(mismatch, float(np.max(np.abs(v - st.vel))),
                        float(np.max(np.abs(deg - st.deg))))
-        tot += d
-        done += made
+        tot += stretch.counts
+        done += stretch.collisions
     span = clock[0] - t_start
     T_mean = 2.0 * integ[0] / span / (D * (N - 1))
     per = acc / np.maximum(cnt, 1) / (N * D)   # D(t) per block, this N, T not scaled
@@ -393,6 +416,10 @@ def kac_self_diffusion(dim: int, n: int, density: float, eloss: float, rcrit: fl
     pref = density / (N * T_mean * nc) / math.sqrt(T_mean)
     eta_run = acce.sum(axis=0) / np.maximum(cnt.sum(axis=0), 1) * pref
     eta_blocks = (acce / np.maximum(cnt, 1) * pref)[:, w0 - 1:].mean(axis=1)
+    # kappa = (n / (N D T^2)) int <J^E(0) . J^E(t)> dt (the D components averaged), at T0
+    pref_h = density / (N * T_mean**2 * D) / math.sqrt(T_mean)
+    kap_run = acch.sum(axis=0) / np.maximum(cnt.sum(axis=0), 1) * pref_h
+    kap_blocks = (acch / np.maximum(cnt, 1) * pref_h)[:, w0 - 1:].mean(axis=1)
     win = slice(w0 - 1, None)
     share = float(accb[:, win].sum() / acc[:, win].sum())
     origins = float(cntb[:, win].sum() / (N * cnt[:, win].sum()))
@@ -405,6 +432,9 @@ def kac_self_diffusion(dim: int, n: int, density: float, eloss: float, rcrit: fl
         shear_viscosity=float(eta_run[w0 - 1:].mean()),
         shear_viscosity_error=float(eta_blocks.std(ddof=1) / math.sqrt(blocks)),
         running_viscosity=eta_run,
+        thermal_conductivity=float(kap_run[w0 - 1:].mean()),
+        thermal_conductivity_error=float(kap_blocks.std(ddof=1) / math.sqrt(blocks)),
+        running_thermal_conductivity=kap_run,
         temperature=float(T_mean), bridges_per_grain=float(2.0 * integ[1] / span / N),
         bridged_time_fraction=float(integ[2] / span / N),
         bridged_origin_share=share, bridged_origin_fraction=origins,

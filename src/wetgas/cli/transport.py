@@ -168,8 +168,9 @@ def theory_transport(
                                          "dense (Enskog) dry values"),
     order: int = typer.Option(2, "--order", help="Sonine order 1..4"),
     kinetic: bool = typer.Option(
-        False, "--kinetic", help="also self_diffusion_kinetic (and shear_viscosity_kinetic, "
-        "its stress's kinetic part, noisier): D of the wet Kac process (exact square-well "
+        False, "--kinetic", help="also self_diffusion_kinetic (and shear_viscosity_kinetic "
+        "and thermal_conductivity_kinetic, the kinetic parts, noisier and short of the "
+        "Boltzmann values by O(1/N)): D of the wet Kac process (exact square-well "
         "cycles, bound pairs included, molecular chaos; rescaling thermostat every N "
         "collisions, D / sqrt(T_mean)); a Monte Carlo, needs --density, D = 2 or 3, "
         "squarewell (docs/transport.md section 7)"),
@@ -231,8 +232,8 @@ def theory_transport(
 
 def _kinetic_diffusion(dim, eps, rcrit, density, n, collisions, shadow, seed) -> dict:
     """D of the wet Kac process at T0 = 1 and its ratio to the exact dilute dry D (order 4,
-    the process' own dry limit, tests/analysis/test_kac_transport.py); the kinetic eta of
-    the same run."""
+    the process' own dry limit, tests/analysis/test_kac_transport.py); the kinetic eta and
+    kappa of the same run."""
     from wetgas.analysis.kac_transport import kac_self_diffusion
     from wetgas.theory.transport import dilute
 
@@ -248,6 +249,8 @@ def _kinetic_diffusion(dim, eps, rcrit, density, n, collisions, shadow, seed) ->
             "self_diffusion_kinetic_over_dry_error": r.self_diffusion_error / dry,
             "shear_viscosity_kinetic": r.shear_viscosity,
             "shear_viscosity_kinetic_error": r.shear_viscosity_error,
+            "thermal_conductivity_kinetic": r.thermal_conductivity,
+            "thermal_conductivity_kinetic_error": r.thermal_conductivity_error,
             "kinetic": {"n": n, "collisions": collisions, "seed": seed, "shadow": shadow,
                         "thermostat": "rescale every N collisions, D / sqrt(T_mean)",
                         "temperature": r.temperature,
