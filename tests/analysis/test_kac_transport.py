@@ -1,6 +1,8 @@
-"""Self-diffusion of the wet Kac process: the estimator against a brute-force replay of
-the event log (kicks included), and the dry process against Chapman–Enskog's exact
-dilute D (Monte Carlo against quadrature), and bad input."""
+"""Transport of the wet Kac process: the estimator (D, the kinetic stress and heat
+current) against a brute-force replay of the event log (kicks included), the dry process
+against Chapman–Enskog's exact dilute D, eta and kappa (Monte Carlo against quadrature;
+kappa extrapolated in 1 / N), kac_wet's public process interface, the CLI, and bad
+input."""
 
 import json
 import math
@@ -9,7 +11,14 @@ import numpy as np
 import pytest
 
 from wetgas.analysis.kac_transport import _track, kac_self_diffusion
-from wetgas.analysis.kac_wet import initial_velocities, wet_kac_log
+from wetgas.analysis.kac_wet import (
+    C_CORE,
+    WetKacProcess,
+    contact_rate,
+    initial_velocities,
+    kick_interval,
+    wet_kac_log,
+)
 from wetgas.errors import ParameterError
 from wetgas.tangent import _kernels as TK
 from wetgas.theory.transport import dilute
@@ -193,3 +202,29 @@ def test_cli_theory_transport_kinetic_prints_the_kinetic_coefficients():
     assert d["thermal_conductivity_kinetic_error"] == pytest.approx(
         r.thermal_conductivity_error, rel=1e-12)
     assert 0 < r.thermal_conductivity_error < r.thermal_conductivity
+
+
+def test_the_process_interface_counts_its_collisions_and_names_bad_input():
+    # kac_wet's public interface (what kac_transport runs on): stretch by stretch the
+    # process moves on from its state; each stretch's collision count is the number of
+    # captures and cores in its own log, and the log continues where the last one ended
+    proc = WetKacProcess(2, 12, 0.08, 0.3, 1.1, kick_every=12, seed=2, shielding=True)
+    t_end, total = 0.0, 0
+    for c in (500, 1, 700):
+        out = proc.generate(c)
+        kind, t = out.log[0], out.log[1]
+        assert out.collisions == np.count_nonzero((kind == TK.T_CAPTURE)
+                                                  | (kind == TK.T_CORE)) == c
+        assert t[0] >= t_end and t[-1] == proc.state.now[0]
+        assert np.all(out.kicks[0] < len(t)) and len(out.kicks[1]) == len(out.kicks[2])
+        t_end, total = t[-1], total + c
+    assert np.count_nonzero(kind == TK.T_REFLECT) > 0
+    assert int(out.counts.sum()) > 0 and proc.state.count[C_CORE] > 0
+    assert math.isclose(contact_rate(3, 10, 0.2), math.pi * 0.2 / 10)
+    assert kick_interval(10, False, 3) == 0 and kick_interval(10, True, None) == 2
+    for kw, name in (({"kick_every": 0}, "kick_every"), ({"rcrit": 1.0}, "rcrit"),
+                     ({"dim": 1}, "dim")):
+        args = {"dim": 2, "n": 8, "density": 0.05, "eloss": 0.1, "rcrit": 1.1} | kw
+        with pytest.raises(ParameterError) as exc:
+            WetKacProcess(**args)
+        assert exc.value.name == name
