@@ -25,7 +25,9 @@ Usage::
 
 ``--grid kappa-dry`` runs the dry process at N = 32, 64, 128 for the 1 / N extrapolation
 of kappa (and eta) to the Boltzmann value, ``--grid kappa-wet`` the wet states of the
-dilute EDMD runs (benchmarks/transport_dilute_wet.py) and of docs/transport.md section 5.
+dilute EDMD runs (benchmarks/transport_dilute_wet.py) and of docs/transport.md section 5,
+``--grid kappa-window`` those at nσ² = 0.01 in the EDMD runs' window, ``--grid
+kappa-tail`` the same with 384 lags (the running kappa(t) of every 8th lag kept).
 """
 
 from __future__ import annotations
@@ -58,7 +60,17 @@ KAPPA_DRY = [(d, 0.01, 0.0, 1.1, n, True, True, c, 64)
 #: (N = 64 as the EDMD runs, n sigma^2 = 0.01), and of docs/data/transport_chaos_2d.json's
 KAPPA_WET = ([(2, 0.01, e, 1.1, 64, True, True, 8_000_000) for e in (0.0, 0.1, 0.2)]
              + [(2, 0.05, e, 1.1, 64, True, True, 8_000_000) for e in (0.0, 0.1, 0.15)])
-GRIDS = {"main": MAIN, "extra": EXTRA, "kappa-dry": KAPPA_DRY, "kappa-wet": KAPPA_WET}
+#: the states of benchmarks/transport_dilute_wet.py in its window: 200 lags of a quarter
+#: mean free time, [25, 50] mean free times, as the EDMD runs' [25, 50] Enskog times
+#: (at E/T = 0.2 the kinetic kappa(t) still rises through every window: section 7)
+KAPPA_WINDOW = [(2, 0.01, e, 1.1, 64, True, True, 8_000_000, 200) for e in (0.0, 0.1, 0.2)]
+#: the same with 384 lags ([48, 96] mean free times), for the running kappa(t) of the
+#: tail (seed 1; E/T = 0.2 also seed 2)
+KAPPA_TAIL = [(2, 0.01, e, 1.1, 64, True, True, 8_000_000, 384) for e in (0.0, 0.1, 0.2)]
+GRIDS = {"main": MAIN, "extra": EXTRA, "kappa-dry": KAPPA_DRY, "kappa-wet": KAPPA_WET,
+         "kappa-window": KAPPA_WINDOW, "kappa-tail": KAPPA_TAIL}
+#: mean free times per unit time at T0 = 1 (the default sample is a quarter of one)
+MFT_SAMPLES = 4
 
 
 def theory_ratio(dim, eps, rcrit):
@@ -111,38 +123,52 @@ def kappa_theory_ratio(dim, eps, rcrit):
 
 
 def kappa_table(path):
-    """eta and kappa of a file's wet runs over the dry run of the same dim, density, N,
-    shadow and seed (block errors combined), beside the dilute theory."""
+    """eta, kappa and D of a file's wet runs over the dry run of the same dim, density, N,
+    shadow, seed and lags (block errors combined), the seeds pooled by their
+    inverse-variance mean, beside the dilute theory's kappa ratio."""
     runs = [json.loads(line) for line in open(path)]
     runs = [r for r in runs if "thermal_conductivity" in r]
     key = ("dim", "density", "n", "shielding", "seed", "lags")
     dry = {tuple(r[k] for k in key): r for r in runs if r["eloss"] == 0.0}
-    print("| D | n sigma^D | E/T | N | seed | eta / dry | kappa / dry | kappa theory order 2 "
-          "| x thermostat | D / dry |")
-    print("|---|---|---|---|---|---|---|---|---|---|")
-    for r in sorted(runs, key=lambda r: (r["dim"], r["density"], r["n"], r["eloss"])):
+    qs = ("shear_viscosity", "thermal_conductivity", "self_diffusion")
+    pooled = defaultdict(list)
+    for r in runs:
         d = dry.get(tuple(r[k] for k in key))
         if r["eloss"] == 0.0 or d is None:
             continue
         cells = []
-        for q in ("shear_viscosity", "thermal_conductivity", "self_diffusion"):
+        for q in qs:
             v = r[q] / d[q]
-            e = v * math.hypot(r[q + "_error"] / r[q], d[q + "_error"] / d[q])
-            cells.append(f"{v:.3f} ± {e:.3f}")
-        t0, t1 = kappa_theory_ratio(r["dim"], r["eloss"], r["rcrit"])
-        print(f"| {r['dim']} | {r['density']} | {r['eloss']} | {r['n']} | {r['seed']} | "
-              f"{cells[0]} | {cells[1]} | {t0:.3f} | {t1:.3f} | {cells[2]} |")
+            cells.append((v, v * math.hypot(r[q + "_error"] / r[q], d[q + "_error"] / d[q])))
+        pooled[(r["dim"], r["density"], r["eloss"], r["rcrit"], r["n"], r["lags"])].append(
+            (r["seed"], cells))
+    print("| D | n sigma^D | E/T | N | lags | seeds | eta / dry | kappa / dry "
+          "| kappa theory order 2 | x thermostat | D / dry |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|")
+    for k in sorted(pooled):
+        v = pooled[k]
+        out = []
+        for c in range(len(qs)):
+            w = [1.0 / cells[c][1] ** 2 for _, cells in v]
+            m = sum(wi * cells[c][0] for wi, (_, cells) in zip(w, v, strict=True)) / sum(w)
+            out.append(f"{m:.3f} ± {1.0 / math.sqrt(sum(w)):.3f}")
+        t0, t1 = kappa_theory_ratio(k[0], k[2], k[3])
+        seeds = ", ".join(f"{sd}: {cells[1][0]:.3f} ± {cells[1][1]:.3f}" for sd, cells in v)
+        print(f"| {k[0]} | {k[1]} | {k[2]} | {k[4]} | {k[5]} | {seeds} | {out[0]} | "
+              f"{out[1]} | {t0:.3f} | {t1:.3f} | {out[2]} |")
 
 
 def extrapolate(path):
-    """The dry runs' kappa and eta against 1 / N: the weighted straight line
+    """The dry runs' (64 lags: ``--grid kappa-dry``) kappa and eta against 1 / N: the
+    weighted straight line
     a (1 - c / N) in 1 / N (numpy.polyfit), its intercept a against Chapman–Enskog."""
     import numpy as np
 
     runs = [json.loads(line) for line in open(path)]
     for dim in (2, 3):
         rs = sorted((r for r in runs if r["dim"] == dim and r["eloss"] == 0.0
-                     and "thermal_conductivity" in r), key=lambda r: r["n"])
+                     and r["lags"] == 64 and "thermal_conductivity" in r),
+                    key=lambda r: r["n"])
         if len(rs) < 2:
             continue
         x = np.array([1.0 / r["n"] for r in rs])
@@ -186,6 +212,10 @@ def main(argv=None):
                                binding=binding, kick_every=n, seed=args.seed,
                                lags=lags[0] if lags else 128)
         out = r.as_dict()
+        if lags and lags[0] > 200:  # the tail: the window and every 8th lag of kappa(t)
+            out["window_mft"] = [lags[0] / 2 / MFT_SAMPLES, lags[0] / MFT_SAMPLES]
+            out["running_thermal_conductivity_every_8"] = (
+                r.running_thermal_conductivity[7::8].tolist())
         out["wall_s"] = round(time.time() - t0, 1)
         print(json.dumps(out), flush=True)
         print(f"{dim}D n={dens} eps={eps} rc={rc} N={n} shadow={shadow} bind={binding}: "
