@@ -55,8 +55,11 @@ The process conserves momentum, so a grain's velocity is anticorrelated with the
 (measured in the dry 3-D process with repeat_pairs=True: 0.955, 0.977, 0.991,
 1.004 +- 0.004 of Chapman–Enskog's at N = 16, 32, 64, 256; docs/transport.md §7).  No
 correction is applied: N = 256 is the kinetic limit within its errors; a smaller N is the
-value of that N.  Units: sigma = m = 1,
-the contact rate S n |g| / N of the process (time as in the EDMD gas at density n sigma^D).
+value of that N.  eta and kappa fall short by about c / N, c = 1.4 and 4.9 (2-D), 0.7 and
+4.1 (3-D) (the 1 / N extrapolation of docs/transport.md §7; kappa's is mostly the static
+sixth velocity moment of a gas of fixed energy and momentum): compare them at equal N.
+Units: sigma = m = 1, the contact rate S n |g| / N of the process (time as in the EDMD gas
+at density n sigma^D).
 """
 
 from __future__ import annotations
