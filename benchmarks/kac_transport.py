@@ -22,6 +22,7 @@ Usage::
     python benchmarks/kac_transport.py --grid kappa-wet >> docs/data/kac_kappa.jsonl
     python benchmarks/kac_transport.py --extrapolate docs/data/kac_kappa.jsonl
     python benchmarks/kac_transport.py --kappa-table docs/data/kac_kappa.jsonl
+    python benchmarks/kac_transport.py --static-moment
 
 ``--grid kappa-dry`` runs the dry process at N = 32, 64, 128 for the 1 / N extrapolation
 of kappa (and eta) to the Boltzmann value, ``--grid kappa-wet`` the wet states of the
@@ -187,6 +188,20 @@ def extrapolate(path):
                   f"({(a - first) / ea:+.1f} sigma)")
 
 
+def static_heat_moment(dim, n, samples=200_000, seed=0):
+    """<J^E_x^2> / (N (D + 2) T^3 / 2) for velocities uniform on the shell of zero momentum
+    and T = 2 K / (D (N - 1)) = 1 (the process' ensemble at fixed energy; 1 for
+    independent Maxwellians), by Monte Carlo over ``samples`` grains' worth of states."""
+    import numpy as np
+
+    rng = np.random.default_rng(seed)
+    v = rng.normal(size=(max(samples // n, 2), n, dim))
+    v -= v.mean(axis=1, keepdims=True)
+    v *= np.sqrt(dim * (n - 1) / np.sum(v * v, axis=(1, 2)))[:, None, None]
+    J = np.sum(v * 0.5 * np.sum(v * v, axis=2)[:, :, None], axis=1)
+    return float(np.mean(J ** 2) / n / ((dim + 2) / 2))
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--grid", choices=tuple(GRIDS), default="main")
@@ -196,7 +211,14 @@ def main(argv=None):
                     "of a JSONL file")
     ap.add_argument("--extrapolate", default=None, help="print the dry kappa and eta of a "
                     "JSONL file extrapolated in 1 / N")
+    ap.add_argument("--static-moment", action="store_true", help="print the static "
+                    "<J^E_x^2> of a gas of fixed energy over the Maxwell value, N = 16-128")
     args = ap.parse_args(argv)
+    if args.static_moment:
+        for dim in (2, 3):
+            print(f"{dim}-D:", ", ".join(f"N={n}: {static_heat_moment(dim, n, 4_000_000):.3f}"
+                                         for n in (16, 32, 64, 128)))
+        return
     if args.table is not None:
         table(args.table)
         return
