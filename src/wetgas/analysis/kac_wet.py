@@ -50,6 +50,11 @@ Outputs are normalised as the EDMD wet runs are: ``h / (N nu_enc)`` with nu_enc 
 random contacts (captures, i.e. new bridges, and with ``bridged_captures=False`` the
 contacts that formed none), and ``h / (N nu_all)`` with every core collision (captures and the
 bridges' internal cores).  Checks: tests/analysis/test_kac_wet.py.
+
+Other estimators run the process through its public interface: :class:`WetKacProcess`
+(``generate`` returns a :class:`WetKacStretch`: the log, the kicks, the collisions made
+and the counters' increments), :func:`check_parameters`, :func:`contact_rate` and
+:func:`kick_interval` (as :mod:`wetgas.analysis.kac_transport` does).
 """
 
 from __future__ import annotations
