@@ -682,9 +682,9 @@ def wet_kac_log(dim: int, n: int, density: float, eloss: float, rcrit: float, *,
     Returns
     -------
     log : tuple
-        :attr:`WetKacStretch.log`.
+        The ``log`` of a :class:`WetKacStretch`.
     kicks : tuple
-        :attr:`WetKacStretch.kicks`.
+        The ``kicks`` of a :class:`WetKacStretch`.
     state : WetKacState
         The state at the end (its ``count`` holds the counters ``C_*``).
     """
