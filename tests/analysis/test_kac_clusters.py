@@ -219,3 +219,25 @@ def test_counters_of_a_compact_run():
     assert st.count[C_CAPTURE] == np.sum(kind == TK.T_CAPTURE)
     assert np.sum((kind == TK.T_CORE) | (kind == TK.T_CAPTURE)) == 5000
 
+
+
+@pytest.mark.parametrize("eps,density,warned", [(0.3, 0.02, "at 0.3 the kinetic"),
+                                                (0.1, 0.002, "3-5 %"), (0.1, 0.01, None)])
+def test_kinetic_prediction_warns_where_it_was_measured_off(eps, density, warned):
+    # the regimes docs/kse-map.md measured off are named in the JSON's warnings
+    import json
+
+    from typer.testing import CliRunner
+
+    from wetgas.cli.main import app
+
+    res = CliRunner().invoke(app, [
+        "theory", "kse", "--dim", "2", "--eps", str(eps), "--rcrit", "1.1", "--accuracy",
+        "fast", "--stretching", "kinetic", "--density", str(density), "--kac-n", "6",
+        "--kac-collisions", "1000", "--json"])
+    assert res.exit_code == 0, res.output
+    kinetic = [w for w in json.loads(res.stdout)["warnings"] if "kinetic prediction" in w]
+    if warned is None:
+        assert kinetic == []
+    else:
+        assert len(kinetic) == 1 and warned in kinetic[0]

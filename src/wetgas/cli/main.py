@@ -127,7 +127,8 @@ _KSE_FLAGS = {"dim": "--dim", "eps": "--eps", "r_crit": "--rcrit", "rcrit": "--r
               "seed": "--seed", "thermostat": "--thermostat", "clusters": "--clusters"}
 #: Largest E_loss/T at which the kinetic prediction was tested within 3 % (docs/kse-map.md).
 KINETIC_EPS_TESTED = 0.1
-#: Below this n sigma^2 (D = 2, E_loss/T = 0.1) it measured 5-7 % low (docs/kse-map.md).
+#: Below this n sigma^2 (D = 2, E_loss/T = 0.1) it measured 3-5 % low with compact
+#: clusters, 5-7 % with trees (docs/kse-map.md).
 KINETIC_RATTLING_DENSITY = 0.005
 #: Reduced density of the Kac runs behind --stretching kac: its own O(n ln n) terms are
 #: below 0.002 in B there (docs/assumptions.md), the flights still far longer than sigma.
@@ -274,10 +275,11 @@ def theory_kse(
         "h_per_collision_kac_wet, the wet Kac process at that density; "
         "docs/assumptions.md) | kinetic (needs --density in [0.001, 0.1]: h_per_encounter "
         "predicted for the gas `wetgas lyapunov` measures: the wet increment of the wet Kac "
-        "process with the bridge partners' shadow on the dry gas of the simulations; two "
-        "Monte Carlo runs, D = 2 or 3, minimal or squarewell; within 3 % of the measured "
-        "maps up to E_loss/T = 0.1 except at the lowest 2-D densities, 5-7 % low there, "
-        "and not beyond 0.1; docs/kse-map.md)"),
+        "process (bridge partners' shadow, compact clusters; --clusters) on the dry gas of "
+        "the simulations; two Monte Carlo runs, D = 2 or 3, minimal or squarewell; within "
+        "3 % of the measured maps up to E_loss/T = 0.1 except at the lowest 2-D "
+        "densities, 3-5 % low there; at 0.3 within 10 % from n sigma^2 = 0.016 on in "
+        "2-D, far low below; docs/kse-map.md)"),
     kac_n: int | None = typer.Option(None, "--kac-n", help="grains of the Kac process "
                                      "(--stretching kac; default 36; no pair collides "
                                      "twice in a row, which leaves its B flat in N within "
@@ -395,13 +397,15 @@ def theory_kse(
     if (stretching == "kinetic" and dim == 2 and eps >= KINETIC_EPS_TESTED
             and density < KINETIC_RATTLING_DENSITY):
         warnings.append(f"D = 2, E_loss/T >= {KINETIC_EPS_TESTED:g}, n sigma^2 < "
-                        f"{KINETIC_RATTLING_DENSITY:g}: the kinetic prediction measured 5-7 % "
-                        "low here (its bound pairs live 8-13 % too briefly; docs/kse-map.md)")
+                        f"{KINETIC_RATTLING_DENSITY:g}: the kinetic prediction measured 3-5 % "
+                        "(compact clusters; 5-7 % with tree clusters) low here (its bound "
+                        "pairs live about 10 % too briefly; docs/kse-map.md)")
     if stretching == "kinetic" and eps > KINETIC_EPS_TESTED:
-        warnings.append(f"E_loss/T = {eps:g} > {KINETIC_EPS_TESTED:g}: beyond the tested "
-                        "range of the kinetic prediction (one 3-D point at 0.2 within "
-                        "0.5 %; 8-84 % low in 2-D at 0.3, where clusters of three or more "
-                        "carry h; docs/kse-map.md)")
+        warnings.append(f"E_loss/T = {eps:g} > {KINETIC_EPS_TESTED:g}: at 0.3 the kinetic "
+                        "prediction came within 10 % of the measured 2-D map only from n "
+                        "sigma^2 = 0.016 on; below, clusters of tens of grains carry h and it "
+                        "fell 24-64 % short at --kac-n 36 (at the gas's N = 100: 4 % short at "
+                        "0.0063, 54 % at 0.001); docs/kse-map.md, 'Compact clusters'")
     for w in warnings:
         typer.echo(f"warning: {w}", err=True)
     if as_json:
