@@ -1165,8 +1165,8 @@ def kac_wet_lyapunov(dim: int, n: int, density: float, eloss: float, rcrit: floa
         three or more grains is a tree of independent pairs.  'compact' (needs
         ``shielding=True`` and ``bridged_captures=True``): grains carry positions, a
         cluster is a rigid joining of the clusters its random contacts meet, and all its
-        pairs interact (:func:`_cluster_kernel`); the shadow test covers every pair of the
-        two clusters a contact would join.
+        pairs interact (docs/assumptions.md §4, "Compact clusters"); the shadow test
+        covers every pair of the two clusters a contact would join.
     progress : callable, optional
         ``progress(info)`` at the start, after every re-orthonormalisation segment and at
         the end,
