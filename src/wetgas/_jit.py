@@ -27,7 +27,8 @@ def jit(fn=None, **options):
 
 @numba.extending.intrinsic
 def prefetch_row(typingctx, arr, row):
-    """Hint the processor to fetch the cache line of ``arr[row, 0]`` (a 2-D array).
+    """Hint the processor to fetch the cache line of ``arr[row, 0]`` (a 2-D array) or of
+    ``arr[row]`` (a 1-D array).
 
     Only a hint (``llvm.prefetch``, read, high locality): it changes no value, so the
     kernels' results do not depend on it.  Used where a kernel knows a few scattered
@@ -41,8 +42,8 @@ def prefetch_row(typingctx, arr, row):
     def codegen(context, builder, signature, args):
         aryty = signature.args[0]
         ary = context.make_array(aryty)(context, builder, args[0])
-        zero = context.get_constant(numba.types.intp, 0)
-        ptr = cgutils.get_item_pointer(context, builder, aryty, ary, [args[1], zero],
+        idx = [args[1]] + [context.get_constant(numba.types.intp, 0)] * (aryty.ndim - 1)
+        ptr = cgutils.get_item_pointer(context, builder, aryty, ary, idx,
                                        wraparound=False, boundscheck=False)
         i8p = ir.IntType(8).as_pointer()
         i32 = ir.IntType(32)

@@ -171,6 +171,41 @@ def _heap_fix(i, heap, hkey, hidx, evt):
 
 
 @jit(_nrt=False)
+def _next_guess(heap, hkey):
+    """Particle at the earliest of the root's children: the next event's, unless the one
+    being processed reschedules a particle before it (-1 for a heap of one)."""
+    n = heap.shape[0]
+    if n < 2:
+        return -1
+    m = 1
+    tm = hkey[1]
+    for c in range(2, min(n, 9)):
+        if hkey[c] < tm:
+            tm = hkey[c]
+            m = c
+    return heap[m]
+
+
+@jit(_nrt=False)
+def _ask_first(q, P, ev, NL):
+    """Prefetch what the next event (of particle q, a guess) reads first."""
+    if q >= 0:
+        prefetch_row(ev, np.uint64(q))
+        prefetch_row(P, np.uint64(q))
+        prefetch_row(NL, np.uint64(q))
+
+
+@jit(_nrt=False)
+def _ask_partner(q, P, ev, NL):
+    """Prefetch the records of q's scheduled partner (q's event record has arrived)."""
+    if q >= 0:
+        j = ev[q, 1]
+        if j >= 0:
+            prefetch_row(P, np.uint64(j))
+            prefetch_row(NL, np.uint64(j))
+
+
+@jit(_nrt=False)
 def _heapify(heap, hkey, hidx, evt):
     n = heap.shape[0]
     for k in range(n):
@@ -854,11 +889,16 @@ def run_events(P, x0, evt, ev, heap, hkey, hidx, NL, OV, ovf, cf, ci, co, coi, c
             return ST_EVENTS
         if t == np.inf:
             return ST_NO_EVENT
+        # the next event's chain of misses (its record, then its partner's) overlaps
+        # with this one's work: ask for its first lines now, its partner's later
+        nq = _next_guess(heap, hkey)
+        _ask_first(nq, P, ev, NL)
         kind = ev[i, 0]
         j = ev[i, 1]
         if kind != EV_REBUILD and P[j, 7] != ev[i, 2]:
             # partner changed since scheduling: recompute i's event
             _advance(i, t, P, fp)
+            _ask_partner(nq, P, ev, NL)
             _predict(i, t, P, x0, evt, ev, NL, OV, nb, brow, bp, bs, bpo, bso, fp, R)
             _heap_fix(i, heap, hkey, hidx, evt)
             cnt[C_INVALID] += 1
@@ -870,6 +910,7 @@ def run_events(P, x0, evt, ev, heap, hkey, hidx, NL, OV, ovf, cf, ci, co, coi, c
             if code != 0:
                 return code
             clock[0] = t
+            _ask_partner(nq, P, ev, NL)
             _predict(i, t, P, x0, evt, ev, NL, OV, nb, brow, bp, bs, bpo, bso, fp, R)
             _heap_fix(i, heap, hkey, hidx, evt)
             cnt[C_REBUILD] += 1
@@ -1023,6 +1064,7 @@ def run_events(P, x0, evt, ev, heap, hkey, hidx, NL, OV, ovf, cf, ci, co, coi, c
                 logf[q, 10 + d] = P[i, 3 + d]
                 logf[q, 13 + d] = P[j, 3 + d]
             cnt[C_NLOG] = q + 1
+        _ask_partner(nq, P, ev, NL)
         _predict(i, t, P, x0, evt, ev, NL, OV, nb, brow, bp, bs, bpo, bso, fp, R)
         _heap_fix(i, heap, hkey, hidx, evt)
         _predict(j, t, P, x0, evt, ev, NL, OV, nb, brow, bp, bs, bpo, bso, fp, R)
