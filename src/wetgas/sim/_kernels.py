@@ -171,6 +171,41 @@ def _heap_fix(i, heap, hkey, hidx, evt):
 
 
 @jit(_nrt=False)
+def _next_guess(heap, hkey):
+    """Particle at the earliest of the root's children: the next event's, unless the one
+    being processed reschedules a particle before it (-1 for a heap of one)."""
+    n = heap.shape[0]
+    if n < 2:
+        return -1
+    m = 1
+    tm = hkey[1]
+    for c in range(2, min(n, 9)):
+        if hkey[c] < tm:
+            tm = hkey[c]
+            m = c
+    return heap[m]
+
+
+@jit(_nrt=False)
+def _ask_first(q, P, ev, NL):
+    """Prefetch what the next event (of particle q, a guess) reads first."""
+    if q >= 0:
+        prefetch_row(ev, np.uint64(q))
+        prefetch_row(P, np.uint64(q))
+        prefetch_row(NL, np.uint64(q))
+
+
+@jit(_nrt=False)
+def _ask_partner(q, P, ev, NL):
+    """Prefetch the records of q's scheduled partner (q's event record has arrived)."""
+    if q >= 0:
+        j = ev[q, 1]
+        if j >= 0:
+            prefetch_row(P, np.uint64(j))
+            prefetch_row(NL, np.uint64(j))
+
+
+@jit(_nrt=False)
 def _heapify(heap, hkey, hidx, evt):
     n = heap.shape[0]
     for k in range(n):
@@ -305,12 +340,8 @@ def _centre(i, P, fp):
     is inside its own sphere (|x - x0| <= delta) whenever it can collide; where the
     centre sits does not matter.  A resting particle gets a centred sphere.
     """
-    return _centre_of(P[i, 0], P[i, 1], P[i, 2], P[i, 3], P[i, 4], P[i, 5], fp)
-
-
-@jit(_nrt=False)
-def _centre_of(x, y, z, ux, uy, uz, fp):
-    """:func:`_centre` of a particle at (x, y, z) with velocity (ux, uy, uz)."""
+    x, y, z = P[i, 0], P[i, 1], P[i, 2]
+    ux, uy, uz = P[i, 3], P[i, 4], P[i, 5]
     u2 = ux * ux + uy * uy + uz * uz
     if u2 > 0.0:
         f = fp[P_AHEAD] * fp[P_DELTA] / np.sqrt(u2)
@@ -516,22 +547,6 @@ def _scan(i, x, y, z, cf, ci, e0, n, rn2, fp, buf, m):
 
 
 @jit(_nrt=False)
-def _gather_rn(fp):
-    """Radius of :func:`_gather`'s search."""
-    # the cells store float32 centres: each coordinate is off by at most half a float32
-    # ulp, 6e-8 L, so the distance by at most 1.04e-7 L; the test is widened by twice
-    # that, which keeps the lists a superset of the exact ones (extra pairs are harmless)
-    return 1.0 + 2.0 * fp[P_DELTA] + 2.1e-7 * max(fp[P_LX], fp[P_LY], fp[P_LZ])
-
-
-@jit(_nrt=False)
-def _gather_lim(fp):
-    """Squared distance beyond which :func:`_gather` skips a cell."""
-    rn = _gather_rn(fp)
-    return (rn + 1e-9) * (rn + 1e-9)  # cells are skipped conservatively (round-off)
-
-
-@jit(_nrt=False)
 def _gather(i, x, y, z, c, cf, ci, co, coi, ncell, fp, buf, sc):
     """Particles j != i with sphere centre within 1 + 2 delta of (x, y, z), into buf.
 
@@ -539,9 +554,14 @@ def _gather(i, x, y, z, c, cf, ci, co, coi, ncell, fp, buf, sc):
     Returns the count (it may exceed buf's length - 1: then only the count is
     meaningful; the last slot of buf is scratch).
     """
-    rn = _gather_rn(fp)
+    Lx, Ly, Lz = fp[P_LX], fp[P_LY], fp[P_LZ]
+    # the cells store float32 centres: each coordinate is off by at most half a float32
+    # ulp, 6e-8 L, so the distance by at most 1.04e-7 L; the test is widened by twice
+    # that, which keeps the lists a superset of the exact ones (extra pairs are harmless)
+    rn = 1.0 + 2.0 * fp[P_DELTA] + 2.1e-7 * max(Lx, Ly, Lz)
     rn2 = rn * rn
-    ncells = _stencil(x, y, z, c, ci, ncell, fp, _gather_lim(fp), sc)
+    lim = (rn + 1e-9) * (rn + 1e-9)  # cells are skipped conservatively (round-off)
+    ncells = _stencil(x, y, z, c, ci, ncell, fp, lim, sc)
     p = ncell[3] - 1
     m = 0
     for a in range(ncells):
@@ -837,57 +857,6 @@ def _path(i, t, P, obs):
 
 
 @jit(_nrt=False)
-def _next_guess(heap, hkey):
-    """Particle at the earliest of the root's children and its event time: the next
-    event's, unless the one being processed reschedules a particle before it (-1 for a
-    heap of one)."""
-    n = heap.shape[0]
-    if n < 2:
-        return -1, 0.0
-    m = 1
-    tm = hkey[1]
-    for c in range(2, min(n, 9)):
-        if hkey[c] < tm:
-            tm = hkey[c]
-            m = c
-    return heap[m], tm
-
-
-@jit(_nrt=False)
-def _ask_first(q, P, x0, ev, NL):
-    """Prefetch what the next event (of particle q, a guess) reads first."""
-    if q >= 0:
-        prefetch_row(ev, np.uint64(q))
-        prefetch_row(P, np.uint64(q))
-        prefetch_row(x0, np.uint64(q))
-        prefetch_row(NL, np.uint64(q))
-
-
-@jit(_nrt=False)
-def _ask_next(q, tq, P, ev, NL, OV, ci, ncell, fp, sc):
-    """Prefetch what the next event (of particle q at time tq, a guess) reads after its
-    first lines (asked for by :func:`_ask_first`, arrived by now): the records of its
-    neighbours and, for a pair event, its partner's record and list, or for a rebuild
-    the cells around its new sphere.  sc is scratch (overwritten)."""
-    if q < 0:
-        return
-    for k in range(NL[q, 0]):
-        prefetch_row(P, np.uint64(_nl_at(q, k, NL, OV)))
-    if ev[q, 0] == EV_REBUILD:
-        dt = tq - P[q, 6]
-        x = _wrap(P[q, 0] + P[q, 3] * dt, fp[P_LX])
-        y = _wrap(P[q, 1] + P[q, 4] * dt, fp[P_LY])
-        z = _wrap(P[q, 2] + P[q, 5] * dt, fp[P_LZ])
-        x, y, z = _centre_of(x, y, z, P[q, 3], P[q, 4], P[q, 5], fp)
-        _stencil(x, y, z, _cell_of(x, y, z, ncell, fp), ci, ncell, fp, _gather_lim(fp), sc)
-    else:
-        j = ev[q, 1]
-        if j >= 0:
-            prefetch_row(P, np.uint64(j))
-            prefetch_row(NL, np.uint64(j))
-
-
-@jit(_nrt=False)
 def run_events(P, x0, evt, ev, heap, hkey, hidx, NL, OV, ovf, cf, ci, co, coi, cof, ncell,
                nb, brow, bp, bs, bf, bpo, bso, bfo, bof, fp, R, dE, wet, obs, cnt, acc, clock,
                max_coll, t_stop, max_events, logi, logf, log_on, buf, sc):
@@ -920,17 +889,16 @@ def run_events(P, x0, evt, ev, heap, hkey, hidx, NL, OV, ovf, cf, ci, co, coi, c
             return ST_EVENTS
         if t == np.inf:
             return ST_NO_EVENT
-        # the next event's chain of misses (its records, then its neighbours', partner's
-        # or cells) overlaps with this one's work: ask for its first lines now, the
-        # others when those have arrived (before this event's predictions)
-        nq, tq = _next_guess(heap, hkey)
-        _ask_first(nq, P, x0, ev, NL)
+        # the next event's chain of misses (its record, then its partner's) overlaps
+        # with this one's work: ask for its first lines now, its partner's later
+        nq = _next_guess(heap, hkey)
+        _ask_first(nq, P, ev, NL)
         kind = ev[i, 0]
         j = ev[i, 1]
         if kind != EV_REBUILD and P[j, 7] != ev[i, 2]:
             # partner changed since scheduling: recompute i's event
             _advance(i, t, P, fp)
-            _ask_next(nq, tq, P, ev, NL, OV, ci, ncell, fp, sc)
+            _ask_partner(nq, P, ev, NL)
             _predict(i, t, P, x0, evt, ev, NL, OV, nb, brow, bp, bs, bpo, bso, fp, R)
             _heap_fix(i, heap, hkey, hidx, evt)
             cnt[C_INVALID] += 1
@@ -942,7 +910,7 @@ def run_events(P, x0, evt, ev, heap, hkey, hidx, NL, OV, ovf, cf, ci, co, coi, c
             if code != 0:
                 return code
             clock[0] = t
-            _ask_next(nq, tq, P, ev, NL, OV, ci, ncell, fp, sc)
+            _ask_partner(nq, P, ev, NL)
             _predict(i, t, P, x0, evt, ev, NL, OV, nb, brow, bp, bs, bpo, bso, fp, R)
             _heap_fix(i, heap, hkey, hidx, evt)
             cnt[C_REBUILD] += 1
@@ -1096,7 +1064,7 @@ def run_events(P, x0, evt, ev, heap, hkey, hidx, NL, OV, ovf, cf, ci, co, coi, c
                 logf[q, 10 + d] = P[i, 3 + d]
                 logf[q, 13 + d] = P[j, 3 + d]
             cnt[C_NLOG] = q + 1
-        _ask_next(nq, tq, P, ev, NL, OV, ci, ncell, fp, sc)
+        _ask_partner(nq, P, ev, NL)
         _predict(i, t, P, x0, evt, ev, NL, OV, nb, brow, bp, bs, bpo, bso, fp, R)
         _heap_fix(i, heap, hkey, hidx, evt)
         _predict(j, t, P, x0, evt, ev, NL, OV, nb, brow, bp, bs, bpo, bso, fp, R)
