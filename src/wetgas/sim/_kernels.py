@@ -143,6 +143,11 @@ def _sift_down(k, t, p, heap, hkey, hidx, n):
         e = c + (1 << HEAP_SHIFT)
         if e > n:
             e = n
+        # the next level's line is that of one of these eight children's children: ask
+        # for all of them, so that its miss overlaps with this level's
+        if (c << HEAP_SHIFT) + 1 < n:
+            for cc in range(c, e):
+                prefetch_row(hkey, np.uint64((cc << HEAP_SHIFT) + 1))
         for cc in range(c + 1, e):
             if hkey[cc] < tm:
                 tm = hkey[cc]
@@ -923,6 +928,7 @@ def run_events(P, x0, evt, ev, heap, hkey, hidx, NL, OV, ovf, cf, ci, co, coi, c
             prefetch_row(P, np.uint64(_nl_at(i, k, NL, OV)))
         for k in range(NL[j, 0]):
             prefetch_row(P, np.uint64(_nl_at(j, k, NL, OV)))
+        prefetch_row(hidx, np.uint64(j))  # j's heap slot, for its heap fix
         # check capacities before touching anything
         capture = False
         sj = -1
@@ -1065,6 +1071,10 @@ def run_events(P, x0, evt, ev, heap, hkey, hidx, NL, OV, ovf, cf, ci, co, coi, c
                 logf[q, 13 + d] = P[j, 3 + d]
             cnt[C_NLOG] = q + 1
         _ask_partner(nq, P, ev, NL)
+        # j's heap fix compares its key with its parent's or its children's: ask now
+        kj = hidx[j]
+        prefetch_row(hkey, np.uint64(max(kj - 1, 0) >> HEAP_SHIFT))
+        prefetch_row(hkey, np.uint64((kj << HEAP_SHIFT) + 1))
         _predict(i, t, P, x0, evt, ev, NL, OV, nb, brow, bp, bs, bpo, bso, fp, R)
         _heap_fix(i, heap, hkey, hidx, evt)
         _predict(j, t, P, x0, evt, ev, NL, OV, nb, brow, bp, bs, bpo, bso, fp, R)
