@@ -27,6 +27,8 @@ Usage::
     python benchmarks/bench_vs_c.py build /path/to/EDMD /tmp/edmd_bench
     python benchmarks/bench_vs_c.py run --c-binary /tmp/edmd_bench/md_bench --phi 0.05 \\
         --collisions 500000 --rounds 3
+    python benchmarks/bench_vs_c.py run --c-binary /tmp/edmd_bench/md_bench --phi 0.05 \\
+        --collisions 500000 --rounds 3 --base /path/to/a/worktree/of/main   # before/after
 """
 
 from __future__ import annotations
@@ -36,6 +38,7 @@ import json
 import os
 import re
 import shutil
+import statistics
 import subprocess
 import sys
 from pathlib import Path
@@ -109,9 +112,10 @@ def run_c(binary: Path, n: int, phi: float, melt: int, count: int) -> dict:
             "phi_check": float(pf.group(1))}
 
 
-def run_wetgas(n: int, phi: float, melt: int, count: int) -> dict:
-    env = dict(os.environ, PYTHONPATH=str(ROOT / "src"), NUMBA_NUM_THREADS="1")
-    out = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "bench_edmd.py"), "dry",
+def run_wetgas(n: int, phi: float, melt: int, count: int, root: Path = ROOT) -> dict:
+    """One ``bench_edmd.py dry`` run of the source tree ``root`` (this one by default)."""
+    env = dict(os.environ, PYTHONPATH=str(root / "src"), NUMBA_NUM_THREADS="1")
+    out = subprocess.run([sys.executable, str(root / "benchmarks" / "bench_edmd.py"), "dry",
                           "--n", str(n), "--phi", str(phi), "--warmup", str(melt),
                           "--collisions", str(count)],
                          env=env, check=True, capture_output=True, text=True).stdout
@@ -135,6 +139,9 @@ def main(argv=None):
                    help="melting collisions before the timing (default 5 N)")
     r.add_argument("--collisions", type=int, default=1_000_000)
     r.add_argument("--rounds", type=int, default=3)
+    r.add_argument("--base", type=Path, default=None,
+                   help="a second wetgas source tree (e.g. a worktree of main), timed in "
+                        "every round as well: before and after against the same C runs")
     a = ap.parse_args(argv)
     if a.what == "build":
         print(build(a.edmd, a.work))
@@ -142,27 +149,42 @@ def main(argv=None):
     if a.rounds < 1 or a.collisions < 1:
         ap.error("--rounds and --collisions must be >= 1")
     melt = 5 * a.n if a.melt is None else a.melt
-    ratios = []
+    codes = ("C", "wetgas") + (("base",) if a.base is not None else ())
+    ratios, base_ratios = [], []
     for k in range(a.rounds):
         recs = {}
-        # alternate which code goes first so that a drift of the load favours neither
-        order = ("C", "wetgas") if k % 2 == 0 else ("wetgas", "C")
+        # rotate which code goes first so that a drift of the load favours none
+        order = codes[k % len(codes):] + codes[:k % len(codes)]
         for code in order:
             load0 = _load()
-            rec = (run_c(a.c_binary, a.n, a.phi, melt, a.collisions) if code == "C"
-                   else run_wetgas(a.n, a.phi, melt, a.collisions))
+            if code == "C":
+                rec = run_c(a.c_binary, a.n, a.phi, melt, a.collisions)
+            else:
+                rec = run_wetgas(a.n, a.phi, melt, a.collisions,
+                                 ROOT if code == "wetgas" else a.base)
+                rec["code"] = code
             rec.update(round=k + 1, n=a.n, phi=a.phi, melt=melt, load_before=load0,
                        load_after=_load())
             print(json.dumps(rec), flush=True)
             recs[code] = rec
-        ratio = recs["wetgas"]["collisions_per_s"] / recs["C"]["collisions_per_s"]
+        c = recs["C"]["collisions_per_s"]
+        ratio = recs["wetgas"]["collisions_per_s"] / c
         ratios.append(ratio)
-        print(json.dumps({"round": k + 1, "phi": a.phi, "n": a.n,
-                          "wetgas_per_s": recs["wetgas"]["collisions_per_s"],
-                          "c_per_s": recs["C"]["collisions_per_s"],
-                          "ratio_wetgas_over_c": ratio, "load": _load()}), flush=True)
-    print(json.dumps({"summary": True, "phi": a.phi, "n": a.n, "collisions": a.collisions,
-                      "ratios": ratios, "min": min(ratios), "max": max(ratios)}), flush=True)
+        out = {"round": k + 1, "phi": a.phi, "n": a.n,
+               "wetgas_per_s": recs["wetgas"]["collisions_per_s"], "c_per_s": c,
+               "ratio_wetgas_over_c": ratio, "load": _load()}
+        if "base" in recs:
+            base_ratios.append(recs["base"]["collisions_per_s"] / c)
+            out.update(base_per_s=recs["base"]["collisions_per_s"],
+                       ratio_base_over_c=base_ratios[-1],
+                       ratio_wetgas_over_base=ratio / base_ratios[-1])
+        print(json.dumps(out), flush=True)
+    summary = {"summary": True, "phi": a.phi, "n": a.n, "collisions": a.collisions,
+               "ratios": ratios, "min": min(ratios), "max": max(ratios),
+               "median": statistics.median(ratios)}
+    if base_ratios:
+        summary.update(base_ratios=base_ratios, base_median=statistics.median(base_ratios))
+    print(json.dumps(summary), flush=True)
 
 
 if __name__ == "__main__":
