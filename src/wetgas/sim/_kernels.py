@@ -1080,11 +1080,9 @@ def run_events(P, x0, evt, ev, heap, hkey, hidx, NL, OV, ovf, cf, ci, co, coi, c
         kj = hidx[j]
         prefetch_row(hkey, np.uint64(max(kj - 1, 0) >> HEAP_SHIFT))
         prefetch_row(hkey, np.uint64((kj << HEAP_SHIFT) + 1))
-        # both predictions before either heap fix (neither reads the heap, so the fixes
-        # see the same keys): the second one's loads need not wait for the first sift
         _predict(i, t, P, x0, evt, ev, NL, OV, nb, brow, bp, bs, bpo, bso, fp, R)
-        _predict(j, t, P, x0, evt, ev, NL, OV, nb, brow, bp, bs, bpo, bso, fp, R)
         _heap_fix(i, heap, hkey, hidx, evt)
+        _predict(j, t, P, x0, evt, ev, NL, OV, nb, brow, bp, bs, bpo, bso, fp, R)
         _heap_fix(j, heap, hkey, hidx, evt)
 
 
