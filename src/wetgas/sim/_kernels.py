@@ -534,17 +534,12 @@ def _stencil(x, y, z, c, ci, ncell, fp, lim, sc):
 
 
 @jit(_nrt=False)
-def _scan(i, x, y, z, cf, ci, e0, n, p, rn2, fp, buf, m):
+def _scan(i, x, y, z, cf, ci, e0, n, rn2, fp, buf, m):
     """Append the ids j != i of the n entries from slot e0 whose centres lie within
-    sqrt(rn2) of (x, y, z) to buf[m:] (see :func:`_gather`); returns the new count.
-
-    Reads p >= n slots (the slots past the n entries are masked out): a cell's own
-    slots are all read, so that the loop runs the same length for every cell and its
-    exit is never mispredicted (the count of a cell is a fresh miss each time).
-    """
+    sqrt(rn2) of (x, y, z) to buf[m:] (see :func:`_gather`); returns the new count."""
     Lx, Ly, Lz = fp[P_LX], fp[P_LY], fp[P_LZ]
     cap = buf.shape[0] - 1
-    for k in range(p):
+    for k in range(n):
         e = e0 + np.uint64(k)
         dx = _mi(cf[e, 0] - x, Lx)
         dy = _mi(cf[e, 1] - y, Ly)
@@ -552,7 +547,7 @@ def _scan(i, x, y, z, cf, ci, e0, n, p, rn2, fp, buf, m):
         j = ci[e, 3]
         # branch-free append: write always, advance only for a neighbour
         buf[m if m < cap else cap] = j
-        m += (dx * dx + dy * dy + dz * dz < rn2) & (j != i) & (k < n)
+        m += (dx * dx + dy * dy + dz * dz < rn2) & (j != i)
     return m
 
 
@@ -578,10 +573,10 @@ def _gather(i, x, y, z, c, cf, ci, co, coi, ncell, fp, buf, sc):
         # unsigned slot index: numba then emits no negative-index wraparound
         b = np.uint64(sc[a])
         n = ci[b, 0]
-        m = _scan(i, x, y, z, cf, ci, b + np.uint64(1), min(n, p), p, rn2, fp, buf, m)
+        m = _scan(i, x, y, z, cf, ci, b + np.uint64(1), min(n, p), rn2, fp, buf, m)
         if n > p:
-            m = _scan(i, x, y, z, co, coi, np.uint64(ci[b, 1] * ncell[4]), n - p, n - p,
-                      rn2, fp, buf, m)
+            m = _scan(i, x, y, z, co, coi, np.uint64(ci[b, 1] * ncell[4]), n - p, rn2,
+                      fp, buf, m)
     return m
 
 
