@@ -192,27 +192,18 @@ def _next_guess(heap, hkey):
 
 
 @jit(_nrt=False)
-def _ask_first(q, P, x0, ev, NL):
+def _ask_first(q, P, ev, NL):
     """Prefetch what the next event (of particle q, a guess) reads first."""
     if q >= 0:
         prefetch_row(ev, np.uint64(q))
         prefetch_row(P, np.uint64(q))
-        prefetch_row(x0, np.uint64(q))
         prefetch_row(NL, np.uint64(q))
 
 
 @jit(_nrt=False)
-def _ask_second(q, P, ev, NL, OV):
-    """Prefetch what q's event reads next (q's event record and list have arrived): its
-    partner's record and list, or for a rebuild its neighbours' lists and records."""
-    if q < 0:
-        return
-    if ev[q, 0] == EV_REBUILD:
-        for k in range(NL[q, 0]):
-            j = _nl_at(q, k, NL, OV)
-            prefetch_row(NL, np.uint64(j))
-            prefetch_row(P, np.uint64(j))
-    else:
+def _ask_partner(q, P, ev, NL):
+    """Prefetch the records of q's scheduled partner (q's event record has arrived)."""
+    if q >= 0:
         j = ev[q, 1]
         if j >= 0:
             prefetch_row(P, np.uint64(j))
@@ -670,12 +661,9 @@ def _rebuild_one(i, P, x0, cf, ci, co, coi, cof, ncell, NL, OV, ovf, fp, buf, sc
         if code != 0:
             return code
     cap = NL.shape[1] - 2 + OV.shape[1]
-    # the rows of the old neighbours' lists are edited below, and most of them stay
-    # neighbours, whose records the prediction reads: ask for both now
+    # the rows of the old neighbours' lists are edited below: ask for them now
     for k in range(NL[i, 0]):
-        j = _nl_at(i, k, NL, OV)
-        prefetch_row(NL, np.uint64(j))
-        prefetch_row(P, np.uint64(j))
+        prefetch_row(NL, np.uint64(_nl_at(i, k, NL, OV)))
     m = _gather(i, x, y, z, nc, cf, ci, co, coi, ncell, fp, buf, sc)
     if m > cap or m >= buf.shape[0]:  # (buf holds m entries + scratch)
         return ST_NL_FULL
@@ -909,13 +897,13 @@ def run_events(P, x0, evt, ev, heap, hkey, hidx, NL, OV, ovf, cf, ci, co, coi, c
         # the next event's chain of misses (its record, then its partner's) overlaps
         # with this one's work: ask for its first lines now, its partner's later
         nq = _next_guess(heap, hkey)
-        _ask_first(nq, P, x0, ev, NL)
+        _ask_first(nq, P, ev, NL)
         kind = ev[i, 0]
         j = ev[i, 1]
         if kind != EV_REBUILD and P[j, 7] != ev[i, 2]:
             # partner changed since scheduling: recompute i's event
             _advance(i, t, P, fp)
-            _ask_second(nq, P, ev, NL, OV)
+            _ask_partner(nq, P, ev, NL)
             _predict(i, t, P, x0, evt, ev, NL, OV, nb, brow, bp, bs, bpo, bso, fp, R)
             _heap_fix(i, heap, hkey, hidx, evt)
             cnt[C_INVALID] += 1
@@ -927,7 +915,7 @@ def run_events(P, x0, evt, ev, heap, hkey, hidx, NL, OV, ovf, cf, ci, co, coi, c
             if code != 0:
                 return code
             clock[0] = t
-            _ask_second(nq, P, ev, NL, OV)
+            _ask_partner(nq, P, ev, NL)
             _predict(i, t, P, x0, evt, ev, NL, OV, nb, brow, bp, bs, bpo, bso, fp, R)
             _heap_fix(i, heap, hkey, hidx, evt)
             cnt[C_REBUILD] += 1
@@ -1082,7 +1070,7 @@ def run_events(P, x0, evt, ev, heap, hkey, hidx, NL, OV, ovf, cf, ci, co, coi, c
                 logf[q, 10 + d] = P[i, 3 + d]
                 logf[q, 13 + d] = P[j, 3 + d]
             cnt[C_NLOG] = q + 1
-        _ask_second(nq, P, ev, NL, OV)
+        _ask_partner(nq, P, ev, NL)
         # j's heap fix compares its key with its parent's or its children's: ask now
         kj = hidx[j]
         prefetch_row(hkey, np.uint64(max(kj - 1, 0) >> HEAP_SHIFT))
