@@ -177,19 +177,18 @@ def _heap_fix(i, heap, hkey, hidx, evt):
 
 @jit(_nrt=False)
 def _next_guess(heap, hkey):
-    """Particle at the earliest of the root's children and its event time: the next
-    event's, unless the one being processed reschedules a particle before it (-1 for a
-    heap of one)."""
+    """Particle at the earliest of the root's children: the next event's, unless the one
+    being processed reschedules a particle before it (-1 for a heap of one)."""
     n = heap.shape[0]
     if n < 2:
-        return -1, 0.0
+        return -1
     m = 1
     tm = hkey[1]
     for c in range(2, min(n, 9)):
         if hkey[c] < tm:
             tm = hkey[c]
             m = c
-    return heap[m], tm
+    return heap[m]
 
 
 @jit(_nrt=False)
@@ -202,19 +201,9 @@ def _ask_first(q, P, ev, NL):
 
 
 @jit(_nrt=False)
-def _ask_partner(q, tq, P, ev, NL, ci, ncell, fp, sc):
-    """Prefetch the records of q's scheduled partner (q's event record has arrived), or
-    for a rebuild at tq the cells around q's new sphere (sc is scratch, overwritten)."""
-    if q < 0:
-        return
-    if ev[q, 0] == EV_REBUILD:
-        dt = tq - P[q, 6]
-        x = _wrap(P[q, 0] + P[q, 3] * dt, fp[P_LX])
-        y = _wrap(P[q, 1] + P[q, 4] * dt, fp[P_LY])
-        z = _wrap(P[q, 2] + P[q, 5] * dt, fp[P_LZ])
-        x, y, z = _centre_of(x, y, z, P[q, 3], P[q, 4], P[q, 5], fp)
-        _stencil(x, y, z, _cell_of(x, y, z, ncell, fp), ci, ncell, fp, _gather_lim(fp), sc)
-    else:
+def _ask_partner(q, P, ev, NL):
+    """Prefetch the records of q's scheduled partner (q's event record has arrived)."""
+    if q >= 0:
         j = ev[q, 1]
         if j >= 0:
             prefetch_row(P, np.uint64(j))
@@ -356,12 +345,8 @@ def _centre(i, P, fp):
     is inside its own sphere (|x - x0| <= delta) whenever it can collide; where the
     centre sits does not matter.  A resting particle gets a centred sphere.
     """
-    return _centre_of(P[i, 0], P[i, 1], P[i, 2], P[i, 3], P[i, 4], P[i, 5], fp)
-
-
-@jit(_nrt=False)
-def _centre_of(x, y, z, ux, uy, uz, fp):
-    """:func:`_centre` of a particle at (x, y, z) with velocity (ux, uy, uz)."""
+    x, y, z = P[i, 0], P[i, 1], P[i, 2]
+    ux, uy, uz = P[i, 3], P[i, 4], P[i, 5]
     u2 = ux * ux + uy * uy + uz * uz
     if u2 > 0.0:
         f = fp[P_AHEAD] * fp[P_DELTA] / np.sqrt(u2)
@@ -567,22 +552,6 @@ def _scan(i, x, y, z, cf, ci, e0, n, rn2, fp, buf, m):
 
 
 @jit(_nrt=False)
-def _gather_rn(fp):
-    """Radius of :func:`_gather`'s search."""
-    # the cells store float32 centres: each coordinate is off by at most half a float32
-    # ulp, 6e-8 L, so the distance by at most 1.04e-7 L; the test is widened by twice
-    # that, which keeps the lists a superset of the exact ones (extra pairs are harmless)
-    return 1.0 + 2.0 * fp[P_DELTA] + 2.1e-7 * max(fp[P_LX], fp[P_LY], fp[P_LZ])
-
-
-@jit(_nrt=False)
-def _gather_lim(fp):
-    """Squared distance beyond which :func:`_gather` skips a cell."""
-    rn = _gather_rn(fp)
-    return (rn + 1e-9) * (rn + 1e-9)  # cells are skipped conservatively (round-off)
-
-
-@jit(_nrt=False)
 def _gather(i, x, y, z, c, cf, ci, co, coi, ncell, fp, buf, sc):
     """Particles j != i with sphere centre within 1 + 2 delta of (x, y, z), into buf.
 
@@ -590,9 +559,14 @@ def _gather(i, x, y, z, c, cf, ci, co, coi, ncell, fp, buf, sc):
     Returns the count (it may exceed buf's length - 1: then only the count is
     meaningful; the last slot of buf is scratch).
     """
-    rn = _gather_rn(fp)
+    Lx, Ly, Lz = fp[P_LX], fp[P_LY], fp[P_LZ]
+    # the cells store float32 centres: each coordinate is off by at most half a float32
+    # ulp, 6e-8 L, so the distance by at most 1.04e-7 L; the test is widened by twice
+    # that, which keeps the lists a superset of the exact ones (extra pairs are harmless)
+    rn = 1.0 + 2.0 * fp[P_DELTA] + 2.1e-7 * max(Lx, Ly, Lz)
     rn2 = rn * rn
-    ncells = _stencil(x, y, z, c, ci, ncell, fp, _gather_lim(fp), sc)
+    lim = (rn + 1e-9) * (rn + 1e-9)  # cells are skipped conservatively (round-off)
+    ncells = _stencil(x, y, z, c, ci, ncell, fp, lim, sc)
     p = ncell[3] - 1
     m = 0
     for a in range(ncells):
@@ -922,14 +896,14 @@ def run_events(P, x0, evt, ev, heap, hkey, hidx, NL, OV, ovf, cf, ci, co, coi, c
             return ST_NO_EVENT
         # the next event's chain of misses (its record, then its partner's) overlaps
         # with this one's work: ask for its first lines now, its partner's later
-        nq, tq = _next_guess(heap, hkey)
+        nq = _next_guess(heap, hkey)
         _ask_first(nq, P, ev, NL)
         kind = ev[i, 0]
         j = ev[i, 1]
         if kind != EV_REBUILD and P[j, 7] != ev[i, 2]:
             # partner changed since scheduling: recompute i's event
             _advance(i, t, P, fp)
-            _ask_partner(nq, tq, P, ev, NL, ci, ncell, fp, sc)
+            _ask_partner(nq, P, ev, NL)
             _predict(i, t, P, x0, evt, ev, NL, OV, nb, brow, bp, bs, bpo, bso, fp, R)
             _heap_fix(i, heap, hkey, hidx, evt)
             cnt[C_INVALID] += 1
@@ -941,7 +915,7 @@ def run_events(P, x0, evt, ev, heap, hkey, hidx, NL, OV, ovf, cf, ci, co, coi, c
             if code != 0:
                 return code
             clock[0] = t
-            _ask_partner(nq, tq, P, ev, NL, ci, ncell, fp, sc)
+            _ask_partner(nq, P, ev, NL)
             _predict(i, t, P, x0, evt, ev, NL, OV, nb, brow, bp, bs, bpo, bso, fp, R)
             _heap_fix(i, heap, hkey, hidx, evt)
             cnt[C_REBUILD] += 1
@@ -1096,7 +1070,7 @@ def run_events(P, x0, evt, ev, heap, hkey, hidx, NL, OV, ovf, cf, ci, co, coi, c
                 logf[q, 10 + d] = P[i, 3 + d]
                 logf[q, 13 + d] = P[j, 3 + d]
             cnt[C_NLOG] = q + 1
-        _ask_partner(nq, tq, P, ev, NL, ci, ncell, fp, sc)
+        _ask_partner(nq, P, ev, NL)
         # j's heap fix compares its key with its parent's or its children's: ask now
         kj = hidx[j]
         prefetch_row(hkey, np.uint64(max(kj - 1, 0) >> HEAP_SHIFT))
