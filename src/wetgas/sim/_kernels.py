@@ -201,13 +201,16 @@ def _ask_first(q, P, ev, NL):
 
 
 @jit(_nrt=False)
-def _ask_partner(q, P, ev, NL):
-    """Prefetch the records of q's scheduled partner (q's event record has arrived)."""
-    if q >= 0:
+def _ask_partner(q, P, ev, NL, obs):
+    """Prefetch the records of q's scheduled partner (q's event record has arrived) and,
+    for a pair event, both particles' observables."""
+    if q >= 0 and ev[q, 0] != EV_REBUILD:
         j = ev[q, 1]
         if j >= 0:
             prefetch_row(P, np.uint64(j))
             prefetch_row(NL, np.uint64(j))
+            prefetch_row(obs, np.uint64(q))
+            prefetch_row(obs, np.uint64(j))
 
 
 @jit(_nrt=False)
@@ -903,7 +906,7 @@ def run_events(P, x0, evt, ev, heap, hkey, hidx, NL, OV, ovf, cf, ci, co, coi, c
         if kind != EV_REBUILD and P[j, 7] != ev[i, 2]:
             # partner changed since scheduling: recompute i's event
             _advance(i, t, P, fp)
-            _ask_partner(nq, P, ev, NL)
+            _ask_partner(nq, P, ev, NL, obs)
             _predict(i, t, P, x0, evt, ev, NL, OV, nb, brow, bp, bs, bpo, bso, fp, R)
             _heap_fix(i, heap, hkey, hidx, evt)
             cnt[C_INVALID] += 1
@@ -915,7 +918,7 @@ def run_events(P, x0, evt, ev, heap, hkey, hidx, NL, OV, ovf, cf, ci, co, coi, c
             if code != 0:
                 return code
             clock[0] = t
-            _ask_partner(nq, P, ev, NL)
+            _ask_partner(nq, P, ev, NL, obs)
             _predict(i, t, P, x0, evt, ev, NL, OV, nb, brow, bp, bs, bpo, bso, fp, R)
             _heap_fix(i, heap, hkey, hidx, evt)
             cnt[C_REBUILD] += 1
@@ -1070,7 +1073,7 @@ def run_events(P, x0, evt, ev, heap, hkey, hidx, NL, OV, ovf, cf, ci, co, coi, c
                 logf[q, 10 + d] = P[i, 3 + d]
                 logf[q, 13 + d] = P[j, 3 + d]
             cnt[C_NLOG] = q + 1
-        _ask_partner(nq, P, ev, NL)
+        _ask_partner(nq, P, ev, NL, obs)
         # j's heap fix compares its key with its parent's or its children's: ask now
         kj = hidx[j]
         prefetch_row(hkey, np.uint64(max(kj - 1, 0) >> HEAP_SHIFT))
