@@ -143,6 +143,11 @@ def _sift_down(k, t, p, heap, hkey, hidx, n):
         e = c + (1 << HEAP_SHIFT)
         if e > n:
             e = n
+        # the next level's line is that of one of these eight children's children: ask
+        # for all of them, so that its miss overlaps with this level's
+        if (c << HEAP_SHIFT) + 1 < n:
+            for cc in range(c, e):
+                prefetch_row(hkey, np.uint64((cc << HEAP_SHIFT) + 1))
         for cc in range(c + 1, e):
             if hkey[cc] < tm:
                 tm = hkey[cc]
@@ -168,6 +173,44 @@ def _heap_fix(i, heap, hkey, hidx, evt):
         _sift_up(k, t, i, heap, hkey, hidx)
     else:
         _sift_down(k, t, i, heap, hkey, hidx, heap.shape[0])
+
+
+@jit(_nrt=False)
+def _next_guess(heap, hkey):
+    """Particle at the earliest of the root's children: the next event's, unless the one
+    being processed reschedules a particle before it (-1 for a heap of one)."""
+    n = heap.shape[0]
+    if n < 2:
+        return -1
+    m = 1
+    tm = hkey[1]
+    for c in range(2, min(n, 9)):
+        if hkey[c] < tm:
+            tm = hkey[c]
+            m = c
+    return heap[m]
+
+
+@jit(_nrt=False)
+def _ask_first(q, P, ev, NL):
+    """Prefetch what the next event (of particle q, a guess) reads first."""
+    if q >= 0:
+        prefetch_row(ev, np.uint64(q))
+        prefetch_row(P, np.uint64(q))
+        prefetch_row(NL, np.uint64(q))
+
+
+@jit(_nrt=False)
+def _ask_partner(q, P, ev, NL, obs):
+    """Prefetch the records of q's scheduled partner (q's event record has arrived) and,
+    for a pair event, both particles' observables."""
+    if q >= 0 and ev[q, 0] != EV_REBUILD:
+        j = ev[q, 1]
+        if j >= 0:
+            prefetch_row(P, np.uint64(j))
+            prefetch_row(NL, np.uint64(j))
+            prefetch_row(obs, np.uint64(q))
+            prefetch_row(obs, np.uint64(j))
 
 
 @jit(_nrt=False)
@@ -854,11 +897,16 @@ def run_events(P, x0, evt, ev, heap, hkey, hidx, NL, OV, ovf, cf, ci, co, coi, c
             return ST_EVENTS
         if t == np.inf:
             return ST_NO_EVENT
+        # the next event's chain of misses (its record, then its partner's) overlaps
+        # with this one's work: ask for its first lines now, its partner's later
+        nq = _next_guess(heap, hkey)
+        _ask_first(nq, P, ev, NL)
         kind = ev[i, 0]
         j = ev[i, 1]
         if kind != EV_REBUILD and P[j, 7] != ev[i, 2]:
             # partner changed since scheduling: recompute i's event
             _advance(i, t, P, fp)
+            _ask_partner(nq, P, ev, NL, obs)
             _predict(i, t, P, x0, evt, ev, NL, OV, nb, brow, bp, bs, bpo, bso, fp, R)
             _heap_fix(i, heap, hkey, hidx, evt)
             cnt[C_INVALID] += 1
@@ -870,6 +918,7 @@ def run_events(P, x0, evt, ev, heap, hkey, hidx, NL, OV, ovf, cf, ci, co, coi, c
             if code != 0:
                 return code
             clock[0] = t
+            _ask_partner(nq, P, ev, NL, obs)
             _predict(i, t, P, x0, evt, ev, NL, OV, nb, brow, bp, bs, bpo, bso, fp, R)
             _heap_fix(i, heap, hkey, hidx, evt)
             cnt[C_REBUILD] += 1
@@ -882,6 +931,7 @@ def run_events(P, x0, evt, ev, heap, hkey, hidx, NL, OV, ovf, cf, ci, co, coi, c
             prefetch_row(P, np.uint64(_nl_at(i, k, NL, OV)))
         for k in range(NL[j, 0]):
             prefetch_row(P, np.uint64(_nl_at(j, k, NL, OV)))
+        prefetch_row(hidx, np.uint64(j))  # j's heap slot, for its heap fix
         # check capacities before touching anything
         capture = False
         sj = -1
@@ -1023,6 +1073,11 @@ def run_events(P, x0, evt, ev, heap, hkey, hidx, NL, OV, ovf, cf, ci, co, coi, c
                 logf[q, 10 + d] = P[i, 3 + d]
                 logf[q, 13 + d] = P[j, 3 + d]
             cnt[C_NLOG] = q + 1
+        _ask_partner(nq, P, ev, NL, obs)
+        # j's heap fix compares its key with its parent's or its children's: ask now
+        kj = hidx[j]
+        prefetch_row(hkey, np.uint64(max(kj - 1, 0) >> HEAP_SHIFT))
+        prefetch_row(hkey, np.uint64((kj << HEAP_SHIFT) + 1))
         _predict(i, t, P, x0, evt, ev, NL, OV, nb, brow, bp, bs, bpo, bso, fp, R)
         _heap_fix(i, heap, hkey, hidx, evt)
         _predict(j, t, P, x0, evt, ev, NL, OV, nb, brow, bp, bs, bpo, bso, fp, R)
