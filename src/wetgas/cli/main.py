@@ -405,7 +405,7 @@ def theory_kse(
                         "prediction came within 10 % of the measured 2-D map only from n "
                         "sigma^2 = 0.016 on; below, clusters of tens of grains carry h and it "
                         "fell 24-64 % short at --kac-n 36 (at the gas's N = 100: 4 % short at "
-                        "0.0063, 57 % at 0.001); in 3-D within 1.1 % from n sigma^3 = 0.03 "
+                        "0.0063, 42-57 % below); in 3-D within 1.1 % from n sigma^3 = 0.03 "
                         "on, off by -41 to +23 % at 0.01; docs/kse-map.md, 'Compact "
                         "clusters'")
     for w in warnings:
