@@ -159,12 +159,13 @@ def kse_map(ds, fit=None):
                 panel.axhline(0.0, **line("guide"))
                 panel.set_xlabel(r"$E_{\rm loss}/T$")
                 panel.set_ylabel(label)
-                panel.legend(loc="best", fontsize=6)
+                panel.legend(loc="upper left" if panel is axa else "best", fontsize=6)
             axa.set_title(r"(b) wet increment of $A_D$", fontsize=8)
             axb.set_title(r"(c) wet increment of $B_D$", fontsize=8)
             verdicts = _verdict_note(fit)
             if verdicts:
-                note(axa, verdicts, 0.03, 0.80, fontsize=6.3)
+                # below panel (b)'s legend, one entry per r_crit
+                note(axa, verdicts, 0.03, 0.96 - 0.075 * len(rcs), fontsize=6.3)
         else:
             for panel in (axa, axb):
                 panel.set_axis_off()
