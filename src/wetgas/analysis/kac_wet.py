@@ -342,6 +342,79 @@ def _shielded(i, j, n, vel, nb, bi, bj, r0, slot):
 
 
 @jit
+def _arrival(vr, eloss, binding, mark, count):
+    """A bridge's arrival at r_crit with radial speed vr > 0: a rupture if v_r^2 / 4 >
+    E_loss, else a reflection (or, without ``binding``, a release that changes nothing);
+    the counters, and the first-arrival statistics of a bridge marked ``mark``.  Returns
+    the event's kind and v_r after it."""
+    sub = 0.25 * vr * vr <= eloss
+    if not sub:
+        code = TK.T_RUPTURE
+        vr2 = math.sqrt(vr * vr - 4.0 * eloss)
+        count[C_RUPTURE] += 1
+    elif binding:
+        code = TK.T_REFLECT
+        vr2 = -vr
+        count[C_REFLECT] += 1
+    else:  # released as it arrives: no velocity change, the replay skips it
+        code = TK.T_RUPTURE
+        vr2 = vr
+        count[C_RELEASE] += 1
+    if mark != _FIRST_NONE:
+        bound = 1 if sub else 0
+        count[C_ALL_FIRST] += 1
+        count[C_ALL_BOUND] += bound
+        if mark == _FIRST_FREE:
+            count[C_FREE_FIRST] += 1
+            count[C_FREE_BOUND] += bound
+    return code, vr2
+
+
+@jit
+def _apply(ne, code, tnow, i, j, radius, n, dv, vel, kind, t, ii, jj, nrm, vib, vjb, via,
+           vja, rad):
+    """Change v_j - v_i along n by dv (equal masses) and write log entry ``ne``."""
+    kind[ne] = code
+    t[ne] = tnow
+    ii[ne] = i
+    jj[ne] = j
+    rad[ne] = radius
+    for d in range(vel.shape[1]):
+        nrm[ne, d] = n[d]
+        vib[ne, d] = vel[i, d]
+        vjb[ne, d] = vel[j, d]
+        vel[i, d] -= 0.5 * dv * n[d]
+        vel[j, d] += 0.5 * dv * n[d]
+        via[ne, d] = vel[i, d]
+        vja[ne, d] = vel[j, d]
+
+
+@jit
+def _kick(vel, K0, nk, after, kick_e, kick_f, kick_vm):
+    """The rescaling thermostat: remove the mean velocity, restore the kinetic energy K0;
+    kick ``nk`` (after event ``after``) logged with its factor and the velocities before."""
+    N, D = vel.shape
+    for d in range(D):
+        mean = 0.0
+        for p in range(N):
+            mean += vel[p, d]
+        mean /= N
+        for p in range(N):
+            vel[p, d] -= mean
+    kin = 0.0
+    for p in range(N):
+        for d in range(D):
+            kin += 0.5 * vel[p, d] * vel[p, d]
+    f = math.sqrt(K0 / kin)
+    kick_e[nk] = after
+    kick_f[nk] = f
+    for p in range(N):
+        for d in range(D):
+            kick_vm[nk, p, d] = vel[p, d]
+            vel[p, d] *= f
+
+
+@jit
 def _wet_kernel(vel, now, nb, bi, bj, r0, t0, first, slot, deg, count, lastp, n_coll,
                 max_events, lam, rcrit, eloss, kick_every, K0, rng, bridged_captures, binding,
                 repeat_pairs, shielding):
@@ -417,28 +490,8 @@ def _wet_kernel(vel, now, nb, bi, bj, r0, t0, first, slot, deg, count, lastp, n_
                 count[C_CORE] += 1
             else:
                 radius = rcrit
-                sub = 0.25 * vr * vr <= eloss
-                if not sub:
-                    code = TK.T_RUPTURE
-                    vr2 = math.sqrt(vr * vr - 4.0 * eloss)
-                    count[C_RUPTURE] += 1
-                elif binding:
-                    code = TK.T_REFLECT
-                    vr2 = -vr
-                    count[C_REFLECT] += 1
-                else:  # released as it arrives: no velocity change, the replay skips it
-                    code = TK.T_RUPTURE
-                    vr2 = vr
-                    count[C_RELEASE] += 1
-                w = first[sb]
-                if w != _FIRST_NONE:
-                    bound = 1 if sub else 0
-                    count[C_ALL_FIRST] += 1
-                    count[C_ALL_BOUND] += bound
-                    if w == _FIRST_FREE:
-                        count[C_FREE_FIRST] += 1
-                        count[C_FREE_BOUND] += bound
-                    first[sb] = _FIRST_NONE
+                code, vr2 = _arrival(vr, eloss, binding, first[sb], count)
+                first[sb] = _FIRST_NONE
         else:
             tnow = t_cand
             own = -1
@@ -473,19 +526,8 @@ def _wet_kernel(vel, now, nb, bi, bj, r0, t0, first, slot, deg, count, lastp, n_
                             _FIRST_BRIDGED if on_bridged else _FIRST_FREE)
         # the velocity change along n and the log
         dv = vr2 - vr
-        kind[ne] = code
-        t[ne] = tnow
-        ii[ne] = i
-        jj[ne] = j
-        rad[ne] = radius
-        for d in range(D):
-            nrm[ne, d] = n[d]
-            vib[ne, d] = vel[i, d]
-            vjb[ne, d] = vel[j, d]
-            vel[i, d] -= 0.5 * dv * n[d]
-            vel[j, d] += 0.5 * dv * n[d]
-            via[ne, d] = vel[i, d]
-            vja[ne, d] = vel[j, d]
+        _apply(ne, code, tnow, i, j, radius, n, dv, vel, kind, t, ii, jj, nrm, vib, vjb, via,
+               vja, rad)
         ne += 1
         lastp[i] = j
         lastp[j] = i
@@ -525,24 +567,7 @@ def _wet_kernel(vel, now, nb, bi, bj, r0, t0, first, slot, deg, count, lastp, n_
                 count[C_SINCE_KICK] = 0
                 for p in range(N):
                     _rebase(p, tnow, vel, nb, bi, bj, r0, t0)
-                for d in range(D):
-                    mean = 0.0
-                    for p in range(N):
-                        mean += vel[p, d]
-                    mean /= N
-                    for p in range(N):
-                        vel[p, d] -= mean
-                kin = 0.0
-                for p in range(N):
-                    for d in range(D):
-                        kin += 0.5 * vel[p, d] * vel[p, d]
-                f = math.sqrt(K0 / kin)
-                kick_e[nk] = ne - 1
-                kick_f[nk] = f
-                for p in range(N):
-                    for d in range(D):
-                        kick_vm[nk, p, d] = vel[p, d]
-                        vel[p, d] *= f
+                _kick(vel, K0, nk, ne - 1, kick_e, kick_f, kick_vm)
                 nk += 1
                 for s in range(nb[0]):
                     tnext[s], knext[s] = _bridge_next(s, vel, bi, bj, r0, t0, rcrit)
@@ -721,28 +746,8 @@ def _cluster_kernel(vel, now, x, cl, nextlab, slot, deg, firstm, count, lastp, n
                     firstm[i, j] = _FIRST_BRIDGED
             else:
                 radius = rcrit
-                sub = 0.25 * vr * vr <= eloss
-                if not sub:
-                    code = TK.T_RUPTURE
-                    vr2 = math.sqrt(vr * vr - 4.0 * eloss)
-                    count[C_RUPTURE] += 1
-                elif binding:
-                    code = TK.T_REFLECT
-                    vr2 = -vr
-                    count[C_REFLECT] += 1
-                else:
-                    code = TK.T_RUPTURE
-                    vr2 = vr
-                    count[C_RELEASE] += 1
-                fw = firstm[i, j]
-                if fw != _FIRST_NONE:
-                    bound = 1 if sub else 0
-                    count[C_ALL_FIRST] += 1
-                    count[C_ALL_BOUND] += bound
-                    if fw == _FIRST_FREE:
-                        count[C_FREE_FIRST] += 1
-                        count[C_FREE_BOUND] += bound
-                    firstm[i, j] = _FIRST_NONE
+                code, vr2 = _arrival(vr, eloss, binding, firstm[i, j], count)
+                firstm[i, j] = _FIRST_NONE
         else:
             contact_normal(g, gn, rng, e, n)  # i -> j, approaching
             vr = 0.0
@@ -797,19 +802,8 @@ def _cluster_kernel(vel, now, x, cl, nextlab, slot, deg, firstm, count, lastp, n
             deg[j] += 1
             firstm[i, j] = _FIRST_BRIDGED if on_bridged else _FIRST_FREE
         dv = vr2 - vr
-        kind[ne] = code
-        t[ne] = tnow
-        ii[ne] = i
-        jj[ne] = j
-        rad[ne] = radius
-        for d in range(D):
-            nrm[ne, d] = n[d]
-            vib[ne, d] = vel[i, d]
-            vjb[ne, d] = vel[j, d]
-            vel[i, d] -= 0.5 * dv * n[d]
-            vel[j, d] += 0.5 * dv * n[d]
-            via[ne, d] = vel[i, d]
-            vja[ne, d] = vel[j, d]
+        _apply(ne, code, tnow, i, j, radius, n, dv, vel, kind, t, ii, jj, nrm, vib, vjb, via,
+               vja, rad)
         ne += 1
         lastp[i] = j
         lastp[j] = i
@@ -863,24 +857,7 @@ def _cluster_kernel(vel, now, x, cl, nextlab, slot, deg, firstm, count, lastp, n
             count[C_SINCE_KICK] += 1
             if kick_every > 0 and count[C_SINCE_KICK] >= kick_every:
                 count[C_SINCE_KICK] = 0
-                for d in range(D):
-                    mean = 0.0
-                    for p in range(N):
-                        mean += vel[p, d]
-                    mean /= N
-                    for p in range(N):
-                        vel[p, d] -= mean
-                kin = 0.0
-                for p in range(N):
-                    for d in range(D):
-                        kin += 0.5 * vel[p, d] * vel[p, d]
-                f = math.sqrt(K0 / kin)
-                kick_e[nk] = ne - 1
-                kick_f[nk] = f
-                for p in range(N):
-                    for d in range(D):
-                        kick_vm[nk, p, d] = vel[p, d]
-                        vel[p, d] *= f
+                _kick(vel, K0, nk, ne - 1, kick_e, kick_f, kick_vm)
                 nk += 1
                 _renext_cluster(allp, N, x, vel, slot, cl, rcrit, tnow, tev, kev)
                 vmax = _speed_max(vel)
